@@ -1,0 +1,61 @@
+use crate::bytes::read_file;
+use crate::{DenseGrid, VolumeError, authors_bin, mitsuba_vol, openvdb, raw_json};
+use std::path::Path;
+
+/// The file formats a grid can be read from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VolumeFormat {
+    /// OpenVDB `.vdb` (float, double or half-float fog volume).
+    OpenVdb,
+    /// Mitsuba `.vol`.
+    MitsubaVol,
+    /// The MRPNN authors' cubic `.bin`.
+    AuthorsBin,
+    /// Raw f32 `.raw` with a `.json` sidecar.
+    RawJson,
+}
+
+impl VolumeFormat {
+    /// The format a file extension names, if any.
+    pub fn from_path(path: &Path) -> Option<VolumeFormat> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        match ext.as_str() {
+            "vdb" => Some(VolumeFormat::OpenVdb),
+            "vol" => Some(VolumeFormat::MitsubaVol),
+            "bin" => Some(VolumeFormat::AuthorsBin),
+            "raw" | "json" => Some(VolumeFormat::RawJson),
+            _ => None,
+        }
+    }
+}
+
+fn unknown_extension(path: &Path) -> VolumeError {
+    VolumeError::format(
+        path,
+        "unknown volume format: expected a .vdb, .vol, .bin, or .raw/.json file",
+    )
+}
+
+/// Loads a grid from a file, picking the format by extension.
+pub fn load(path: &Path) -> Result<DenseGrid, VolumeError> {
+    match VolumeFormat::from_path(path).ok_or_else(|| unknown_extension(path))? {
+        VolumeFormat::OpenVdb => openvdb::parse(path, &read_file(path)?),
+        VolumeFormat::MitsubaVol => mitsuba_vol::parse(path, &read_file(path)?),
+        VolumeFormat::AuthorsBin => authors_bin::parse(path, &read_file(path)?),
+        VolumeFormat::RawJson => raw_json::load(path),
+    }
+}
+
+/// Writes a grid to a `.vol`, `.bin` or `.raw`/`.json` file, picking the format by extension.
+/// Overwrites an existing file: callers that must not do so check first.
+pub fn save(grid: &DenseGrid, path: &Path) -> Result<(), VolumeError> {
+    match VolumeFormat::from_path(path).ok_or_else(|| unknown_extension(path))? {
+        VolumeFormat::MitsubaVol => mitsuba_vol::write(grid, path),
+        VolumeFormat::AuthorsBin => authors_bin::write(grid, path),
+        VolumeFormat::RawJson => raw_json::write(grid, path),
+        VolumeFormat::OpenVdb => Err(VolumeError::format(
+            path,
+            "writing OpenVDB is not supported: write .vol, .bin or .raw",
+        )),
+    }
+}

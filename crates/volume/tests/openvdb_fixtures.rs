@@ -1,0 +1,152 @@
+//! The OpenVDB reader against files written by the real OpenVDB library
+//! (`tests/fixtures/vdb/make_fixtures.py`), compared with what that library reads back.
+
+use mrpnn_volume::{DenseGrid, load, openvdb};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../tests/fixtures/vdb")
+        .join(name)
+}
+
+fn expected(name: &str) -> Value {
+    let text = std::fs::read_to_string(fixture("expected.json")).unwrap();
+    let all: Value = serde_json::from_str(&text).unwrap();
+    all[name].clone()
+}
+
+/// Checks dims, active count, every sample and the sum against the library's own reading.
+/// `tolerance` is 0 for f32 files: our values must be bit-identical to OpenVDB's.
+fn check(name: &str, grid: &DenseGrid) {
+    let e = expected(name);
+    let dims: Vec<usize> = e["dims"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap() as usize)
+        .collect();
+    assert_eq!(grid.dims().to_vec(), dims, "{name}: dims");
+    assert_eq!(
+        grid.active_voxels(),
+        e["active_voxels"].as_u64().unwrap(),
+        "{name}: active voxels"
+    );
+    let samples = e["samples"].as_array().unwrap();
+    assert!(!samples.is_empty());
+    for s in samples {
+        let s = s.as_array().unwrap();
+        let (x, y, z) = (
+            s[0].as_u64().unwrap() as usize,
+            s[1].as_u64().unwrap() as usize,
+            s[2].as_u64().unwrap() as usize,
+        );
+        let want = s[3].as_f64().unwrap() as f32;
+        assert_eq!(grid.get(x, y, z), want, "{name}: voxel ({x}, {y}, {z})");
+    }
+    let sum: f64 = grid.data().iter().map(|v| *v as f64).sum();
+    let want = e["sum"].as_f64().unwrap();
+    assert!(
+        (sum - want).abs() <= 1e-9 * want.abs().max(1.0),
+        "{name}: sum {sum} vs {want}"
+    );
+}
+
+#[test]
+fn reads_blosc_compressed_fog_volume() {
+    let g = load(&fixture("fog_blosc.vdb")).unwrap();
+    check("fog_blosc.vdb", &g);
+    let header = openvdb::read_header(
+        &fixture("fog_blosc.vdb"),
+        &std::fs::read(fixture("fog_blosc.vdb")).unwrap(),
+    )
+    .unwrap();
+    assert!(header.file_version >= 222);
+}
+
+#[test]
+fn reads_half_float_grid() {
+    let path = fixture("fog_half.vdb");
+    let header = openvdb::read_header(&path, &std::fs::read(&path).unwrap()).unwrap();
+    assert!(header.grids[0].half_float, "the fixture is saved as half");
+    check("fog_half.vdb", &load(&path).unwrap());
+}
+
+#[test]
+fn expands_tiles_at_every_level() {
+    let g = load(&fixture("tiles.vdb")).unwrap();
+    check("tiles.vdb", &g);
+    // The 128^3 InternalNode<5> tile, the 8^3 InternalNode<4> tile, the inactive tile's value.
+    assert_eq!(g.get(0, 0, 0), 0.25);
+    assert_eq!(g.get(127, 127, 127), 0.25);
+    assert_eq!(g.get(130, 4, 4), 0.75);
+    assert_eq!(g.get(138, 4, 4), 0.5);
+    assert_eq!(g.get(140, 3, 2), 0.125);
+}
+
+#[test]
+fn picks_the_density_grid_among_several() {
+    check("multi_grid.vdb", &load(&fixture("multi_grid.vdb")).unwrap());
+    let path = fixture("multi_grid.vdb");
+    let t = openvdb::parse_named(&path, &std::fs::read(&path).unwrap(), "temperature").unwrap();
+    assert_eq!(t.dims(), [17, 11, 15]);
+}
+
+#[test]
+fn anisotropic_voxels_set_the_aspect_ratio() {
+    let g = load(&fixture("anisotropic.vdb")).unwrap();
+    check("anisotropic.vdb", &g);
+    let vs: Vec<f64> = expected("anisotropic.vdb")["voxel_size"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(g.voxel_size().to_vec(), vs);
+    let size = g.placement().size();
+    let ext: Vec<f64> = (0..3).map(|a| g.dims()[a] as f64 * vs[a]).collect();
+    let longest = ext.iter().cloned().fold(0.0, f64::max);
+    for a in 0..3 {
+        assert!(
+            (size[a] as f64 - ext[a] / longest).abs() < 1e-6,
+            "axis {a}: {size:?}"
+        );
+    }
+}
+
+#[test]
+fn refuses_what_is_not_a_fog_volume_with_a_clear_error() {
+    let cases = [
+        ("level_set.vdb", "level set"),
+        ("vector_only.vdb", "no float grid"),
+        ("rotated.vdb", "rotates or shears"),
+    ];
+    for (file, needle) in cases {
+        let e = load(&fixture(file)).unwrap_err().to_string();
+        assert!(e.contains(needle) && e.contains(file), "{file}: {e}");
+    }
+}
+
+#[test]
+fn truncated_and_corrupt_files_give_errors_not_panics() {
+    let bytes = std::fs::read(fixture("fog_blosc.vdb")).unwrap();
+    let path = Path::new("cut.vdb");
+    for cut in (0..bytes.len()).step_by(97) {
+        assert!(openvdb::parse(path, &bytes[..cut]).is_err(), "cut at {cut}");
+    }
+    let mut bad = bytes.clone();
+    bad[0] ^= 0xff;
+    assert!(
+        openvdb::parse(path, &bad)
+            .unwrap_err()
+            .to_string()
+            .contains("magic")
+    );
+    // Flip bytes throughout: any outcome but a panic is acceptable.
+    for i in (0..bytes.len()).step_by(13) {
+        let mut b = bytes.clone();
+        b[i] ^= 0x5a;
+        let _ = openvdb::parse(path, &b);
+    }
+}
