@@ -1,1 +1,17 @@
-pub fn x() {}
+//! The GPU side of MRPNN: a wgpu context on a Vulkan adapter (a real GPU, or lavapipe), the
+//! precomputed feature passes of spec section 2 (density mips, transmittance fields, phase LUT)
+//! as WGSL compute shaders with caches keyed by their inputs, and a plain-Rust twin of every
+//! deterministic pass ([`cpu`]) that the tests compare against.
+
+pub mod cpu;
+mod error;
+pub mod features;
+pub mod gpu;
+pub mod params;
+mod readback;
+pub mod shaders;
+pub mod spec;
+
+pub use error::RenderError;
+pub use features::{FeatureInputs, PassTimes, PrecomputedFeatures, RebuildCounts};
+pub use gpu::{AdapterChoice, GpuContext};

@@ -1,0 +1,355 @@
+//! The three precomputed passes on the GPU against their CPU twins and closed forms.
+
+mod common;
+
+use common::{Lcg, gpu_or_skip};
+use mrpnn_render::params::{PhaseLutParams, ResampleParams, TransmittanceParams, phase_lut_nodes};
+use mrpnn_render::{FeatureInputs, PrecomputedFeatures, cpu, spec};
+use mrpnn_volume::{DenseGrid, procedural};
+
+fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn density_mips_match_cpu_twin() {
+    let Some(ctx) = gpu_or_skip("density_mips_match_cpu_twin") else {
+        return;
+    };
+    let mut features = PrecomputedFeatures::new(&ctx).unwrap();
+    // A cubic non-power-of-two cloud, and a non-cubic grid with anisotropic voxels.
+    let slab = DenseGrid::with_voxel_size(
+        [48, 20, 30],
+        [1.0, 1.5, 1.0],
+        (0..48u64 * 20 * 30)
+            .map(|i| ((i * 7919) % 1000) as f32 / 1000.0)
+            .collect(),
+    )
+    .unwrap();
+    for grid in [procedural::cumulus(40, 2), slab] {
+        features.set_volume(&ctx, &grid).unwrap();
+        let want = cpu::density_mips(&grid);
+        for level in 0..spec::MIP_LEVELS {
+            let got = features.read_density_mip(&ctx, level).unwrap();
+            let d = max_abs_diff(&got, &want[level as usize]);
+            eprintln!(
+                "dims {:?} mip {level}: max |GPU - CPU| = {d:e}",
+                grid.dims()
+            );
+            assert!(d <= 1e-5, "mip {level}: {d}");
+        }
+    }
+}
+
+#[test]
+fn density_mips_supersample_large_grids() {
+    let Some(ctx) = gpu_or_skip("density_mips_supersample_large_grids") else {
+        return;
+    };
+    let mut features = PrecomputedFeatures::new(&ctx).unwrap();
+    // Longest axis 320 -> resampled at 512 and box-reduced to 256 (2^3 samples per voxel).
+    let grid = DenseGrid::new(
+        [320, 24, 40],
+        (0..320u64 * 24 * 40)
+            .map(|i| ((i * 104729) % 997) as f32 / 997.0)
+            .collect(),
+    )
+    .unwrap();
+    let p = ResampleParams::for_grid(&grid);
+    assert_eq!(p.supersample, 2);
+    features.set_volume(&ctx, &grid).unwrap();
+    let got = features.read_density_mip(&ctx, 0).unwrap();
+    let mut rng = Lcg(5);
+    let n = spec::MIP0_RESOLUTION;
+    let mut worst = 0f32;
+    for _ in 0..20000 {
+        let id = [rng.below(n), 112 + rng.below(32), 96 + rng.below(64)];
+        let want = cpu::mip0_voxel(&grid, &p, id);
+        let have = got[(id[0] + n * (id[1] + n * id[2])) as usize];
+        worst = worst.max((want - have).abs());
+    }
+    eprintln!("supersampled mip 0: max |GPU - CPU| over 20000 voxels = {worst:e}");
+    assert!(worst <= 1e-5, "{worst}");
+}
+
+#[test]
+fn mips_of_a_constant_grid_are_constant() {
+    let Some(ctx) = gpu_or_skip("mips_of_a_constant_grid_are_constant") else {
+        return;
+    };
+    let mut features = PrecomputedFeatures::new(&ctx).unwrap();
+    features
+        .set_volume(&ctx, &procedural::constant([24, 24, 24], 0.7))
+        .unwrap();
+    for level in 0..spec::MIP_LEVELS {
+        let got = features.read_density_mip(&ctx, level).unwrap();
+        let d = got.iter().map(|v| (v - 0.7).abs()).fold(0.0, f32::max);
+        assert!(d <= 1e-6, "mip {level}: max |v - 0.7| = {d}");
+    }
+}
+
+#[test]
+fn transmittance_matches_cpu_twin() {
+    let Some(ctx) = gpu_or_skip("transmittance_matches_cpu_twin") else {
+        return;
+    };
+    let mut features = PrecomputedFeatures::new(&ctx).unwrap();
+    let grid = procedural::cumulus(32, 4);
+    features.set_volume(&ctx, &grid).unwrap();
+    let inputs = FeatureInputs {
+        light: [0.3, 0.8, -0.5],
+        density_scale: 100.0,
+        g: 0.5,
+    };
+    let light = inputs.validate().unwrap();
+    features.update(&ctx, &inputs).unwrap();
+    let mips = cpu::density_mips(&grid);
+    let mut rng = Lcg(9);
+    let mut attenuated = 0;
+    for level in 0..spec::TRANSMITTANCE_LEVELS {
+        let p = TransmittanceParams::new(light, inputs.density_scale, level);
+        let res = spec::level_resolution(spec::TRANSMITTANCE_RESOLUTION, level);
+        let got = features.read_transmittance(&ctx, level).unwrap();
+        let ids: Vec<[u32; 3]> = if res <= 32 {
+            (0..res * res * res)
+                .map(|i| [i % res, (i / res) % res, i / (res * res)])
+                .collect()
+        } else {
+            (0..4000)
+                .map(|_| [rng.below(res), rng.below(res), rng.below(res)])
+                .collect()
+        };
+        let mut worst = 0f32;
+        for id in &ids {
+            let want = cpu::transmittance_voxel(&mips, &p, *id);
+            let have = got[(id[0] + res * (id[1] + res * id[2])) as usize];
+            worst = worst.max((want - have).abs());
+            attenuated += (want < 0.9) as u32;
+        }
+        eprintln!(
+            "transmittance level {level}: max |GPU - CPU| over {} voxels = {worst:e}",
+            ids.len()
+        );
+        assert!(worst <= 1e-4, "level {level}: {worst}");
+    }
+    assert!(
+        attenuated > 1000,
+        "the test volume must actually attenuate: {attenuated}"
+    );
+}
+
+#[test]
+fn transmittance_of_a_homogeneous_cube_is_exp_minus_tau() {
+    let Some(ctx) = gpu_or_skip("transmittance_of_a_homogeneous_cube_is_exp_minus_tau") else {
+        return;
+    };
+    let mut features = PrecomputedFeatures::new(&ctx).unwrap();
+    features
+        .set_volume(&ctx, &procedural::constant([16, 16, 16], 1.0))
+        .unwrap();
+    let eps = 6.0f32;
+    for light in [[1.0f32, 0.0, 0.0], [0.0, -1.0, 0.0]] {
+        features
+            .update(
+                &ctx,
+                &FeatureInputs {
+                    light,
+                    density_scale: eps,
+                    g: 0.0,
+                },
+            )
+            .unwrap();
+        let got = features.read_transmittance(&ctx, 0).unwrap();
+        let beta_eps = eps as f64 / spec::BETA_BASE;
+        let res = spec::TRANSMITTANCE_RESOLUTION;
+        // Mip 1 is 1 everywhere inside, ramping to 0.5 within half a mip-1 voxel (h) of the
+        // faces; with right-endpoint sums of step delta, the optical depth is short by at most
+        // beta*eps*(h/4 + delta/2).
+        let h = 0.5 * 2.0 / spec::MIP0_RESOLUTION as f64;
+        let mut checked = 0;
+        for k in 8..res - 8 {
+            for j in 8..res - 8 {
+                for i in 8..res - 8 {
+                    let x = [i, j, k].map(|v| (v as f64 + 0.5) / res as f64 - 0.5);
+                    let d = if light[0] > 0.0 {
+                        0.5 - x[0]
+                    } else {
+                        x[1] + 0.5
+                    };
+                    let delta = d / spec::TRANSMITTANCE_STEPS as f64;
+                    let tau = beta_eps * d;
+                    let t = got[(i + res * (j + res * k)) as usize] as f64;
+                    let tol = beta_eps * (h / 4.0 + delta / 2.0) + 1e-5;
+                    assert!(
+                        (-t.ln() - tau).abs() <= tol,
+                        "voxel ({i},{j},{k}): -ln T = {} vs tau {tau}",
+                        -t.ln()
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 1_000_000);
+    }
+}
+
+#[test]
+fn phase_lut_matches_cpu_twin_and_closed_forms() {
+    let Some(ctx) = gpu_or_skip("phase_lut_matches_cpu_twin_and_closed_forms") else {
+        return;
+    };
+    let mut features = PrecomputedFeatures::new(&ctx).unwrap();
+    features
+        .set_volume(&ctx, &procedural::constant([4, 4, 4], 1.0))
+        .unwrap();
+    let nodes = phase_lut_nodes();
+    let n = spec::PHASE_LUT_RESOLUTION;
+    for g in [0.857f32, -0.5, 0.005, 0.95] {
+        features
+            .update(
+                &ctx,
+                &FeatureInputs {
+                    light: [0.0, 1.0, 0.0],
+                    density_scale: 1.0,
+                    g,
+                },
+            )
+            .unwrap();
+        let got = features.read_phase_lut(&ctx).unwrap();
+        let p = PhaseLutParams::new(g);
+        let mut worst = 0f32;
+        for j in (0..n).step_by(7) {
+            for i in (0..n).step_by(7) {
+                let want = cpu::phase_lut_texel(&p, &nodes, i, j);
+                let have = got[(i + n * j) as usize];
+                let e = (want - have).abs() / want.abs().max(1.0);
+                worst = worst.max(e);
+            }
+        }
+        eprintln!("phase LUT g = {g}: max |GPU - CPU| / max(1, |CPU|) = {worst:e}");
+        assert!(worst <= 1e-4, "g {g}: {worst}");
+        // Row j = 0 (half-angle 0.06 degrees) is hg itself.
+        let mut row0 = 0f64;
+        for i in 0..n {
+            let c = (i as f32 + 0.5) / n as f32 * 2.0 - 1.0;
+            let hg = cpu::hg_pi(c, g) as f64;
+            row0 = row0.max((got[i as usize] as f64 - hg).abs() / hg);
+        }
+        eprintln!("phase LUT g = {g}: row 0 vs hg(c): max relative difference {row0:e}");
+        assert!(row0 <= 2e-3, "g {g}: {row0}");
+    }
+    features
+        .update(
+            &ctx,
+            &FeatureInputs {
+                light: [0.0, 1.0, 0.0],
+                density_scale: 1.0,
+                g: 0.0,
+            },
+        )
+        .unwrap();
+    let got = features.read_phase_lut(&ctx).unwrap();
+    let d = got.iter().map(|v| (v - 0.25).abs()).fold(0.0, f32::max);
+    assert!(d <= 1e-6, "g = 0: max |LUT - 1/4| = {d}");
+}
+
+#[test]
+fn caches_rebuild_only_what_changed() {
+    let Some(ctx) = gpu_or_skip("caches_rebuild_only_what_changed") else {
+        return;
+    };
+    let mut features = PrecomputedFeatures::new(&ctx).unwrap();
+    let a = procedural::constant([8, 8, 8], 0.5);
+    let b = procedural::constant([8, 8, 8], 0.25);
+    let base = FeatureInputs {
+        light: [0.0, 1.0, 0.0],
+        density_scale: 10.0,
+        g: 0.5,
+    };
+    let counts = |f: &PrecomputedFeatures| {
+        let c = f.counts();
+        (c.density_mips, c.transmittance_fields, c.phase_lut)
+    };
+    assert!(features.update(&ctx, &base).is_err(), "no volume yet");
+    features.set_volume(&ctx, &a).unwrap();
+    features.update(&ctx, &base).unwrap();
+    assert_eq!(counts(&features), (1, 1, 1));
+    assert!(
+        features
+            .set_volume(&ctx, &a.clone())
+            .unwrap()
+            .density_mips
+            .is_none()
+    );
+    let t = features.update(&ctx, &base).unwrap();
+    assert_eq!(t.describe(), "nothing rebuilt");
+    assert_eq!(counts(&features), (1, 1, 1));
+    let t = features
+        .update(&ctx, &FeatureInputs { g: 0.7, ..base })
+        .unwrap();
+    assert!(t.phase_lut.is_some() && t.transmittance_fields.is_none());
+    assert_eq!(counts(&features), (1, 1, 2), "g -> phase LUT only");
+    features
+        .update(
+            &ctx,
+            &FeatureInputs {
+                g: 0.7,
+                light: [1.0, 1.0, 0.0],
+                ..base
+            },
+        )
+        .unwrap();
+    assert_eq!(counts(&features), (1, 2, 2), "light -> transmittance only");
+    features
+        .update(
+            &ctx,
+            &FeatureInputs {
+                g: 0.7,
+                light: [1.0, 1.0, 0.0],
+                density_scale: 20.0,
+            },
+        )
+        .unwrap();
+    assert_eq!(
+        counts(&features),
+        (1, 3, 2),
+        "density scale -> transmittance only"
+    );
+    features.set_volume(&ctx, &b).unwrap();
+    features
+        .update(
+            &ctx,
+            &FeatureInputs {
+                g: 0.7,
+                light: [1.0, 1.0, 0.0],
+                density_scale: 20.0,
+            },
+        )
+        .unwrap();
+    assert_eq!(
+        counts(&features),
+        (2, 4, 2),
+        "volume -> mips and transmittance"
+    );
+    for bad in [
+        FeatureInputs { g: 1.0, ..base },
+        FeatureInputs {
+            g: f32::NAN,
+            ..base
+        },
+        FeatureInputs {
+            density_scale: -1.0,
+            ..base
+        },
+        FeatureInputs {
+            light: [0.0; 3],
+            ..base
+        },
+    ] {
+        assert!(features.update(&ctx, &bad).is_err(), "{bad:?}");
+    }
+}

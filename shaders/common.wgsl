@@ -1,0 +1,85 @@
+// Shared helpers, prepended to every pass that needs them (see crates/render/src/shaders.rs).
+// All literals are f32 (suffix f) or explicitly typed integers.
+
+const PI: f32 = 3.14159265358979f;
+
+// pi times the normalized Henyey-Greenstein phase function (spec section 1): integrates to pi
+// over the sphere. `c` is the cosine between the propagation direction and the light direction.
+fn hg_pi(c: f32, g: f32) -> f32 {
+    let d = max(1.0f + g * g - 2.0f * g * c, 1e-12f);
+    return (1.0f - g * g) / (4.0f * d * sqrt(d));
+}
+
+// One texel of `t` at `level`, 0 outside its extent.
+fn load_or_zero(t: texture_3d<f32>, level: i32, i: vec3<i32>, dims: vec3<i32>) -> f32 {
+    if (any(i < vec3<i32>(0i)) || any(i >= dims)) {
+        return 0.0f;
+    }
+    return textureLoad(t, i, level).x;
+}
+
+// Trilinear interpolation of `t` at `level` at continuous texel coordinates `q` (texel i spans
+// [i, i + 1], its centre at i + 0.5), with zero outside the texture. Done by hand from
+// textureLoad rather than a sampler so that it is full f32 precision on every GPU and matches
+// the CPU twin (crates/render/src/cpu.rs, `trilinear_zero`).
+fn trilinear_zero(t: texture_3d<f32>, level: i32, q: vec3<f32>) -> f32 {
+    let dims = vec3<i32>(textureDimensions(t, level));
+    let f = q - vec3<f32>(0.5f);
+    let fl = floor(f);
+    let w = f - fl;
+    let i = vec3<i32>(fl);
+    let c000 = load_or_zero(t, level, i, dims);
+    let c100 = load_or_zero(t, level, i + vec3<i32>(1i, 0i, 0i), dims);
+    let c010 = load_or_zero(t, level, i + vec3<i32>(0i, 1i, 0i), dims);
+    let c110 = load_or_zero(t, level, i + vec3<i32>(1i, 1i, 0i), dims);
+    let c001 = load_or_zero(t, level, i + vec3<i32>(0i, 0i, 1i), dims);
+    let c101 = load_or_zero(t, level, i + vec3<i32>(1i, 0i, 1i), dims);
+    let c011 = load_or_zero(t, level, i + vec3<i32>(0i, 1i, 1i), dims);
+    let c111 = load_or_zero(t, level, i + vec3<i32>(1i, 1i, 1i), dims);
+    let x00 = c000 + w.x * (c100 - c000);
+    let x10 = c010 + w.x * (c110 - c010);
+    let x01 = c001 + w.x * (c101 - c001);
+    let x11 = c011 + w.x * (c111 - c011);
+    let y0 = x00 + w.y * (x10 - x00);
+    let y1 = x01 + w.y * (x11 - x01);
+    return y0 + w.z * (y1 - y0);
+}
+
+// Trilinear interpolation as above but clamping to the edge texels instead of reading zero.
+fn trilinear_clamp(t: texture_3d<f32>, level: i32, q: vec3<f32>) -> f32 {
+    let dims = vec3<i32>(textureDimensions(t, level));
+    let f = q - vec3<f32>(0.5f);
+    let fl = floor(f);
+    let w = f - fl;
+    let hi = dims - vec3<i32>(1i);
+    let i0 = clamp(vec3<i32>(fl), vec3<i32>(0i), hi);
+    let i1 = clamp(vec3<i32>(fl) + vec3<i32>(1i), vec3<i32>(0i), hi);
+    let c000 = textureLoad(t, vec3<i32>(i0.x, i0.y, i0.z), level).x;
+    let c100 = textureLoad(t, vec3<i32>(i1.x, i0.y, i0.z), level).x;
+    let c010 = textureLoad(t, vec3<i32>(i0.x, i1.y, i0.z), level).x;
+    let c110 = textureLoad(t, vec3<i32>(i1.x, i1.y, i0.z), level).x;
+    let c001 = textureLoad(t, vec3<i32>(i0.x, i0.y, i1.z), level).x;
+    let c101 = textureLoad(t, vec3<i32>(i1.x, i0.y, i1.z), level).x;
+    let c011 = textureLoad(t, vec3<i32>(i0.x, i1.y, i1.z), level).x;
+    let c111 = textureLoad(t, vec3<i32>(i1.x, i1.y, i1.z), level).x;
+    let x00 = c000 + w.x * (c100 - c000);
+    let x10 = c010 + w.x * (c110 - c010);
+    let x01 = c001 + w.x * (c101 - c001);
+    let x11 = c011 + w.x * (c111 - c011);
+    let y0 = x00 + w.y * (x10 - x00);
+    let y1 = x01 + w.y * (x11 - x01);
+    return y0 + w.z * (y1 - y0);
+}
+
+// Distance from `x` (inside the unit cube [-0.5, 0.5]^3) to where the ray x + s*d leaves it.
+fn cube_exit_distance(x: vec3<f32>, d: vec3<f32>) -> f32 {
+    var s = 1e30f;
+    for (var a = 0u; a < 3u; a = a + 1u) {
+        if (d[a] > 0.0f) {
+            s = min(s, (0.5f - x[a]) / d[a]);
+        } else if (d[a] < 0.0f) {
+            s = min(s, (-0.5f - x[a]) / d[a]);
+        }
+    }
+    return max(s, 0.0f);
+}
