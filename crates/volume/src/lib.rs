@@ -22,4 +22,4 @@ pub mod raw_json;
 
 pub use error::VolumeError;
 pub use grid::{DenseGrid, GridStats, MAX_AXIS, MAX_VOXELS, Placement};
-pub use load::{VolumeFormat, load, save};
+pub use load::{BUILTIN_VOLUMES, VolumeFormat, load, load_source, save};

@@ -59,3 +59,26 @@ pub fn save(grid: &DenseGrid, path: &Path) -> Result<(), VolumeError> {
         )),
     }
 }
+
+/// Names of the built-in volumes accepted by [`load_source`] after `builtin:`.
+pub const BUILTIN_VOLUMES: &[&str] = &["cloud"];
+
+/// Loads a volume named either `builtin:NAME` (see [`BUILTIN_VOLUMES`]; `builtin:cloud` is the
+/// embedded default scene) or a file path.
+pub fn load_source(source: &str) -> Result<DenseGrid, VolumeError> {
+    match source.strip_prefix("builtin:") {
+        Some("cloud") => Ok(crate::procedural::default_cloud()),
+        Some(other) => Err(VolumeError::InvalidGrid {
+            path: None,
+            problem: format!(
+                "unknown built-in volume {other:?}; built-ins: {}",
+                BUILTIN_VOLUMES
+                    .iter()
+                    .map(|b| format!("builtin:{b}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        }),
+        None => load(Path::new(source)),
+    }
+}

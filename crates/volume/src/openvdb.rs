@@ -425,13 +425,13 @@ fn read_internal(
     read_mask(r, &mut value_mask)?;
     let mut values = vec![0f32; n];
     codec.read_compressed_values(r, &mut values, &value_mask)?;
-    for i in 0..n {
+    for (i, &value) in values.iter().enumerate() {
         if !bit(&child_mask, i) {
             let o = child_origin(origin, i, log2dim, child_total);
             tree.tiles.push(Tile {
                 origin: o,
                 size: 1 << child_total,
-                value: values[i],
+                value,
                 active: bit(&value_mask, i),
             });
         }
@@ -616,16 +616,14 @@ fn read_grid(
     r.seek(entry.grid_pos, "the grid offset")?;
     let compression = r.u32("the grid compression")?;
     let meta = read_metadata(&mut r, "the grid metadata")?;
-    if let Some((_, class)) = meta.iter().find(|(k, _)| k == "class") {
-        if class == "level set" {
-            return Err(VolumeError::format(
-                path,
-                format!(
-                    "grid {:?} is a level set (signed distance), not a fog volume; convert it to a fog volume first",
-                    entry.name
-                ),
-            ));
-        }
+    if meta.iter().any(|(k, v)| k == "class" && v == "level set") {
+        return Err(VolumeError::format(
+            path,
+            format!(
+                "grid {:?} is a level set (signed distance), not a fog volume; convert it to a fog volume first",
+                entry.name
+            ),
+        ));
     }
     let voxel_size = read_transform(&mut r)?;
     if voxel_size.iter().any(|v| !v.is_finite() || *v <= 0.0) {

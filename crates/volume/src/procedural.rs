@@ -83,18 +83,18 @@ fn smoothstep(e0: f32, e1: f32, x: f32) -> f32 {
 pub fn cumulus(res: usize, seed: u64) -> DenseGrid {
     let mut rng = SplitMix(seed.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ 0x1234_5678);
     // Blobs: (centre, radius) in the unit cube [0, 1]^3.
-    let mut blobs = vec![([0.5, 0.42, 0.5], rng.range(0.2, 0.24))];
+    let mut blobs = vec![([0.5, 0.45, 0.5], rng.range(0.3, 0.34))];
     let n = 4 + (rng.next_u64() % 4) as usize;
     for _ in 0..n {
-        let r = rng.range(0.1, 0.17);
+        let r = rng.range(0.14, 0.22);
         let c = [
-            rng.range(0.3, 0.7),
-            rng.range(0.4, 0.6),
-            rng.range(0.3, 0.7),
+            rng.range(0.25, 0.75),
+            rng.range(0.42, 0.62),
+            rng.range(0.25, 0.75),
         ];
         blobs.push((c, r));
     }
-    let base = 0.3f32;
+    let base = 0.24f32;
     let noise_seed = rng.next_u64();
     let mut data = vec![0f32; res * res * res];
     let inv = 1.0 / res as f32;
@@ -114,14 +114,14 @@ pub fn cumulus(res: usize, seed: u64) -> DenseGrid {
                 if shape < -0.6 {
                     continue;
                 }
-                let n = fbm(p.map(|v| v * 6.0), 4, noise_seed);
-                let d = shape + 0.7 * (n - 0.5) - 0.1 * (1.0 - shape.clamp(0.0, 1.0));
+                let n = fbm(p.map(|v| v * 8.0), 5, noise_seed);
+                let d = shape + 1.1 * (n - 0.5) - 0.05;
                 let flat_base = smoothstep(base, base + 0.06, p[1]);
                 let margin = p
                     .iter()
                     .map(|v| smoothstep(0.0, 0.06, v.min(1.0 - v)))
                     .fold(1.0, f32::min);
-                data[x + res * (y + res * z)] = smoothstep(0.0, 0.25, d) * flat_base * margin;
+                data[x + res * (y + res * z)] = smoothstep(0.0, 0.3, d) * flat_base * margin;
             }
         }
     }
