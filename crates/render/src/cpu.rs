@@ -315,3 +315,46 @@ pub fn phase_lut_texel(p: &PhaseLutParams, nodes: &[[f32; 2]], i: u32, j: u32) -
     }
     num / den
 }
+
+/// The majorant grid: for each cell of `block^3` grid voxels, the largest density the
+/// trilinear field takes in it (the maximum over the cell's voxels and their one-voxel
+/// neighbourhood, since interpolation reaches half a voxel beyond the cell's centres).
+/// Returns the cell counts per axis and the maxima, x fastest.
+pub fn majorant_grid(grid: &DenseGrid, block: usize) -> ([u32; 3], Vec<f32>) {
+    let dims = grid.dims();
+    let cells = dims.map(|d| d.div_ceil(block));
+    let mut out = vec![0f32; cells[0] * cells[1] * cells[2]];
+    // Separable max filter: first a running max over [i - 1, i + 1] per axis, then per cell.
+    let data = grid.data();
+    let idx = |x: usize, y: usize, z: usize| x + dims[0] * (y + dims[1] * z);
+    let mut dilated = data.to_vec();
+    for axis in 0..3 {
+        let src = dilated.clone();
+        for z in 0..dims[2] {
+            for y in 0..dims[1] {
+                for x in 0..dims[0] {
+                    let p = [x, y, z];
+                    let mut m = src[idx(x, y, z)];
+                    for off in [-1i64, 1] {
+                        let q = p[axis] as i64 + off;
+                        if q >= 0 && (q as usize) < dims[axis] {
+                            let mut r = p;
+                            r[axis] = q as usize;
+                            m = m.max(src[idx(r[0], r[1], r[2])]);
+                        }
+                    }
+                    dilated[idx(x, y, z)] = m;
+                }
+            }
+        }
+    }
+    for z in 0..dims[2] {
+        for y in 0..dims[1] {
+            for x in 0..dims[0] {
+                let c = (x / block) + cells[0] * ((y / block) + cells[1] * (z / block));
+                out[c] = out[c].max(dilated[idx(x, y, z)]);
+            }
+        }
+    }
+    (cells.map(|c| c as u32), out)
+}

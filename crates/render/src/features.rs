@@ -3,10 +3,9 @@
 //! scale), phase LUT (key: g). [`PrecomputedFeatures::update`] rebuilds only what changed and
 //! reports it; [`RebuildCounts`] counts every rebuild (tests use it to prove caching).
 
-use crate::params::{PhaseLutParams, ResampleParams, TransmittanceParams, phase_lut_nodes};
+use crate::params::{PhaseLutParams, TransmittanceParams, phase_lut_nodes};
+use crate::volume_gpu::VolumeGpu;
 use crate::{GpuContext, RenderError, readback, shaders, spec};
-use mrpnn_volume::DenseGrid;
-use std::hash::{Hash, Hasher};
 use std::time::{Duration, Instant};
 use wgpu::util::DeviceExt;
 
@@ -114,7 +113,6 @@ struct TransmittanceKey {
 /// The GPU textures of spec section 2 and the passes that fill them.
 pub struct PrecomputedFeatures {
     pipelines: Pipelines,
-    density: Option<wgpu::Texture>,
     mips: wgpu::Texture,
     transmittance: wgpu::Texture,
     phase_lut: wgpu::Texture,
@@ -154,14 +152,6 @@ fn level_view(t: &wgpu::Texture, level: u32) -> wgpu::TextureView {
 
 fn groups(n: u32, size: u32) -> u32 {
     n.div_ceil(size)
-}
-
-fn grid_hash(grid: &DenseGrid) -> u64 {
-    let mut h = std::collections::hash_map::DefaultHasher::new();
-    grid.dims().hash(&mut h);
-    grid.voxel_size().map(f64::to_bits).hash(&mut h);
-    bytemuck::cast_slice::<f32, u8>(grid.data()).hash(&mut h);
-    h.finish()
 }
 
 impl PrecomputedFeatures {
@@ -219,7 +209,6 @@ impl PrecomputedFeatures {
             })?;
         Ok(PrecomputedFeatures {
             pipelines,
-            density: None,
             mips,
             transmittance,
             phase_lut,
@@ -243,55 +232,18 @@ impl PrecomputedFeatures {
         self.lut_key = None;
     }
 
-    /// Uploads `grid` and rebuilds the density mips, unless it is the grid already loaded.
+    /// Rebuilds the density mips from `volume`, unless they were built from the same grid.
     pub fn set_volume(
         &mut self,
         ctx: &GpuContext,
-        grid: &DenseGrid,
+        volume: &VolumeGpu,
     ) -> Result<PassTimes, RenderError> {
-        let key = grid_hash(grid);
+        let key = volume.key;
         if self.volume_key == Some(key) {
             return Ok(PassTimes::default());
         }
         let start = Instant::now();
-        let [nx, ny, nz] = grid.dims().map(|d| d as u32);
-        let density = ctx.checked("uploading the density grid", || {
-            let t = ctx.device.create_texture(&wgpu::TextureDescriptor {
-                label: Some("density (full resolution)"),
-                size: wgpu::Extent3d {
-                    width: nx,
-                    height: ny,
-                    depth_or_array_layers: nz,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D3,
-                format: wgpu::TextureFormat::R32Float,
-                usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-                view_formats: &[],
-            });
-            ctx.queue.write_texture(
-                wgpu::TexelCopyTextureInfo {
-                    texture: &t,
-                    mip_level: 0,
-                    origin: wgpu::Origin3d::ZERO,
-                    aspect: wgpu::TextureAspect::All,
-                },
-                bytemuck::cast_slice(grid.data()),
-                wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(nx * 4),
-                    rows_per_image: Some(ny),
-                },
-                wgpu::Extent3d {
-                    width: nx,
-                    height: ny,
-                    depth_or_array_layers: nz,
-                },
-            );
-            t
-        })?;
-        let params = ResampleParams::for_grid(grid);
+        let params = volume.resample;
         let uniform = ctx
             .device
             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -301,7 +253,6 @@ impl PrecomputedFeatures {
             });
         let mut enc = ctx.device.create_command_encoder(&Default::default());
         {
-            let density_view = density.create_view(&Default::default());
             let level0 = level_view(&self.mips, 0);
             let bg = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("resample"),
@@ -309,7 +260,7 @@ impl PrecomputedFeatures {
                 entries: &[
                     wgpu::BindGroupEntry {
                         binding: 0,
-                        resource: wgpu::BindingResource::TextureView(&density_view),
+                        resource: wgpu::BindingResource::TextureView(&volume.density_view),
                     },
                     wgpu::BindGroupEntry {
                         binding: 1,
@@ -352,7 +303,6 @@ impl PrecomputedFeatures {
         }
         ctx.checked("the density mips pass", || ctx.queue.submit([enc.finish()]))?;
         ctx.wait()?;
-        self.density = Some(density);
         self.volume_key = Some(key);
         self.transmittance_key = None;
         self.counts.density_mips += 1;
@@ -490,11 +440,6 @@ impl PrecomputedFeatures {
             phase_lut: Some(start.elapsed()),
             ..Default::default()
         })
-    }
-
-    /// The full-resolution density texture (r32float, grid dims), once a volume is set.
-    pub fn density_texture(&self) -> Option<&wgpu::Texture> {
-        self.density.as_ref()
     }
 
     /// The density mips: r32float, 256^3, 9 levels.

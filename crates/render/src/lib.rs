@@ -8,10 +8,16 @@ mod error;
 pub mod features;
 pub mod gpu;
 pub mod params;
+pub mod path_trace;
 mod readback;
+pub mod settings;
 pub mod shaders;
 pub mod spec;
+pub mod volume_gpu;
 
 pub use error::RenderError;
 pub use features::{FeatureInputs, PassTimes, PrecomputedFeatures, RebuildCounts};
 pub use gpu::{AdapterChoice, GpuContext};
+pub use path_trace::{PathTraceStats, PathTracer, ReferenceEstimate};
+pub use settings::RenderSettings;
+pub use volume_gpu::{Majorant, VolumeGpu};

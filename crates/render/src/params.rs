@@ -153,3 +153,109 @@ mod tests {
         assert!((i - 1.0 / 16.0).abs() < 1e-6, "{i}");
     }
 }
+
+/// Uniforms of `medium.wgsl` (layout matches its `MediumParams`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct MediumParams {
+    /// Minimum corner of the grid's box in the unit cube.
+    pub box_min: [f32; 3],
+    /// Extinction per unit density, per unit length.
+    pub density_scale: f32,
+    /// Size of the grid's box.
+    pub box_size: [f32; 3],
+    /// Grid voxels per majorant cell along each axis.
+    pub block: f32,
+    /// Grid voxels per axis.
+    pub grid_dims: [f32; 3],
+    /// Cap on cell steps plus tentative collisions per tracked ray.
+    pub max_track_steps: u32,
+    /// Majorant cells per axis.
+    pub majorant_dims: [u32; 3],
+    /// Padding.
+    pub _pad: u32,
+}
+
+/// A pinhole camera: origin, forward, and right/up scaled to the image plane's half extents
+/// at unit distance, so pixel (sx, sy) in [-1, 1]^2 looks along `forward + sx*right + sy*up`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Camera {
+    /// Eye position.
+    pub origin: [f32; 3],
+    /// Unit view direction.
+    pub forward: [f32; 3],
+    /// Right vector times `tan(fov_y / 2) * aspect`.
+    pub right: [f32; 3],
+    /// Up vector times `tan(fov_y / 2)`.
+    pub up: [f32; 3],
+}
+
+fn normalize(v: glam::Vec3) -> glam::Vec3 {
+    v.normalize_or_zero()
+}
+
+impl Camera {
+    /// The camera of a (validated) scene's `[camera]` section.
+    pub fn from_scene(c: &mrpnn_scene::CameraSection) -> Camera {
+        let origin = glam::Vec3::from(c.position);
+        let forward = normalize(glam::Vec3::from(c.look_at) - origin);
+        let right = normalize(forward.cross(glam::Vec3::from(c.up)));
+        let up = right.cross(forward);
+        let half = (c.fov_y_degrees.to_radians() * 0.5).tan();
+        let aspect = c.width as f32 / c.height as f32;
+        Camera {
+            origin: origin.into(),
+            forward: forward.into(),
+            right: (right * half * aspect).into(),
+            up: (up * half).into(),
+        }
+    }
+
+    /// Unit direction through image position (x, y) in pixels (y down), as the shaders do.
+    pub fn ray(&self, width: u32, height: u32, x: f32, y: f32) -> [f32; 3] {
+        let sx = 2.0 * x / width as f32 - 1.0;
+        let sy = 1.0 - 2.0 * y / height as f32;
+        let d = glam::Vec3::from(self.forward)
+            + sx * glam::Vec3::from(self.right)
+            + sy * glam::Vec3::from(self.up);
+        d.normalize().into()
+    }
+}
+
+/// Uniforms of `path_trace.wgsl` (layout matches its `Params`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct PathTraceParams {
+    /// Camera origin.
+    pub cam_origin: [f32; 3],
+    /// Image width.
+    pub width: u32,
+    /// Camera forward.
+    pub cam_forward: [f32; 3],
+    /// Image height.
+    pub height: u32,
+    /// Camera right (scaled).
+    pub cam_right: [f32; 3],
+    /// Samples accumulated before this dispatch.
+    pub sample_index: u32,
+    /// Camera up (scaled).
+    pub cam_up: [f32; 3],
+    /// Samples per pixel in this dispatch.
+    pub samples_per_dispatch: u32,
+    /// Unit direction toward the sun.
+    pub sun_dir: [f32; 3],
+    /// HG asymmetry.
+    pub g: f32,
+    /// Sun intensity `I` per channel.
+    pub sun_intensity: [f32; 3],
+    /// Most scattering vertices per path.
+    pub max_bounces: u32,
+    /// Sky radiance.
+    pub sky: [f32; 3],
+    /// Random seed.
+    pub seed: u32,
+    /// Single-scattering albedo.
+    pub albedo: [f32; 3],
+    /// 1 to jitter samples inside pixels.
+    pub jitter: u32,
+}

@@ -52,3 +52,31 @@ pub(crate) fn read_r32f_level(
     buffer.unmap();
     Ok(out)
 }
+
+/// Reads the first `bytes` of a storage buffer (which must have COPY_SRC) as f32 values.
+pub(crate) fn read_buffer_f32(
+    ctx: &GpuContext,
+    buffer: &wgpu::Buffer,
+    bytes: u64,
+) -> Result<Vec<f32>, RenderError> {
+    let staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("readback"),
+        size: bytes,
+        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        mapped_at_creation: false,
+    });
+    let mut enc = ctx.device.create_command_encoder(&Default::default());
+    enc.copy_buffer_to_buffer(buffer, 0, &staging, 0, bytes);
+    ctx.queue.submit([enc.finish()]);
+    let slice = staging.slice(..);
+    slice.map_async(wgpu::MapMode::Read, |_| {});
+    ctx.wait()?;
+    let out = bytemuck::cast_slice::<u8, f32>(
+        &slice
+            .get_mapped_range()
+            .map_err(|e| RenderError::Gpu(format!("map readback buffer: {e}")))?,
+    )
+    .to_vec();
+    staging.unmap();
+    Ok(out)
+}

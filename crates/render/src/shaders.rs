@@ -6,6 +6,9 @@ pub const COMMON: &str = include_str!("../../../shaders/common.wgsl");
 const DENSITY_MIPS: &str = include_str!("../../../shaders/density_mips.wgsl");
 const TRANSMITTANCE_FIELDS: &str = include_str!("../../../shaders/transmittance_fields.wgsl");
 const PHASE_LUT: &str = include_str!("../../../shaders/phase_lut.wgsl");
+/// Shared Monte Carlo medium code (density, majorant grid, tracking, RNG, HG sampling).
+pub const MEDIUM: &str = include_str!("../../../shaders/medium.wgsl");
+const PATH_TRACE: &str = include_str!("../../../shaders/path_trace.wgsl");
 
 fn with_common(src: &str) -> String {
     format!("{COMMON}\n{src}")
@@ -26,12 +29,18 @@ pub fn phase_lut() -> String {
     with_common(PHASE_LUT)
 }
 
+/// The reference path tracer (entry point `main`).
+pub fn path_trace() -> String {
+    format!("{COMMON}\n{MEDIUM}\n{PATH_TRACE}")
+}
+
 /// Every pass as (name, complete source), for validation.
 pub fn all() -> Vec<(&'static str, String)> {
     vec![
         ("density_mips", density_mips()),
         ("transmittance_fields", transmittance_fields()),
         ("phase_lut", phase_lut()),
+        ("path_trace", path_trace()),
     ]
 }
 

@@ -4,8 +4,14 @@ mod common;
 
 use common::{Lcg, gpu_or_skip};
 use mrpnn_render::params::{PhaseLutParams, ResampleParams, TransmittanceParams, phase_lut_nodes};
-use mrpnn_render::{FeatureInputs, PrecomputedFeatures, cpu, spec};
+use mrpnn_render::{
+    FeatureInputs, GpuContext, Majorant, PrecomputedFeatures, VolumeGpu, cpu, spec,
+};
 use mrpnn_volume::{DenseGrid, procedural};
+
+fn upload(ctx: &GpuContext, grid: &DenseGrid) -> VolumeGpu {
+    VolumeGpu::upload(ctx, grid, Majorant::default()).unwrap()
+}
 
 fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
     assert_eq!(a.len(), b.len());
@@ -31,7 +37,7 @@ fn density_mips_match_cpu_twin() {
     )
     .unwrap();
     for grid in [procedural::cumulus(40, 2), slab] {
-        features.set_volume(&ctx, &grid).unwrap();
+        features.set_volume(&ctx, &upload(&ctx, &grid)).unwrap();
         let want = cpu::density_mips(&grid);
         for level in 0..spec::MIP_LEVELS {
             let got = features.read_density_mip(&ctx, level).unwrap();
@@ -61,7 +67,7 @@ fn density_mips_supersample_large_grids() {
     .unwrap();
     let p = ResampleParams::for_grid(&grid);
     assert_eq!(p.supersample, 2);
-    features.set_volume(&ctx, &grid).unwrap();
+    features.set_volume(&ctx, &upload(&ctx, &grid)).unwrap();
     let got = features.read_density_mip(&ctx, 0).unwrap();
     let mut rng = Lcg(5);
     let n = spec::MIP0_RESOLUTION;
@@ -83,7 +89,10 @@ fn mips_of_a_constant_grid_are_constant() {
     };
     let mut features = PrecomputedFeatures::new(&ctx).unwrap();
     features
-        .set_volume(&ctx, &procedural::constant([24, 24, 24], 0.7))
+        .set_volume(
+            &ctx,
+            &upload(&ctx, &procedural::constant([24, 24, 24], 0.7)),
+        )
         .unwrap();
     for level in 0..spec::MIP_LEVELS {
         let got = features.read_density_mip(&ctx, level).unwrap();
@@ -99,7 +108,7 @@ fn transmittance_matches_cpu_twin() {
     };
     let mut features = PrecomputedFeatures::new(&ctx).unwrap();
     let grid = procedural::cumulus(32, 4);
-    features.set_volume(&ctx, &grid).unwrap();
+    features.set_volume(&ctx, &upload(&ctx, &grid)).unwrap();
     let inputs = FeatureInputs {
         light: [0.3, 0.8, -0.5],
         density_scale: 100.0,
@@ -149,7 +158,10 @@ fn transmittance_of_a_homogeneous_cube_is_exp_minus_tau() {
     };
     let mut features = PrecomputedFeatures::new(&ctx).unwrap();
     features
-        .set_volume(&ctx, &procedural::constant([16, 16, 16], 1.0))
+        .set_volume(
+            &ctx,
+            &upload(&ctx, &procedural::constant([16, 16, 16], 1.0)),
+        )
         .unwrap();
     let eps = 6.0f32;
     for light in [[1.0f32, 0.0, 0.0], [0.0, -1.0, 0.0]] {
@@ -204,7 +216,7 @@ fn phase_lut_matches_cpu_twin_and_closed_forms() {
     };
     let mut features = PrecomputedFeatures::new(&ctx).unwrap();
     features
-        .set_volume(&ctx, &procedural::constant([4, 4, 4], 1.0))
+        .set_volume(&ctx, &upload(&ctx, &procedural::constant([4, 4, 4], 1.0)))
         .unwrap();
     let nodes = phase_lut_nodes();
     let n = spec::PHASE_LUT_RESOLUTION;
@@ -275,12 +287,12 @@ fn caches_rebuild_only_what_changed() {
         (c.density_mips, c.transmittance_fields, c.phase_lut)
     };
     assert!(features.update(&ctx, &base).is_err(), "no volume yet");
-    features.set_volume(&ctx, &a).unwrap();
+    features.set_volume(&ctx, &upload(&ctx, &a)).unwrap();
     features.update(&ctx, &base).unwrap();
     assert_eq!(counts(&features), (1, 1, 1));
     assert!(
         features
-            .set_volume(&ctx, &a.clone())
+            .set_volume(&ctx, &upload(&ctx, &a.clone()))
             .unwrap()
             .density_mips
             .is_none()
@@ -319,7 +331,7 @@ fn caches_rebuild_only_what_changed() {
         (1, 3, 2),
         "density scale -> transmittance only"
     );
-    features.set_volume(&ctx, &b).unwrap();
+    features.set_volume(&ctx, &upload(&ctx, &b)).unwrap();
     features
         .update(
             &ctx,

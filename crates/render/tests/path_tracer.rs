@@ -1,0 +1,356 @@
+//! The reference path tracer against closed forms and against itself (statistically).
+//!
+//! Tolerances: each pixel's mean is compared with its expectation in units of its estimated
+//! standard error (z-scores). With a few hundred samples per pixel the means are close to
+//! normal, so |z| < 5 fails by chance about once in 1.7 million pixels, and the mean of z^2 over
+//! N pixels has a standard deviation near sqrt(2/N) (0.06-0.09 here), so [0.7, 1.4] is a band
+//! of more than four of them.
+
+mod common;
+
+use common::gpu_or_skip;
+use mrpnn_imaging::Image;
+use mrpnn_render::params::Camera;
+use mrpnn_render::{
+    GpuContext, Majorant, PathTracer, ReferenceEstimate, RenderSettings, VolumeGpu,
+};
+use mrpnn_scene::Scene;
+use mrpnn_volume::{DenseGrid, procedural};
+
+fn settings(f: impl FnOnce(&mut Scene)) -> RenderSettings {
+    let mut scene = Scene::default_scene();
+    scene.camera.width = 16;
+    scene.camera.height = 16;
+    f(&mut scene);
+    scene.validate().unwrap();
+    let mut s = RenderSettings::from_scene(&scene);
+    let l = scene.sun.direction;
+    let n = (l[0] * l[0] + l[1] * l[1] + l[2] * l[2]).sqrt();
+    s.sun_direction = l.map(|c| c / n);
+    s
+}
+
+fn render(
+    ctx: &GpuContext,
+    grid: &DenseGrid,
+    s: &RenderSettings,
+    spp: u32,
+    seed: u32,
+    majorant: Majorant,
+) -> ReferenceEstimate {
+    let volume = VolumeGpu::upload(ctx, grid, majorant).unwrap();
+    PathTracer::new(ctx)
+        .unwrap()
+        .render(ctx, &volume, s, spp, seed, true, |_, _| {})
+        .unwrap()
+}
+
+/// The pixel footprint average of `f(ray direction)`, by `n x n` sub-samples.
+fn footprint(
+    cam: &Camera,
+    w: u32,
+    h: u32,
+    x: u32,
+    y: u32,
+    n: u32,
+    f: impl Fn([f32; 3]) -> [f64; 3],
+) -> [f64; 3] {
+    let mut acc = [0f64; 3];
+    for j in 0..n {
+        for i in 0..n {
+            let d = cam.ray(
+                w,
+                h,
+                x as f32 + (i as f32 + 0.5) / n as f32,
+                y as f32 + (j as f32 + 0.5) / n as f32,
+            );
+            let v = f(d);
+            for c in 0..3 {
+                acc[c] += v[c];
+            }
+        }
+    }
+    acc.map(|v| v / (n * n) as f64)
+}
+
+/// Chord length of the ray o + t d through the box [lo, hi].
+fn chord(o: [f32; 3], d: [f32; 3], lo: [f32; 3], hi: [f32; 3]) -> f64 {
+    let (mut t0, mut t1) = (0f64, f64::INFINITY);
+    for a in 0..3 {
+        let inv = 1.0 / d[a] as f64;
+        let (mut ta, mut tb) = ((lo[a] - o[a]) as f64 * inv, (hi[a] - o[a]) as f64 * inv);
+        if ta > tb {
+            std::mem::swap(&mut ta, &mut tb);
+        }
+        t0 = t0.max(ta);
+        t1 = t1.min(tb);
+    }
+    (t1 - t0).max(0.0)
+}
+
+/// Asserts every pixel channel within 5 standard errors of `expected` (pixels whose samples
+/// were all equal: see below), and returns the mean z^2.
+fn check_z(est: &ReferenceEstimate, expected: &dyn Fn(u32, u32) -> [f64; 3], what: &str) -> f64 {
+    let (mut z2, mut n) = (0f64, 0u32);
+    for y in 0..est.image.height {
+        for x in 0..est.image.width {
+            let e = expected(x, y);
+            let m = est.image.get(x, y);
+            let v = est.variance_of_mean.get(x, y);
+            for c in 0..3 {
+                let diff = m[c] as f64 - e[c];
+                if v[c] > 0.0 {
+                    let z = diff / (v[c] as f64).sqrt();
+                    assert!(
+                        z.abs() < 5.0,
+                        "{what}: pixel ({x}, {y}) channel {c}: {} vs {} (z = {z})",
+                        m[c],
+                        e[c]
+                    );
+                    z2 += z * z;
+                    n += 1;
+                } else {
+                    // Every sample gave the same value: for an event of probability p the chance
+                    // of that is p^spp, so p >= 1 - 12/spp except once in e^12 (160,000).
+                    let tol = 12.0 / est.samples as f64 * e[c].abs() + 1e-5 * e[c].abs().max(1e-3);
+                    assert!(
+                        diff.abs() <= tol,
+                        "{what}: pixel ({x}, {y}): {} vs {}",
+                        m[c],
+                        e[c]
+                    );
+                }
+            }
+        }
+    }
+    if n > 0 { z2 / n as f64 } else { 0.0 }
+}
+
+#[test]
+fn pure_absorber_transmits_sky_times_exp_minus_tau() {
+    let Some(ctx) = gpu_or_skip("pure_absorber_transmits_sky_times_exp_minus_tau") else {
+        return;
+    };
+    let sky = [0.5f32, 1.0, 2.0];
+    let eps = 2.0f32;
+    let s = settings(|sc| {
+        sc.volume.density_scale = eps;
+        sc.medium.albedo = [0.0; 3];
+        sc.sky.radiance = sky;
+        sc.sun.intensity = [0.0; 3];
+        sc.camera.position = [0.4, 0.5, 2.2];
+        sc.camera.fov_y_degrees = 40.0;
+    });
+    let est = render(
+        &ctx,
+        &procedural::constant([8, 8, 8], 1.0),
+        &s,
+        256,
+        1,
+        Majorant::default(),
+    );
+    let cam = s.camera;
+    let z2 = check_z(
+        &est,
+        &|x, y| {
+            footprint(&cam, 16, 16, x, y, 16, |d| {
+                let t = (-(eps as f64) * chord(cam.origin, d, [-0.5; 3], [0.5; 3])).exp();
+                sky.map(|c| c as f64 * t)
+            })
+        },
+        "absorber",
+    );
+    eprintln!("pure absorber: mean z^2 = {z2:.3}");
+    assert!((0.7..1.4).contains(&z2), "{z2}");
+    assert_eq!(est.stats.step_capped, 0);
+}
+
+#[test]
+fn white_furnace_returns_exactly_the_sky() {
+    let Some(ctx) = gpu_or_skip("white_furnace_returns_exactly_the_sky") else {
+        return;
+    };
+    let sky = [1.0f32, 0.5, 0.25];
+    let s = settings(|sc| {
+        sc.volume.density_scale = 80.0;
+        sc.medium.albedo = [1.0; 3];
+        sc.medium.g = 0.6;
+        sc.sky.radiance = sky;
+        sc.sun.intensity = [0.0; 3];
+    });
+    let est = render(
+        &ctx,
+        &procedural::cumulus(32, 3),
+        &s,
+        16,
+        7,
+        Majorant::default(),
+    );
+    // Energy is lost only at the bounce cap (1024 vertices): none may reach it here.
+    assert_eq!((est.stats.bounce_capped, est.stats.step_capped), (0, 0));
+    for p in &est.image.pixels {
+        for c in 0..3 {
+            assert!((p[c] - sky[c]).abs() <= 1e-5 * sky[c], "{p:?} vs {sky:?}");
+        }
+    }
+    eprintln!(
+        "white furnace: {} paths, {:.1} vertices per path, none capped",
+        est.stats.paths,
+        est.stats.vertices as f64 / est.stats.paths as f64
+    );
+    assert!(
+        est.stats.vertices > 2 * est.stats.paths,
+        "the medium must scatter many times"
+    );
+}
+
+#[test]
+fn single_scattering_of_a_thin_slab_matches_the_closed_form() {
+    let Some(ctx) = gpu_or_skip("single_scattering_of_a_thin_slab_matches_the_closed_form") else {
+        return;
+    };
+    // A 1 x 0.125 x 1 slab (32 x 4 x 32 cubic voxels), seen from above, sun from above-side.
+    let grid = procedural::constant([32, 4, 32], 1.0);
+    let (eps, albedo, g) = (2.0f32, [0.9f32, 0.6, 0.3], 0.5f32);
+    let l = [0.3f32, 0.8, 0.2];
+    let s = {
+        let mut s = settings(|sc| {
+            sc.volume.density_scale = eps;
+            sc.medium.albedo = albedo;
+            sc.medium.g = g;
+            sc.sun.direction = l;
+            sc.sun.intensity = [1.0, 2.0, 0.5];
+            sc.camera.position = [0.0, 3.0, 0.0];
+            sc.camera.up = [0.0, 0.0, -1.0];
+            sc.camera.fov_y_degrees = 10.0;
+        });
+        s.max_bounces = 1;
+        s
+    };
+    let est = render(&ctx, &grid, &s, 256, 3, Majorant::default());
+    let lu = s.sun_direction;
+    let h = 0.125f64;
+    let cam = s.camera;
+    let z2 = check_z(
+        &est,
+        &|x, y| {
+            footprint(&cam, 16, 16, x, y, 8, |d| {
+                let wy = (d[1] as f64).abs();
+                let mu_l = lu[1] as f64;
+                let k = 1.0 + wy / mu_l;
+                let s_max = h / wy;
+                let cos = (d[0] * lu[0] + d[1] * lu[1] + d[2] * lu[2]) as f64;
+                let hg = (1.0 - (g * g) as f64)
+                    / (4.0 * (1.0 + (g * g) as f64 - 2.0 * g as f64 * cos).powf(1.5));
+                let e = eps as f64;
+                let integral = (1.0 - (-e * s_max * k).exp()) / (e * k);
+                [0, 1, 2].map(|c| albedo[c] as f64 * e * hg * s.sun_intensity[c] as f64 * integral)
+            })
+        },
+        "slab",
+    );
+    eprintln!(
+        "single-scattering slab: mean z^2 = {z2:.3}, centre pixel {:?}",
+        est.image.get(8, 8)
+    );
+    assert!((0.7..1.4).contains(&z2), "{z2}");
+}
+
+fn z2_between(a: &ReferenceEstimate, b: &ReferenceEstimate) -> (f64, f64) {
+    let (mut z2, mut n, mut zmax) = (0f64, 0u32, 0f64);
+    for i in 0..a.image.pixels.len() {
+        for c in 0..3 {
+            let v = a.variance_of_mean.pixels[i][c] as f64 + b.variance_of_mean.pixels[i][c] as f64;
+            if v > 0.0 {
+                let z = (a.image.pixels[i][c] - b.image.pixels[i][c]) as f64 / v.sqrt();
+                z2 += z * z;
+                zmax = zmax.max(z.abs());
+                n += 1;
+            }
+        }
+    }
+    (z2 / n as f64, zmax)
+}
+
+fn cloud_settings() -> RenderSettings {
+    let mut s = settings(|sc| {
+        sc.volume.density_scale = 48.0;
+        sc.medium.albedo = [1.0, 0.95, 0.8];
+        sc.sky.radiance = [0.05, 0.1, 0.2];
+        sc.sun.direction = [1.0, 0.4, 0.2];
+    });
+    s.width = 24;
+    s.height = 24;
+    s
+}
+
+#[test]
+fn independent_seeds_agree_within_their_error_bars() {
+    let Some(ctx) = gpu_or_skip("independent_seeds_agree_within_their_error_bars") else {
+        return;
+    };
+    let grid = procedural::cumulus(32, 5);
+    let s = cloud_settings();
+    let a = render(&ctx, &grid, &s, 192, 11, Majorant::default());
+    let b = render(&ctx, &grid, &s, 192, 12, Majorant::default());
+    assert!(!a.image.has_non_finite());
+    let (z2, zmax) = z2_between(&a, &b);
+    eprintln!(
+        "seeds 11 vs 12: mean z^2 = {z2:.3}, max |z| = {zmax:.2}, bounce-capped paths {}",
+        a.stats.bounce_capped
+    );
+    assert!((0.7..1.4).contains(&z2) && zmax < 6.0, "{z2} {zmax}");
+    assert_ne!(
+        a.image, b.image,
+        "different seeds must give different samples"
+    );
+}
+
+#[test]
+fn majorant_grid_changes_speed_not_the_image() {
+    let Some(ctx) = gpu_or_skip("majorant_grid_changes_speed_not_the_image") else {
+        return;
+    };
+    let grid = procedural::cumulus(32, 5);
+    let s = cloud_settings();
+    let a = render(&ctx, &grid, &s, 192, 21, Majorant::Grid(8));
+    let b = render(&ctx, &grid, &s, 192, 22, Majorant::Global);
+    let (z2, zmax) = z2_between(&a, &b);
+    eprintln!(
+        "majorant grid vs global: mean z^2 = {z2:.3}, max |z| = {zmax:.2}; density lookups {} vs {} ({:.2}x fewer), {:.2} s vs {:.2} s",
+        a.stats.lookups,
+        b.stats.lookups,
+        b.stats.lookups as f64 / a.stats.lookups as f64,
+        a.stats.seconds,
+        b.stats.seconds
+    );
+    assert!((0.7..1.4).contains(&z2) && zmax < 6.0, "{z2} {zmax}");
+    assert!(a.stats.lookups < b.stats.lookups, "the grid must skip work");
+}
+
+#[test]
+fn bad_render_parameters_are_errors() {
+    let Some(ctx) = gpu_or_skip("bad_render_parameters_are_errors") else {
+        return;
+    };
+    let volume = VolumeGpu::upload(
+        &ctx,
+        &procedural::constant([2, 2, 2], 1.0),
+        Majorant::default(),
+    )
+    .unwrap();
+    let pt = PathTracer::new(&ctx).unwrap();
+    let s = settings(|_| {});
+    assert!(pt.render(&ctx, &volume, &s, 0, 1, true, |_, _| {}).is_err());
+    let huge = RenderSettings {
+        width: 8192,
+        height: 8192,
+        ..s
+    };
+    let e = pt
+        .render(&ctx, &volume, &huge, 1, 1, true, |_, _| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("8192 x 8192"), "{e}");
+    let _ = Image::new(1, 1);
+}
