@@ -93,10 +93,10 @@ fn trace_path(px: u32, py: u32) -> vec3<f32> {
         o = x;
         d = sample_hg(d, params.g);
     }
-    atomicAdd(&stats[1], vertices);
-    atomicAdd(&stats[2], lookups);
-    atomicAdd(&stats[3], capped);
-    atomicAdd(&stats[4], step_capped);
+    atomicAdd(&stats[1u], vertices);
+    atomicAdd(&stats[2u], lookups);
+    atomicAdd(&stats[3u], capped);
+    atomicAdd(&stats[4u], step_capped);
     return radiance;
 }
 
@@ -116,7 +116,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         mean = mean + delta / f32(n + 1u);
         m2 = m2 + delta * (x - mean);
     }
-    atomicAdd(&stats[0], params.samples_per_dispatch);
+    atomicAdd(&stats[0u], params.samples_per_dispatch);
     accum_mean[pixel] = vec4<f32>(mean, 0.0f);
     accum_m2[pixel] = vec4<f32>(m2, 0.0f);
 }

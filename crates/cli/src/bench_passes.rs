@@ -1,6 +1,6 @@
 //! `mrpnn bench-passes`: wall time of each precomputed pass at full size, median of runs.
 
-use mrpnn_render::{FeatureInputs, GpuContext, PrecomputedFeatures};
+use mrpnn_render::{FeatureInputs, GpuContext, Majorant, PrecomputedFeatures, VolumeGpu};
 use mrpnn_volume::load_source;
 use std::time::Duration;
 
@@ -25,12 +25,13 @@ pub fn run(source: &str, runs: u32) -> Result<(), Box<dyn std::error::Error>> {
         grid.dims()[2]
     );
     let mut features = PrecomputedFeatures::new(&ctx)?;
+    let volume = VolumeGpu::upload(&ctx, &grid, Majorant::default())?;
     let mut times: [Vec<Duration>; 3] = Default::default();
     let bar = crate::progress::bar(runs as u64 + 1, "runs (the first is a warm-up)");
     for run in 0..=runs {
         // Each run changes every input, so every pass rebuilds.
         features.invalidate();
-        let t = features.set_volume(&ctx, &grid)?;
+        let t = features.set_volume(&ctx, &volume)?;
         let inputs = FeatureInputs {
             light: [1.0, 0.2 + 0.01 * run as f32, 0.3],
             density_scale: 64.0 + run as f32,
@@ -53,7 +54,7 @@ pub fn run(source: &str, runs: u32) -> Result<(), Box<dyn std::error::Error>> {
         "max"
     );
     let names = [
-        "density mips (upload + 256^3 .. 1^3)",
+        "density mips (256^3 .. 1^3)",
         "transmittance fields (128^3 .. 1^3, 128 st.)",
         "phase LUT (512^2)",
     ];

@@ -1,10 +1,15 @@
 //! `mrpnn`: the command-line front end of the renderer.
 
 mod bench_passes;
+mod bench_reference;
 mod info;
 mod progress;
+mod reference;
+mod scene_input;
 
 use clap::{Parser, Subcommand};
+use mrpnn_imaging::ToneMap;
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -37,6 +42,53 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Render the ground truth with the reference path tracer (linear EXR, optional PNG).
+    Reference {
+        /// Scene file (TOML); default: the embedded default scene.
+        scene: Option<PathBuf>,
+        /// Samples per pixel.
+        #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..))]
+        spp: u32,
+        /// Output EXR (linear f32 RGB).
+        #[arg(long)]
+        out: PathBuf,
+        /// Also write a tone-mapped PNG.
+        #[arg(long)]
+        png: Option<PathBuf>,
+        /// Most scattering events per path.
+        #[arg(long, default_value_t = mrpnn_render::settings::DEFAULT_MAX_BOUNCES)]
+        bounces: u32,
+        /// Random seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u32,
+        /// PNG tone map: aces or clamp.
+        #[arg(long, default_value = "aces")]
+        tonemap: ToneMap,
+        /// PNG exposure, stops.
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        exposure: f32,
+        /// Overwrite existing output files.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Print error metrics of image A against reference B (both EXR).
+    Compare {
+        /// The image to judge.
+        a: PathBuf,
+        /// The reference.
+        b: PathBuf,
+    },
+    /// Path-tracer throughput (paths/s, density samples/s), majorant grid vs global majorant.
+    BenchReference {
+        /// Scene file; default: the embedded default scene.
+        scene: Option<PathBuf>,
+        /// Samples per pixel per run.
+        #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..))]
+        spp: u32,
+        /// Timed runs (after a warm-up).
+        #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=1000))]
+        runs: u32,
+    },
     /// Time each precomputed pass at full size on the current adapter (median of several runs).
     BenchPasses {
         /// The volume to precompute for (default: the embedded cloud).
@@ -52,6 +104,31 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Info { volume } => info::run(&volume),
+        Command::Reference {
+            scene,
+            spp,
+            out,
+            png,
+            bounces,
+            seed,
+            tonemap,
+            exposure,
+            force,
+        } => reference::run(&reference::ReferenceArgs {
+            scene,
+            spp,
+            out,
+            png,
+            bounces,
+            seed,
+            tone_map: tonemap,
+            exposure,
+            force,
+        }),
+        Command::Compare { a, b } => reference::compare(&a, &b),
+        Command::BenchReference { scene, spp, runs } => {
+            bench_reference::run(scene.as_deref(), spp, runs)
+        }
         Command::Convert {
             input,
             output,

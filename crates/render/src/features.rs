@@ -61,7 +61,7 @@ pub struct RebuildCounts {
 /// Wall time of each pass that ran in one call (`None`: cache hit, not rebuilt).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PassTimes {
-    /// Upload plus the density mips pass.
+    /// The density mips pass.
     pub density_mips: Option<Duration>,
     /// The transmittance fields pass.
     pub transmittance_fields: Option<Duration>,

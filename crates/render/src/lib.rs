@@ -18,6 +18,6 @@ pub mod volume_gpu;
 pub use error::RenderError;
 pub use features::{FeatureInputs, PassTimes, PrecomputedFeatures, RebuildCounts};
 pub use gpu::{AdapterChoice, GpuContext};
-pub use path_trace::{PathTraceStats, PathTracer, ReferenceEstimate};
+pub use path_trace::{PathTraceStats, PathTracer, ReferenceEstimate, Sampling};
 pub use settings::RenderSettings;
 pub use volume_gpu::{Majorant, VolumeGpu};

@@ -37,6 +37,17 @@ pub struct ReferenceEstimate {
     pub stats: PathTraceStats,
 }
 
+/// How many samples, from which random stream.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Sampling {
+    /// Samples per pixel.
+    pub spp: u32,
+    /// Seed of the random stream (different seeds give independent estimates).
+    pub seed: u32,
+    /// Jitter each sample inside its pixel (antialiasing); off samples pixel centres.
+    pub jitter: bool,
+}
+
 /// The compiled path-tracing pipeline.
 pub struct PathTracer {
     pipeline: wgpu::ComputePipeline,
@@ -54,17 +65,17 @@ impl PathTracer {
         })
     }
 
-    /// Renders `spp` samples per pixel. `progress(done, total)` is called after each dispatch.
+    /// Renders `sampling.spp` samples per pixel. `progress(done, total)` is called after each
+    /// dispatch.
     pub fn render(
         &self,
         ctx: &GpuContext,
         volume: &VolumeGpu,
         settings: &RenderSettings,
-        spp: u32,
-        seed: u32,
-        jitter: bool,
+        sampling: Sampling,
         mut progress: impl FnMut(u32, u32),
     ) -> Result<ReferenceEstimate, RenderError> {
+        let Sampling { spp, seed, jitter } = sampling;
         let (w, h) = (settings.width, settings.height);
         if w == 0 || h == 0 || spp == 0 {
             return Err(RenderError::InvalidParameter(format!(
@@ -73,7 +84,7 @@ impl PathTracer {
         }
         let pixels = w as u64 * h as u64;
         let bytes = pixels * 16;
-        let limit = ctx.device.limits().max_storage_buffer_binding_size as u64;
+        let limit = ctx.device.limits().max_storage_buffer_binding_size;
         if bytes > limit {
             return Err(RenderError::InvalidParameter(format!(
                 "{w} x {h} pixels need {bytes} bytes of accumulation buffer; this adapter allows {limit}"

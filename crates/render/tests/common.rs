@@ -15,9 +15,11 @@ pub fn gpu_or_skip(test: &str) -> Option<GpuContext> {
     }
 }
 
-/// A small deterministic generator for picking sample voxels.
+/// A small deterministic generator for picking sample voxels (not every test file uses it).
+#[allow(dead_code)]
 pub struct Lcg(pub u64);
 
+#[allow(dead_code)]
 impl Lcg {
     pub fn below(&mut self, n: u32) -> u32 {
         self.0 = self

@@ -12,7 +12,7 @@ use common::gpu_or_skip;
 use mrpnn_imaging::Image;
 use mrpnn_render::params::Camera;
 use mrpnn_render::{
-    GpuContext, Majorant, PathTracer, ReferenceEstimate, RenderSettings, VolumeGpu,
+    GpuContext, Majorant, PathTracer, ReferenceEstimate, RenderSettings, Sampling, VolumeGpu,
 };
 use mrpnn_scene::Scene;
 use mrpnn_volume::{DenseGrid, procedural};
@@ -41,7 +41,17 @@ fn render(
     let volume = VolumeGpu::upload(ctx, grid, majorant).unwrap();
     PathTracer::new(ctx)
         .unwrap()
-        .render(ctx, &volume, s, spp, seed, true, |_, _| {})
+        .render(
+            ctx,
+            &volume,
+            s,
+            Sampling {
+                spp,
+                seed,
+                jitter: true,
+            },
+            |_, _| {},
+        )
         .unwrap()
 }
 
@@ -341,14 +351,37 @@ fn bad_render_parameters_are_errors() {
     .unwrap();
     let pt = PathTracer::new(&ctx).unwrap();
     let s = settings(|_| {});
-    assert!(pt.render(&ctx, &volume, &s, 0, 1, true, |_, _| {}).is_err());
+    assert!(
+        pt.render(
+            &ctx,
+            &volume,
+            &s,
+            Sampling {
+                spp: 0,
+                seed: 1,
+                jitter: true
+            },
+            |_, _| {}
+        )
+        .is_err()
+    );
     let huge = RenderSettings {
         width: 8192,
         height: 8192,
         ..s
     };
     let e = pt
-        .render(&ctx, &volume, &huge, 1, 1, true, |_, _| {})
+        .render(
+            &ctx,
+            &volume,
+            &huge,
+            Sampling {
+                spp: 1,
+                seed: 1,
+                jitter: true,
+            },
+            |_, _| {},
+        )
         .unwrap_err()
         .to_string();
     assert!(e.contains("8192 x 8192"), "{e}");

@@ -194,12 +194,11 @@ impl Scene {
             path: shown,
             message: e.to_string().trim_end().to_string(),
         })?;
-        if let Some(dir) = path.and_then(Path::parent) {
-            if !scene.volume.path.starts_with("builtin:")
-                && Path::new(&scene.volume.path).is_relative()
-            {
-                scene.volume.path = dir.join(&scene.volume.path).to_string_lossy().into_owned();
-            }
+        if let Some(dir) = path.and_then(Path::parent)
+            && !scene.volume.path.starts_with("builtin:")
+            && Path::new(&scene.volume.path).is_relative()
+        {
+            scene.volume.path = dir.join(&scene.volume.path).to_string_lossy().into_owned();
         }
         scene.validate().map_err(|e| match e {
             SceneError::Range {
