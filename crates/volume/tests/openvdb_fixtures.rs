@@ -66,6 +66,13 @@ fn reads_blosc_compressed_fog_volume() {
 }
 
 #[test]
+fn reads_zlib_uncompressed_and_mask_only_files() {
+    for name in ["fog_zip.vdb", "fog_uncompressed.vdb", "fog_mask_only.vdb"] {
+        check(name, &load(&fixture(name)).unwrap());
+    }
+}
+
+#[test]
 fn reads_half_float_grid() {
     let path = fixture("fog_half.vdb");
     let header = openvdb::read_header(&path, &std::fs::read(&path).unwrap()).unwrap();
