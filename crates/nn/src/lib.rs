@@ -1,0 +1,13 @@
+//! The MRPNN network of spec section 5 as data and as a plain-Rust forward pass: its tensor
+//! layout (names and shapes, 49,673 parameters), safetensors weights checked against that
+//! layout, the 192-point stencil of spec section 3, and the descriptor the network reads.
+
+mod forward;
+mod layout;
+mod stencil;
+mod weights;
+
+pub use forward::{Descriptor, FEATURE_WIDTH, Network, decode};
+pub use layout::{PARAMETER_COUNT, STREAMS, TensorSpec, layout};
+pub use stencil::{HIGH_LAYERS, LAYERS, LOW_LAYERS, Layer, POINTS, Stencil};
+pub use weights::{Weights, WeightsError};

@@ -1,0 +1,113 @@
+//! The CPU network against `shared/reference/network-vectors.json`: the authors' weights on
+//! real descriptors, decoded S_ms computed independently in float64.
+
+use mrpnn_nn::{Descriptor, Network, Weights};
+use std::path::PathBuf;
+
+fn reference(name: &str) -> Option<PathBuf> {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/reference")
+        .join(name);
+    if p.exists() {
+        Some(p)
+    } else {
+        eprintln!(
+            "SKIPPED: {} is absent (it sits beside the repository in CI)",
+            p.display()
+        );
+        None
+    }
+}
+
+#[test]
+fn cpu_network_reproduces_the_reference_vectors() {
+    let (Some(wp), Some(vp)) = (
+        reference("mrpnn-official.safetensors"),
+        reference("network-vectors.json"),
+    ) else {
+        return;
+    };
+    let net = Network::new(Weights::load(&wp).unwrap());
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(vp).unwrap()).unwrap();
+    let vectors = json["vectors"].as_array().unwrap();
+    assert_eq!(vectors.len(), 48);
+    let floats = |v: &serde_json::Value| -> Vec<f32> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap() as f32)
+            .collect()
+    };
+    let mut worst = 0f64;
+    for v in vectors {
+        let d = Descriptor {
+            density: floats(&v["density"]),
+            transmittance: floats(&v["transmittance"]),
+            phase: floats(&v["phase"]),
+            g: v["g"].as_f64().unwrap() as f32,
+            gamma: v["gamma"].as_f64().unwrap() as f32,
+        };
+        let a = v["albedo"].as_f64().unwrap() as f32;
+        let want = v["s_ms"].as_f64().unwrap();
+        let got = net.s_ms(&d, [a; 3])[0] as f64;
+        let err = (got - want).abs() / want.abs().max(1e-2);
+        worst = worst.max(err);
+        assert!(
+            (got - want).abs() <= 1e-5 * want.abs() + 1e-7,
+            "albedo {a}: {got} vs {want}"
+        );
+    }
+    eprintln!("CPU network vs reference vectors: max relative difference {worst:e}");
+}
+
+#[test]
+fn weights_files_are_checked_tensor_by_tensor() {
+    let w = Weights::random(1, 0.1);
+    let bytes = w.to_bytes();
+    assert_eq!(Weights::from_bytes(&bytes).unwrap(), w);
+    // Wrong shape, missing tensor, extra tensor, NaN, garbage.
+    let edit = |f: &dyn Fn(&mut Vec<(String, Vec<f32>, Vec<usize>)>)| -> String {
+        let mut t: Vec<(String, Vec<f32>, Vec<usize>)> = mrpnn_nn::layout()
+            .iter()
+            .map(|s| (s.name.clone(), w.get(&s.name).to_vec(), s.shape()))
+            .collect();
+        f(&mut t);
+        let bytes: Vec<(String, Vec<u8>, Vec<usize>)> = t
+            .into_iter()
+            .map(|(n, v, s)| (n, v.iter().flat_map(|x| x.to_le_bytes()).collect(), s))
+            .collect();
+        let views: Vec<(String, safetensors::tensor::TensorView)> = bytes
+            .iter()
+            .map(|(n, b, s)| {
+                (
+                    n.clone(),
+                    safetensors::tensor::TensorView::new(safetensors::Dtype::F32, s.clone(), b)
+                        .unwrap(),
+                )
+            })
+            .collect();
+        Weights::from_bytes(&safetensors::serialize(views, None).unwrap()).unwrap_err()
+    };
+    let e = edit(&|t| {
+        t[0].2 = vec![8, 4];
+        t[0].1.truncate(32);
+    });
+    assert!(
+        e.contains("low.se0.fc1.weight") && e.contains("shape"),
+        "{e}"
+    );
+    let e = edit(&|t| {
+        t.retain(|x| x.0 != "albedo.output.bias");
+    });
+    assert!(e.contains("missing tensor \"albedo.output.bias\""), "{e}");
+    let e = edit(&|t| t.push(("extra.weight".into(), vec![1.0], vec![1])));
+    assert!(e.contains("extra.weight"), "{e}");
+    let e = edit(&|t| t[5].1[3] = f32::NAN);
+    assert!(e.contains("non-finite"), "{e}");
+    assert!(
+        Weights::from_bytes(b"not a safetensors file")
+            .unwrap_err()
+            .contains("safetensors")
+    );
+}
