@@ -10,6 +10,69 @@ fn hg_pi(c: f32, g: f32) -> f32 {
     return (1.0f - g * g) / (4.0f * d * sqrt(d));
 }
 
+// sin(x) to full f32 relative precision also for small |x|: GPU sin() guarantees only an
+// absolute error (2^-11 in Vulkan), which would swamp the haversines of small balls.
+fn sin_accurate(x: f32) -> f32 {
+    if (abs(x) < 0.5f) {
+        let x2 = x * x;
+        return x * (1.0f - x2 / 6.0f * (1.0f - x2 / 20.0f * (1.0f - x2 / 42.0f * (1.0f - x2 / 72.0f))));
+    }
+    return sin(x);
+}
+
+// atan for |t| <= tan(pi/8) by its Taylor series (error below 5e-10); lavapipe's atan, asin and
+// acos are only good to 2e-5..4e-4 relative, which would shift small balls visibly.
+fn atan_small(t: f32) -> f32 {
+    let t2 = t * t;
+    var p = -1.0f / 19.0f;
+    p = 1.0f / 17.0f + t2 * p;
+    p = -1.0f / 15.0f + t2 * p;
+    p = 1.0f / 13.0f + t2 * p;
+    p = -1.0f / 11.0f + t2 * p;
+    p = 1.0f / 9.0f + t2 * p;
+    p = -1.0f / 7.0f + t2 * p;
+    p = 1.0f / 5.0f + t2 * p;
+    p = -1.0f / 3.0f + t2 * p;
+    p = 1.0f + t2 * p;
+    return t * p;
+}
+
+// atan2(y, x) for y >= 0, in [0, pi], to full f32 precision.
+fn atan2_accurate(y: f32, x: f32) -> f32 {
+    let ax = abs(x);
+    if (y <= 0.0f && ax <= 0.0f) {
+        return 0.0f;
+    }
+    let swap = y > ax;
+    var t = y / ax;
+    if (swap) {
+        t = ax / y;
+    }
+    var r = 0.0f;
+    if (t > 0.41421356f) {
+        r = 0.25f * PI + atan_small((t - 1.0f) / (t + 1.0f));
+    } else {
+        r = atan_small(t);
+    }
+    if (swap) {
+        r = 0.5f * PI - r;
+    }
+    if (x < 0.0f) {
+        r = PI - r;
+    }
+    return r;
+}
+
+// acos(c) = atan2(sqrt(1 - c^2), c), with 1 - c^2 = (1 - c)(1 + c).
+fn acos_accurate(c: f32) -> f32 {
+    return atan2_accurate(sqrt(max((1.0f - c) * (1.0f + c), 0.0f)), c);
+}
+
+// asin(x) for 0 <= x <= 1.
+fn asin_accurate(x: f32) -> f32 {
+    return atan2_accurate(x, sqrt(max((1.0f - x) * (1.0f + x), 0.0f)));
+}
+
 // One texel of `t` at `level`, 0 outside its extent.
 fn load_or_zero(t: texture_3d<f32>, level: i32, i: vec3<i32>, dims: vec3<i32>) -> f32 {
     if (any(i < vec3<i32>(0i)) || any(i >= dims)) {

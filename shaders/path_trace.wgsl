@@ -35,7 +35,7 @@ struct Params {
 @group(0) @binding(6) var<storage, read_write> accum_m2: array<vec4<f32>>;
 // 0: paths, 1: scattering vertices, 2: density lookups, 3: paths stopped by the bounce cap,
 // 4: walks stopped by the step cap.
-@group(0) @binding(7) var<storage, read_write> stats: array<atomic<u32>, 8>;
+@group(0) @binding(7) var<storage, read_write> stats: array<atomic<u32>, 8u>;
 
 fn camera_ray(px: u32, py: u32) -> vec3<f32> {
     var jx = 0.5f;

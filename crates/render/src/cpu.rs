@@ -178,7 +178,7 @@ fn atan_small(t: f32) -> f32 {
 }
 
 /// `phase_lut.wgsl` `atan2_accurate` (y >= 0).
-fn atan2_accurate(y: f32, x: f32) -> f32 {
+pub(crate) fn atan2_accurate(y: f32, x: f32) -> f32 {
     let pi = std::f32::consts::PI;
     let ax = x.abs();
     if y <= 0.0 && ax <= 0.0 {
@@ -200,7 +200,7 @@ fn atan2_accurate(y: f32, x: f32) -> f32 {
     r
 }
 
-fn acos_accurate(c: f32) -> f32 {
+pub(crate) fn acos_accurate(c: f32) -> f32 {
     atan2_accurate(((1.0 - c) * (1.0 + c)).max(0.0).sqrt(), c)
 }
 
@@ -357,4 +357,153 @@ pub fn majorant_grid(grid: &DenseGrid, block: usize) -> ([u32; 3], Vec<f32>) {
         }
     }
     (cells.map(|c| c as u32), out)
+}
+
+/// Trilinear sample of a cubic x-fastest level at texel coordinates `q`, clamped to the edge;
+/// `common.wgsl` `trilinear_clamp` on the feature textures.
+pub fn trilinear_clamp_cube(data: &[f32], res: usize, q: [f32; 3]) -> f32 {
+    let hi = res as i32 - 1;
+    trilinear(q, |x, y, z| {
+        data[x.clamp(0, hi) as usize
+            + res * (y.clamp(0, hi) as usize + res * z.clamp(0, hi) as usize)]
+    })
+}
+
+/// CPU copies of the precomputed features (read back from the GPU), for the descriptor twin.
+#[derive(Clone, Debug)]
+pub struct FeatureData {
+    /// Density mip levels, level k of side 256 >> k.
+    pub mips: Vec<Vec<f32>>,
+    /// Transmittance levels, level t of side 128 >> t.
+    pub transmittance: Vec<Vec<f32>>,
+    /// The phase LUT, index i + 512 j.
+    pub phase_lut: Vec<f32>,
+}
+
+fn dot3(a: [f32; 3], b: [f32; 3]) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn cube_res(data: &[f32]) -> usize {
+    (data.len() as f64).cbrt().round() as usize
+}
+
+fn transmittance_at(f: &FeatureData, v: [f32; 3], t: usize, l: [f32; 3]) -> f32 {
+    let mut p = v;
+    if v.iter().any(|c| c.abs() > 0.5) {
+        let (mut t_in, mut t_out) = (f32::NEG_INFINITY, f32::INFINITY);
+        for a in 0..3 {
+            let inv = 1.0 / l[a];
+            let (x, y) = ((-0.5 - v[a]) * inv, (0.5 - v[a]) * inv);
+            t_in = t_in.max(x.min(y));
+            t_out = t_out.min(x.max(y));
+        }
+        if t_out < t_in.max(0.0) {
+            return 1.0;
+        }
+        let s = t_in.max(0.0);
+        p = [v[0] + s * l[0], v[1] + s * l[1], v[2] + s * l[2]];
+    }
+    let data = &f.transmittance[t];
+    let res = cube_res(data);
+    trilinear_clamp_cube(data, res, p.map(|c| (c + 0.5) * res as f32))
+}
+
+fn lut(f: &FeatureData, c: f32, a: f32) -> f32 {
+    let n = spec::PHASE_LUT_RESOLUTION as usize;
+    let q = [
+        (c * 0.5 + 0.5) * n as f32 - 0.5,
+        a / (std::f32::consts::PI / 3.0) * n as f32 - 0.5,
+    ];
+    let fl = q.map(f32::floor);
+    let w = [q[0] - fl[0], q[1] - fl[1]];
+    let hi = n as i32 - 1;
+    let i0 = fl.map(|v| (v as i32).clamp(0, hi) as usize);
+    let i1 = fl.map(|v| (v as i32 + 1).clamp(0, hi) as usize);
+    let at = |x: usize, y: usize| f.phase_lut[x + n * y];
+    let x0 = lerp(at(i0[0], i0[1]), at(i1[0], i0[1]), w[0]);
+    let x1 = lerp(at(i0[0], i1[1]), at(i1[0], i1[1]), w[0]);
+    lerp(x0, x1, w[1])
+}
+
+/// The scene parameters the descriptor depends on.
+#[derive(Clone, Copy, Debug)]
+pub struct DescriptorInputs {
+    /// Unit direction toward the light.
+    pub light: [f32; 3],
+    /// Extinction per unit density.
+    pub density_scale: f32,
+    /// HG asymmetry.
+    pub g: f32,
+}
+
+/// The descriptor at collision `u` for view direction `omega` and frame (omega, y, omega x y);
+/// `mrpnn.wgsl` `gather_descriptor`.
+pub fn descriptor(
+    f: &FeatureData,
+    stencil: &mrpnn_nn::Stencil,
+    inputs: &DescriptorInputs,
+    u: [f32; 3],
+    omega: [f32; 3],
+    y_axis: [f32; 3],
+) -> mrpnn_nn::Descriptor {
+    let l = inputs.light;
+    let z_axis = [
+        omega[1] * y_axis[2] - omega[2] * y_axis[1],
+        omega[2] * y_axis[0] - omega[0] * y_axis[2],
+        omega[0] * y_axis[1] - omega[1] * y_axis[0],
+    ];
+    let cos_ol = dot3(omega, l);
+    let (mut density, mut transmittance, mut phase) = (Vec::new(), Vec::new(), Vec::new());
+    let mut index = 0;
+    for layer in &stencil.layers {
+        let m = layer.mip as usize;
+        let offsets: Vec<([f32; 3], f32, bool)> = if layer.points.is_empty() {
+            layer
+                .distances
+                .iter()
+                .map(|&d| ([0.0; 3], d, true))
+                .collect()
+        } else {
+            layer
+                .points
+                .iter()
+                .map(|&p| (p, layer.radius, false))
+                .collect()
+        };
+        for (p, r, along_light) in offsets {
+            let v: [f32; 3] = if along_light {
+                [0, 1, 2].map(|a| u[a] + r * l[a])
+            } else {
+                [0, 1, 2]
+                    .map(|a| u[a] + r * (omega[a] * p[0] + y_axis[a] * p[1] + z_axis[a] * p[2]))
+            };
+            let data = &f.mips[m];
+            let res = cube_res(data);
+            let rho = trilinear_zero(data, res, v.map(|c| (c + 0.5) * res as f32));
+            density.push((1.0 + inputs.density_scale * rho / 64.0).ln());
+            transmittance.push(transmittance_at(f, v, m.saturating_sub(1), l));
+            phase.push(if index == 0 {
+                (1.0 + hg_pi(cos_ol, inputs.g)).ln()
+            } else {
+                let dhat = if along_light {
+                    l
+                } else {
+                    let d = [v[0] - u[0], v[1] - u[1], v[2] - u[2]];
+                    let n = dot3(d, d).sqrt();
+                    d.map(|c| c / n)
+                };
+                let a = atan2_accurate(0.5 * (m as f32).exp2() / 256.0, r);
+                (1.0 + lut(f, dot3(omega, dhat), a) * lut(f, dot3(l, dhat), a)).ln()
+            });
+            index += 1;
+        }
+    }
+    mrpnn_nn::Descriptor {
+        density,
+        transmittance,
+        phase,
+        g: inputs.g,
+        gamma: acos_accurate(cos_ol.clamp(-1.0, 1.0)),
+    }
 }

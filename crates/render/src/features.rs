@@ -471,6 +471,19 @@ impl PrecomputedFeatures {
         readback::read_r32f_level(ctx, &self.transmittance, level)
     }
 
+    /// Reads every feature back (for the CPU descriptor twin in tests and tools).
+    pub fn read_all(&self, ctx: &GpuContext) -> Result<crate::cpu::FeatureData, RenderError> {
+        Ok(crate::cpu::FeatureData {
+            mips: (0..spec::MIP_LEVELS)
+                .map(|l| self.read_density_mip(ctx, l))
+                .collect::<Result<_, _>>()?,
+            transmittance: (0..spec::TRANSMITTANCE_LEVELS)
+                .map(|l| self.read_transmittance(ctx, l))
+                .collect::<Result<_, _>>()?,
+            phase_lut: self.read_phase_lut(ctx)?,
+        })
+    }
+
     /// Reads the phase LUT back (index `i + 512 * j`), for tests and tools.
     pub fn read_phase_lut(&self, ctx: &GpuContext) -> Result<Vec<f32>, RenderError> {
         readback::read_r32f_level(ctx, &self.phase_lut, 0)

@@ -9,6 +9,7 @@ const PHASE_LUT: &str = include_str!("../../../shaders/phase_lut.wgsl");
 /// Shared Monte Carlo medium code (density, majorant grid, tracking, RNG, HG sampling).
 pub const MEDIUM: &str = include_str!("../../../shaders/medium.wgsl");
 const PATH_TRACE: &str = include_str!("../../../shaders/path_trace.wgsl");
+const MRPNN: &str = include_str!("../../../shaders/mrpnn.wgsl");
 
 fn with_common(src: &str) -> String {
     format!("{COMMON}\n{src}")
@@ -34,6 +35,12 @@ pub fn path_trace() -> String {
     format!("{COMMON}\n{MEDIUM}\n{PATH_TRACE}")
 }
 
+/// The MRPNN render kernel with the fused network (entry points `render`, `evaluate_points`,
+/// `evaluate_network`).
+pub fn mrpnn() -> String {
+    format!("{COMMON}\n{MEDIUM}\n{MRPNN}")
+}
+
 /// Every pass as (name, complete source), for validation.
 pub fn all() -> Vec<(&'static str, String)> {
     vec![
@@ -41,6 +48,7 @@ pub fn all() -> Vec<(&'static str, String)> {
         ("transmittance_fields", transmittance_fields()),
         ("phase_lut", phase_lut()),
         ("path_trace", path_trace()),
+        ("mrpnn", mrpnn()),
     ]
 }
 

@@ -1,0 +1,236 @@
+//! The fused MRPNN kernel against its CPU twins: the network (random weights, and the authors'
+//! weights on the reference vectors) and the descriptor.
+
+mod common;
+
+use common::gpu_or_skip;
+use mrpnn_nn::{Descriptor, Network, Stencil, Weights};
+use mrpnn_render::cpu::{self, DescriptorInputs};
+use mrpnn_render::{
+    FeatureInputs, Majorant, NeuralRenderer, PointQuery, PrecomputedFeatures, RenderSettings,
+    VolumeGpu,
+};
+use mrpnn_scene::Scene;
+use mrpnn_volume::procedural;
+use std::path::PathBuf;
+
+struct Rng(u64);
+impl Rng {
+    fn uniform(&mut self) -> f32 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 40) as f32 / (1u64 << 24) as f32
+    }
+    fn unit(&mut self) -> [f32; 3] {
+        loop {
+            let v = [
+                self.uniform() * 2.0 - 1.0,
+                self.uniform() * 2.0 - 1.0,
+                self.uniform() * 2.0 - 1.0,
+            ];
+            let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            if n > 0.1 && n <= 1.0 {
+                return v.map(|c| c / n);
+            }
+        }
+    }
+}
+
+fn orthogonal(omega: [f32; 3], r: [f32; 3]) -> [f32; 3] {
+    let d = omega[0] * r[0] + omega[1] * r[1] + omega[2] * r[2];
+    let v = [
+        r[0] - d * omega[0],
+        r[1] - d * omega[1],
+        r[2] - d * omega[2],
+    ];
+    let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    v.map(|c| c / n)
+}
+
+fn max_relative(gpu: &[f32], cpu: &[f32], floor: f32) -> f32 {
+    gpu.iter()
+        .zip(cpu)
+        .map(|(a, b)| (a - b).abs() / b.abs().max(floor))
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn gpu_network_matches_cpu_on_random_weights_and_descriptors() {
+    let Some(ctx) = gpu_or_skip("gpu_network_matches_cpu_on_random_weights_and_descriptors") else {
+        return;
+    };
+    let mut rng = Rng(3);
+    let mut inputs: Vec<(Descriptor, f32)> = Vec::new();
+    for _ in 0..96 {
+        let mut stream = || (0..192).map(|_| rng.uniform()).collect::<Vec<f32>>();
+        let (density, transmittance, phase) = (stream(), stream(), stream());
+        let d = Descriptor {
+            density,
+            transmittance,
+            phase,
+            g: rng.uniform() * 0.9,
+            gamma: rng.uniform() * 3.1,
+        };
+        inputs.push((d, rng.uniform()));
+    }
+    // Most random ReLU networks output 0 everywhere; take the first seed whose output is not
+    // (deterministic: the same seed every run).
+    let (weights, net, cpu) = (1..200)
+        .map(|seed| {
+            let w = Weights::random(seed, 0.25);
+            let net = Network::new(w.clone());
+            let cpu: Vec<f32> = inputs
+                .iter()
+                .map(|(d, a)| net.s_ms(d, [*a; 3])[0])
+                .collect();
+            (w, net, cpu)
+        })
+        .find(|(_, _, cpu)| cpu.iter().filter(|v| **v > 1e-3).count() > 48)
+        .expect("some seed gives a network with signal");
+    drop(net);
+    let renderer = NeuralRenderer::new(&ctx, &weights).unwrap();
+    let gpu = renderer.evaluate_network(&ctx, &inputs).unwrap();
+    let worst = max_relative(&gpu, &cpu, 1e-3);
+    eprintln!(
+        "random weights: max relative |GPU - CPU| network difference over 96 descriptors = {worst:e}"
+    );
+    assert!(worst <= 1e-4, "{worst}");
+}
+
+fn reference(name: &str) -> Option<PathBuf> {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/reference")
+        .join(name);
+    if p.exists() {
+        Some(p)
+    } else {
+        eprintln!(
+            "SKIPPED: {} is absent (it sits beside the repository in CI)",
+            p.display()
+        );
+        None
+    }
+}
+
+#[test]
+fn gpu_network_reproduces_the_reference_vectors() {
+    let Some(ctx) = gpu_or_skip("gpu_network_reproduces_the_reference_vectors") else {
+        return;
+    };
+    let (Some(wp), Some(vp)) = (
+        reference("mrpnn-official.safetensors"),
+        reference("network-vectors.json"),
+    ) else {
+        return;
+    };
+    let weights = Weights::load(&wp).unwrap();
+    let renderer = NeuralRenderer::new(&ctx, &weights).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(vp).unwrap()).unwrap();
+    let floats = |v: &serde_json::Value| -> Vec<f32> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap() as f32)
+            .collect()
+    };
+    let (mut inputs, mut want) = (Vec::new(), Vec::new());
+    for v in json["vectors"].as_array().unwrap() {
+        let d = Descriptor {
+            density: floats(&v["density"]),
+            transmittance: floats(&v["transmittance"]),
+            phase: floats(&v["phase"]),
+            g: v["g"].as_f64().unwrap() as f32,
+            gamma: v["gamma"].as_f64().unwrap() as f32,
+        };
+        inputs.push((d, v["albedo"].as_f64().unwrap() as f32));
+        want.push(v["s_ms"].as_f64().unwrap() as f32);
+    }
+    let gpu = renderer.evaluate_network(&ctx, &inputs).unwrap();
+    let worst = max_relative(&gpu, &want, 1e-2);
+    eprintln!("reference weights: max relative |GPU - reference| over 48 vectors = {worst:e}");
+    assert!(worst <= 1e-4, "{worst}");
+}
+
+#[test]
+fn gpu_descriptor_and_output_match_the_cpu_twins() {
+    let Some(ctx) = gpu_or_skip("gpu_descriptor_and_output_match_the_cpu_twins") else {
+        return;
+    };
+    let grid = procedural::cumulus(32, 6);
+    let volume = VolumeGpu::upload(&ctx, &grid, Majorant::default()).unwrap();
+    let mut features = PrecomputedFeatures::new(&ctx).unwrap();
+    features.set_volume(&ctx, &volume).unwrap();
+    let mut scene = Scene::default_scene();
+    scene.sun.direction = [1.0, 0.3, 0.2];
+    scene.medium.albedo = [1.0, 0.8, 0.8];
+    let scene = Scene::from_toml(&scene.to_toml(), None).unwrap();
+    let settings = RenderSettings::from_scene(&scene);
+    let light = settings.sun_direction;
+    features
+        .update(
+            &ctx,
+            &FeatureInputs {
+                light,
+                density_scale: settings.density_scale,
+                g: settings.g,
+            },
+        )
+        .unwrap();
+    let data = features.read_all(&ctx).unwrap();
+    let weights = Weights::random(11, 0.2);
+    let net = Network::new(weights.clone());
+    let renderer = NeuralRenderer::new(&ctx, &weights).unwrap();
+    let mut rng = Rng(17);
+    // Points inside the cloud, at its edge, and near a cube face (stencil partly outside).
+    let mut queries = Vec::new();
+    for k in 0..24 {
+        let u = if k < 20 {
+            [
+                rng.uniform() * 0.5 - 0.25,
+                rng.uniform() * 0.4 - 0.1,
+                rng.uniform() * 0.5 - 0.25,
+            ]
+        } else {
+            [0.49, rng.uniform() - 0.5, -0.45]
+        };
+        let omega = rng.unit();
+        queries.push(PointQuery::new(u, omega, orthogonal(omega, rng.unit())));
+    }
+    let results = renderer
+        .evaluate_points(&ctx, &volume, &features, &settings, &queries)
+        .unwrap();
+    let stencil = Stencil::mrpnn();
+    let inputs = DescriptorInputs {
+        light,
+        density_scale: settings.density_scale,
+        g: settings.g,
+    };
+    let (mut worst_d, mut worst_s) = (0f32, 0f32);
+    for (q, r) in queries.iter().zip(&results) {
+        let want = cpu::descriptor(&data, &stencil, &inputs, q.u, q.omega, q.y_axis);
+        for (a, b) in [
+            (&r.descriptor.density, &want.density),
+            (&r.descriptor.transmittance, &want.transmittance),
+            (&r.descriptor.phase, &want.phase),
+        ] {
+            for (x, y) in a.iter().zip(b.iter()) {
+                worst_d = worst_d.max((x - y).abs() / y.abs().max(1.0));
+            }
+        }
+        let s = net.s_ms(&want, settings.albedo);
+        worst_s = worst_s.max(max_relative(&r.s_ms, &s, 1e-3));
+    }
+    eprintln!(
+        "descriptor: max |GPU - CPU| / max(1, |CPU|) over 24 points x 576 features = {worst_d:e}; S_ms max relative = {worst_s:e}"
+    );
+    assert!(worst_d <= 1e-5, "{worst_d}");
+    assert!(worst_s <= 1e-4, "{worst_s}");
+    let dens: f32 = results
+        .iter()
+        .map(|r| r.descriptor.density.iter().sum::<f32>())
+        .sum();
+    assert!(dens > 1.0, "the points must see the cloud");
+}
