@@ -109,7 +109,7 @@ impl Network {
             d.density.len() == POINTS && d.transmittance.len() == POINTS && d.phase.len() == POINTS
         );
         let mut pool = vec![0f32; 72];
-        let mut scales = vec![[0f32; 3]; 12];
+        let mut scales = [[0f32; 3]; 12];
         for (k, scale) in scales.iter_mut().enumerate() {
             let r = layer_range(k);
             let mut se_in = [0f32; 8];
