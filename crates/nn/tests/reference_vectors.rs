@@ -67,8 +67,9 @@ fn weights_files_are_checked_tensor_by_tensor() {
     let bytes = w.to_bytes();
     assert_eq!(Weights::from_bytes(&bytes).unwrap(), w);
     // Wrong shape, missing tensor, extra tensor, NaN, garbage.
-    let edit = |f: &dyn Fn(&mut Vec<(String, Vec<f32>, Vec<usize>)>)| -> String {
-        let mut t: Vec<(String, Vec<f32>, Vec<usize>)> = mrpnn_nn::layout()
+    type Tensors = Vec<(String, Vec<f32>, Vec<usize>)>;
+    let edit = |f: &dyn Fn(&mut Tensors)| -> String {
+        let mut t: Tensors = mrpnn_nn::layout()
             .iter()
             .map(|s| (s.name.clone(), w.get(&s.name).to_vec(), s.shape()))
             .collect();
