@@ -2,9 +2,11 @@
 
 mod bench_passes;
 mod bench_reference;
+mod bench_render;
 mod info;
 mod progress;
 mod reference;
+mod render;
 mod scene_input;
 
 use clap::{Parser, Subcommand};
@@ -41,6 +43,38 @@ enum Command {
         /// Overwrite the output if it exists.
         #[arg(long)]
         force: bool,
+    },
+    /// Render with MRPNN (the neural renderer): linear EXR, optional PNG.
+    Render {
+        /// Scene file (TOML); default: the embedded default scene.
+        scene: Option<PathBuf>,
+        /// Network weights (safetensors); default: the shipped weights.
+        #[arg(long)]
+        weights: Option<PathBuf>,
+        /// Frames (samples per pixel) to accumulate.
+        #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
+        spp: u32,
+        /// Output EXR (linear f32 RGB).
+        #[arg(long)]
+        out: PathBuf,
+        /// Also write a tone-mapped PNG.
+        #[arg(long)]
+        png: Option<PathBuf>,
+        /// Random seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u32,
+        /// PNG tone map: aces or clamp.
+        #[arg(long, default_value = "aces")]
+        tonemap: ToneMap,
+        /// PNG exposure, stops.
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        exposure: f32,
+        /// Overwrite existing output files.
+        #[arg(long)]
+        force: bool,
+        /// Leave the network out (single scattering only), for comparison.
+        #[arg(long)]
+        single_scatter_only: bool,
     },
     /// Render the ground truth with the reference path tracer (linear EXR, optional PNG).
     Reference {
@@ -89,6 +123,17 @@ enum Command {
         #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=1000))]
         runs: u32,
     },
+    /// MRPNN and path-tracer ms per frame (1 spp) and network evaluations per second.
+    BenchRender {
+        /// Scene file; default: the embedded default scene.
+        scene: Option<PathBuf>,
+        /// Network weights; default: the shipped weights.
+        #[arg(long)]
+        weights: Option<PathBuf>,
+        /// Timed runs (after a warm-up).
+        #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=1000))]
+        runs: u32,
+    },
     /// Time each precomputed pass at full size on the current adapter (median of several runs).
     BenchPasses {
         /// The volume to precompute for (default: the embedded cloud).
@@ -104,6 +149,29 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Info { volume } => info::run(&volume),
+        Command::Render {
+            scene,
+            weights,
+            spp,
+            out,
+            png,
+            seed,
+            tonemap,
+            exposure,
+            force,
+            single_scatter_only,
+        } => render::run(&render::RenderArgs {
+            scene,
+            weights,
+            spp,
+            out,
+            png,
+            seed,
+            tone_map: tonemap,
+            exposure,
+            force,
+            single_scatter_only,
+        }),
         Command::Reference {
             scene,
             spp,
@@ -125,6 +193,11 @@ fn main() -> ExitCode {
             exposure,
             force,
         }),
+        Command::BenchRender {
+            scene,
+            weights,
+            runs,
+        } => bench_render::run(scene.as_deref(), weights.as_deref(), runs),
         Command::Compare { a, b } => reference::compare(&a, &b),
         Command::BenchReference { scene, spp, runs } => {
             bench_reference::run(scene.as_deref(), spp, runs)

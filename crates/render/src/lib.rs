@@ -11,6 +11,7 @@ pub mod mrpnn;
 pub mod params;
 pub mod path_trace;
 mod readback;
+mod renderer;
 pub mod settings;
 pub mod shaders;
 pub mod spec;
@@ -21,5 +22,6 @@ pub use features::{FeatureInputs, PassTimes, PrecomputedFeatures, RebuildCounts}
 pub use gpu::{AdapterChoice, GpuContext};
 pub use mrpnn::{NetworkMode, NeuralRenderer, PointQuery, PointResult};
 pub use path_trace::{PathTraceStats, PathTracer, ReferenceEstimate, Sampling};
+pub use renderer::Renderer;
 pub use settings::RenderSettings;
 pub use volume_gpu::{Majorant, VolumeGpu};

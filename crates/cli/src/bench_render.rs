@@ -1,0 +1,94 @@
+//! `mrpnn bench-render`: ms per frame (1 sample per pixel) of MRPNN and of the path tracer on
+//! the same scene and adapter, and network evaluations per second (point mode).
+
+use mrpnn_render::{GpuContext, PointQuery, RenderSettings, Renderer, Sampling};
+use std::path::Path;
+use std::time::Instant;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+pub fn run(
+    scene: Option<&Path>,
+    weights: Option<&Path>,
+    runs: u32,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let weights_path = match weights {
+        Some(p) => p.to_path_buf(),
+        None => crate::render::shipped_weights()?,
+    };
+    let weights = mrpnn_nn::Weights::load(&weights_path)?;
+    let (scene, grid) = crate::scene_input::load(scene)?;
+    let ctx = GpuContext::new()?;
+    println!("adapter: {}", ctx.describe());
+    let settings = RenderSettings::from_scene(&scene);
+    let mut renderer = Renderer::new(&ctx, &weights)?;
+    renderer.set_volume(&ctx, &grid)?;
+    println!(
+        "scene: {} at {} x {}, median of {runs} runs after a warm-up",
+        scene.volume.path, settings.width, settings.height
+    );
+    let bar = crate::progress::bar(3 * (runs as u64 + 1), "runs");
+    let (mut mrpnn, mut pt, mut evals) = (Vec::new(), Vec::new(), Vec::new());
+    let n_queries = 8192usize;
+    let queries: Vec<PointQuery> = (0..n_queries)
+        .map(|i| {
+            let t = i as f32 / n_queries as f32;
+            let phi = 2.0 * std::f32::consts::PI * 37.0 * t;
+            let omega = [phi.cos() * 0.8, 0.6, phi.sin() * 0.8];
+            let y = [-phi.sin(), 0.0, phi.cos()];
+            PointQuery::new(
+                [0.3 * (t - 0.5), 0.1 * phi.sin(), 0.1 * phi.cos()],
+                omega,
+                y,
+            )
+        })
+        .collect();
+    for run in 0..=runs {
+        let t = Instant::now();
+        renderer.render(&ctx, &settings, 1, run, |_, _| {})?;
+        let a = t.elapsed().as_secs_f64();
+        bar.inc(1);
+        let b = renderer
+            .reference(
+                &ctx,
+                &settings,
+                Sampling {
+                    spp: 1,
+                    seed: run,
+                    jitter: true,
+                },
+                |_, _| {},
+            )?
+            .stats
+            .seconds;
+        bar.inc(1);
+        let t = Instant::now();
+        renderer.evaluate_points(&ctx, &settings, &queries)?;
+        let c = t.elapsed().as_secs_f64();
+        bar.inc(1);
+        if run > 0 {
+            mrpnn.push(a);
+            pt.push(b);
+            evals.push(c);
+        }
+    }
+    bar.finish_and_clear();
+    let (m, p, e) = (median(mrpnn), median(pt), median(evals));
+    println!(
+        "MRPNN, 1 spp per frame:             {:>10.1} ms/frame",
+        m * 1e3
+    );
+    println!(
+        "path tracer, 1 spp per frame:       {:>10.1} ms/frame",
+        p * 1e3
+    );
+    println!("path-tracer spp in one MRPNN frame: {:>10.2}", m / p);
+    println!(
+        "network evaluations (descriptor + network, point mode): {:.0} /s",
+        n_queries as f64 / e
+    );
+    Ok(())
+}
