@@ -15,13 +15,14 @@ mod renderer;
 pub mod settings;
 pub mod shaders;
 pub mod spec;
+pub mod tonemap;
 pub mod volume_gpu;
 
 pub use error::RenderError;
 pub use features::{FeatureInputs, PassTimes, PrecomputedFeatures, RebuildCounts};
 pub use gpu::{AdapterChoice, GpuContext};
-pub use mrpnn::{NetworkMode, NeuralRenderer, PointQuery, PointResult};
-pub use path_trace::{PathTraceStats, PathTracer, ReferenceEstimate, Sampling};
+pub use mrpnn::{MrpnnProgress, NetworkMode, NeuralRenderer, PointQuery, PointResult};
+pub use path_trace::{PathTraceProgress, PathTraceStats, PathTracer, ReferenceEstimate, Sampling};
 pub use renderer::Renderer;
 pub use settings::RenderSettings;
 pub use volume_gpu::{Majorant, VolumeGpu};

@@ -82,6 +82,38 @@ pub struct PointResult {
 
 const QUERY_STRIDE: usize = 580;
 
+/// A progressive MRPNN render in flight: its running-mean buffer and frame count.
+pub struct MrpnnProgress {
+    params: Params,
+    uniform: wgpu::Buffer,
+    _medium: wgpu::Buffer,
+    accum: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+    bytes: u64,
+}
+
+impl MrpnnProgress {
+    /// Frames accumulated.
+    pub fn frames(&self) -> u32 {
+        self.params.frame
+    }
+
+    /// The running mean radiance (vec4 per pixel), for display passes.
+    pub fn mean_buffer(&self) -> &wgpu::Buffer {
+        &self.accum
+    }
+
+    /// Reads the mean image back.
+    pub fn image(&self, ctx: &GpuContext) -> Result<Image, RenderError> {
+        let data = crate::readback::read_buffer_f32(ctx, &self.accum, self.bytes)?;
+        Ok(Image {
+            width: self.params.width,
+            height: self.params.height,
+            pixels: data.chunks_exact(4).map(|p| [p[0], p[1], p[2]]).collect(),
+        })
+    }
+}
+
 /// Whether the network runs (MRPNN) or is forced to zero (single scattering only).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum NetworkMode {
@@ -247,10 +279,33 @@ impl NeuralRenderer {
         mode: NetworkMode,
         mut progress: impl FnMut(u32, u32),
     ) -> Result<Image, RenderError> {
+        if frames == 0 {
+            return Err(RenderError::InvalidParameter(
+                "0 frames: must be >= 1".into(),
+            ));
+        }
+        let mut p = self.start(ctx, volume, features, settings, seed, mode)?;
+        for frame in 0..frames {
+            self.advance(ctx, &mut p, 1)?;
+            progress(frame + 1, frames);
+        }
+        p.image(ctx)
+    }
+
+    /// Starts a progressive render with no frames yet.
+    pub fn start(
+        &self,
+        ctx: &GpuContext,
+        volume: &VolumeGpu,
+        features: &PrecomputedFeatures,
+        settings: &RenderSettings,
+        seed: u32,
+        mode: NetworkMode,
+    ) -> Result<MrpnnProgress, RenderError> {
         let (w, h) = (settings.width, settings.height);
-        if w == 0 || h == 0 || frames == 0 {
+        if w == 0 || h == 0 {
             return Err(RenderError::InvalidParameter(format!(
-                "{w} x {h} pixels, {frames} frames: all must be >= 1"
+                "{w} x {h} pixels: both must be >= 1"
             )));
         }
         let bytes = w as u64 * h as u64 * 16;
@@ -270,37 +325,55 @@ impl NeuralRenderer {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let accum = storage_init(ctx, "mrpnn accumulation", &vec![0u8; bytes as usize]);
+        let accum = ctx.checked("allocating the accumulation buffer", || {
+            storage_init(ctx, "mrpnn accumulation", &vec![0u8; bytes as usize])
+        })?;
         let mut entries = self.common_entries(volume, &views, &medium, &params);
         entries.push(wgpu::BindGroupEntry {
             binding: 11,
             resource: accum.as_entire_binding(),
         });
-        let bg = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        let bind_group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("mrpnn render"),
             layout: &self.render.get_bind_group_layout(0),
             entries: &entries,
         });
-        for frame in 0..frames {
-            let p = params_for(settings, frame, seed, mode, true, 0);
-            ctx.queue.write_buffer(&params, 0, bytemuck::bytes_of(&p));
+        Ok(MrpnnProgress {
+            params: params_for(settings, 0, seed, mode, true, 0),
+            uniform: params,
+            _medium: medium,
+            accum,
+            bind_group,
+            bytes,
+        })
+    }
+
+    /// Adds `frames` frames and waits for them.
+    pub fn advance(
+        &self,
+        ctx: &GpuContext,
+        p: &mut MrpnnProgress,
+        frames: u32,
+    ) -> Result<(), RenderError> {
+        for _ in 0..frames {
+            ctx.queue
+                .write_buffer(&p.uniform, 0, bytemuck::bytes_of(&p.params));
             let mut enc = ctx.device.create_command_encoder(&Default::default());
             {
                 let mut pass = enc.begin_compute_pass(&Default::default());
                 pass.set_pipeline(&self.render);
-                pass.set_bind_group(0, &bg, &[]);
-                pass.dispatch_workgroups(w.div_ceil(8), h.div_ceil(8), 1);
+                pass.set_bind_group(0, &p.bind_group, &[]);
+                pass.dispatch_workgroups(
+                    p.params.width.div_ceil(8),
+                    p.params.height.div_ceil(8),
+                    1,
+                );
             }
             ctx.checked("the MRPNN render pass", || ctx.queue.submit([enc.finish()]))?;
             ctx.wait()?;
-            progress(frame + 1, frames);
+            p.params.frame += 1;
         }
-        let data = crate::readback::read_buffer_f32(ctx, &accum, bytes)?;
-        Ok(Image {
-            width: w,
-            height: h,
-            pixels: data.chunks_exact(4).map(|p| [p[0], p[1], p[2]]).collect(),
-        })
+        Ok(())
     }
 
     /// Evaluates the descriptor and the network at given points (point mode).

@@ -75,11 +75,34 @@ impl PathTracer {
         sampling: Sampling,
         mut progress: impl FnMut(u32, u32),
     ) -> Result<ReferenceEstimate, RenderError> {
-        let Sampling { spp, seed, jitter } = sampling;
+        if sampling.spp == 0 {
+            return Err(RenderError::InvalidParameter(
+                "0 samples per pixel: must be >= 1".into(),
+            ));
+        }
+        let mut p = self.start(ctx, volume, settings, sampling.seed, sampling.jitter)?;
+        let per_dispatch = (PATHS_PER_DISPATCH as u64 / p.pixels).clamp(1, 64) as u32;
+        while p.samples < sampling.spp {
+            let n = per_dispatch.min(sampling.spp - p.samples);
+            self.advance(ctx, &mut p, n)?;
+            progress(p.samples, sampling.spp);
+        }
+        p.estimate(ctx)
+    }
+
+    /// Starts a progressive render with no samples yet.
+    pub fn start(
+        &self,
+        ctx: &GpuContext,
+        volume: &VolumeGpu,
+        settings: &RenderSettings,
+        seed: u32,
+        jitter: bool,
+    ) -> Result<PathTraceProgress, RenderError> {
         let (w, h) = (settings.width, settings.height);
-        if w == 0 || h == 0 || spp == 0 {
+        if w == 0 || h == 0 {
             return Err(RenderError::InvalidParameter(format!(
-                "{w} x {h} pixels at {spp} spp: all must be >= 1"
+                "{w} x {h} pixels: both must be >= 1"
             )));
         }
         let pixels = w as u64 * h as u64;
@@ -90,7 +113,6 @@ impl PathTracer {
                 "{w} x {h} pixels need {bytes} bytes of accumulation buffer; this adapter allows {limit}"
             )));
         }
-        let start = Instant::now();
         let zeros = vec![0u8; bytes as usize];
         let storage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC;
         let make = |label| {
@@ -170,7 +192,7 @@ impl PathTracer {
             ],
         });
         let c = settings.camera;
-        let mut params = PathTraceParams {
+        let params = PathTraceParams {
             cam_origin: c.origin,
             width: w,
             cam_forward: c.forward,
@@ -188,46 +210,99 @@ impl PathTracer {
             albedo: settings.albedo,
             jitter: jitter as u32,
         };
-        let per_dispatch = (PATHS_PER_DISPATCH as u64 / pixels).clamp(1, 64) as u32;
-        let mut totals = PathTraceStats::default();
-        let mut done = 0u32;
-        while done < spp {
-            params.sample_index = done;
-            params.samples_per_dispatch = per_dispatch.min(spp - done);
-            ctx.queue
-                .write_buffer(&uniform, 0, bytemuck::bytes_of(&params));
-            ctx.queue.write_buffer(&stats, 0, &[0u8; 32]);
-            let mut enc = ctx.device.create_command_encoder(&Default::default());
-            {
-                let mut pass = enc.begin_compute_pass(&Default::default());
-                pass.set_pipeline(&self.pipeline);
-                pass.set_bind_group(0, &bind_group, &[]);
-                pass.dispatch_workgroups(w.div_ceil(8), h.div_ceil(8), 1);
-            }
-            enc.copy_buffer_to_buffer(&stats, 0, &stats_read, 0, 32);
-            ctx.checked("the path tracing pass", || ctx.queue.submit([enc.finish()]))?;
-            let slice = stats_read.slice(..);
-            slice.map_async(wgpu::MapMode::Read, |_| {});
-            ctx.wait()?;
-            {
-                let view = slice
-                    .get_mapped_range()
-                    .map_err(|e| RenderError::Gpu(format!("map stats: {e}")))?;
-                let s: &[u32] = bytemuck::cast_slice(&view);
-                totals.paths += s[0] as u64;
-                totals.vertices += s[1] as u64;
-                totals.lookups += s[2] as u64;
-                totals.bounce_capped += s[3] as u64;
-                totals.step_capped += s[4] as u64;
-            }
-            stats_read.unmap();
-            done += params.samples_per_dispatch;
-            progress(done, spp);
+        Ok(PathTraceProgress {
+            params,
+            pixels,
+            samples: 0,
+            mean,
+            m2,
+            stats,
+            stats_read,
+            uniform,
+            _medium: medium,
+            bind_group,
+            totals: PathTraceStats::default(),
+            started: Instant::now(),
+        })
+    }
+
+    /// Adds `samples` samples per pixel (one dispatch) and waits for them.
+    pub fn advance(
+        &self,
+        ctx: &GpuContext,
+        p: &mut PathTraceProgress,
+        samples: u32,
+    ) -> Result<(), RenderError> {
+        p.params.sample_index = p.samples;
+        p.params.samples_per_dispatch = samples.max(1);
+        ctx.queue
+            .write_buffer(&p.uniform, 0, bytemuck::bytes_of(&p.params));
+        ctx.queue.write_buffer(&p.stats, 0, &[0u8; 32]);
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = enc.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, &p.bind_group, &[]);
+            pass.dispatch_workgroups(p.params.width.div_ceil(8), p.params.height.div_ceil(8), 1);
         }
-        let read = |buffer: &wgpu::Buffer| crate::readback::read_buffer_f32(ctx, buffer, bytes);
-        let (mean_data, m2_data) = (read(&mean)?, read(&m2)?);
-        totals.seconds = start.elapsed().as_secs_f64();
-        let n = spp as f32;
+        enc.copy_buffer_to_buffer(&p.stats, 0, &p.stats_read, 0, 32);
+        ctx.checked("the path tracing pass", || ctx.queue.submit([enc.finish()]))?;
+        let slice = p.stats_read.slice(..);
+        slice.map_async(wgpu::MapMode::Read, |_| {});
+        ctx.wait()?;
+        {
+            let view = slice
+                .get_mapped_range()
+                .map_err(|e| RenderError::Gpu(format!("map stats: {e}")))?;
+            let s: &[u32] = bytemuck::cast_slice(&view);
+            p.totals.paths += s[0] as u64;
+            p.totals.vertices += s[1] as u64;
+            p.totals.lookups += s[2] as u64;
+            p.totals.bounce_capped += s[3] as u64;
+            p.totals.step_capped += s[4] as u64;
+        }
+        p.stats_read.unmap();
+        p.samples += p.params.samples_per_dispatch;
+        Ok(())
+    }
+}
+
+/// A progressive path-traced render in flight: its accumulation buffers and counters.
+pub struct PathTraceProgress {
+    params: PathTraceParams,
+    pixels: u64,
+    samples: u32,
+    mean: wgpu::Buffer,
+    m2: wgpu::Buffer,
+    stats: wgpu::Buffer,
+    stats_read: wgpu::Buffer,
+    uniform: wgpu::Buffer,
+    _medium: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+    totals: PathTraceStats,
+    started: Instant,
+}
+
+impl PathTraceProgress {
+    /// Samples per pixel so far.
+    pub fn samples(&self) -> u32 {
+        self.samples
+    }
+
+    /// The running mean radiance (vec4 per pixel), for display passes.
+    pub fn mean_buffer(&self) -> &wgpu::Buffer {
+        &self.mean
+    }
+
+    /// Reads the estimate back.
+    pub fn estimate(&self, ctx: &GpuContext) -> Result<ReferenceEstimate, RenderError> {
+        let bytes = self.pixels * 16;
+        let (w, h) = (self.params.width, self.params.height);
+        let mean_data = crate::readback::read_buffer_f32(ctx, &self.mean, bytes)?;
+        let m2_data = crate::readback::read_buffer_f32(ctx, &self.m2, bytes)?;
+        let mut stats = self.totals;
+        stats.seconds = self.started.elapsed().as_secs_f64();
+        let n = self.samples as f32;
         let to_image = |data: &[f32], f: &dyn Fn(f32) -> f32| Image {
             width: w,
             height: h,
@@ -236,7 +311,7 @@ impl PathTracer {
                 .map(|p| [f(p[0]), f(p[1]), f(p[2])])
                 .collect(),
         };
-        let denom = if spp > 1 {
+        let denom = if self.samples > 1 {
             n * (n - 1.0)
         } else {
             f32::INFINITY
@@ -244,8 +319,8 @@ impl PathTracer {
         Ok(ReferenceEstimate {
             image: to_image(&mean_data, &|v| v),
             variance_of_mean: to_image(&m2_data, &|v| v.max(0.0) / denom),
-            samples: spp,
-            stats: totals,
+            samples: self.samples,
+            stats,
         })
     }
 }

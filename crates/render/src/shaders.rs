@@ -10,6 +10,7 @@ const PHASE_LUT: &str = include_str!("../../../shaders/phase_lut.wgsl");
 pub const MEDIUM: &str = include_str!("../../../shaders/medium.wgsl");
 const PATH_TRACE: &str = include_str!("../../../shaders/path_trace.wgsl");
 const MRPNN: &str = include_str!("../../../shaders/mrpnn.wgsl");
+const TONEMAP: &str = include_str!("../../../shaders/tonemap.wgsl");
 
 fn with_common(src: &str) -> String {
     format!("{COMMON}\n{src}")
@@ -41,6 +42,11 @@ pub fn mrpnn() -> String {
     format!("{COMMON}\n{MEDIUM}\n{MRPNN}")
 }
 
+/// The display pass (entry point `main`).
+pub fn tonemap() -> String {
+    TONEMAP.to_string()
+}
+
 /// Every pass as (name, complete source), for validation.
 pub fn all() -> Vec<(&'static str, String)> {
     vec![
@@ -49,6 +55,7 @@ pub fn all() -> Vec<(&'static str, String)> {
         ("phase_lut", phase_lut()),
         ("path_trace", path_trace()),
         ("mrpnn", mrpnn()),
+        ("tonemap", tonemap()),
     ]
 }
 

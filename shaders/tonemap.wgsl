@@ -1,0 +1,53 @@
+// Display pass: linear radiance (a running-mean buffer, vec4 per pixel) times 2^exposure,
+// tone-mapped (0: ACES fitted, 1: clamp) and sRGB-encoded into an rgba8unorm texture. CPU twin:
+// crates/imaging/src/lib.rs, `Image::to_srgb8`.
+
+struct Params {
+    width: u32,
+    height: u32,
+    // 2^exposure.
+    scale: f32,
+    mode: u32,
+}
+
+@group(0) @binding(0) var<storage, read> radiance: array<vec4<f32>>;
+@group(0) @binding(1) var<uniform> params: Params;
+@group(0) @binding(2) var target_tex: texture_storage_2d<rgba8unorm, write>;
+
+fn srgb_encode(v: f32) -> f32 {
+    let c = clamp(v, 0.0f, 1.0f);
+    if (c <= 0.0031308f) {
+        return 12.92f * c;
+    }
+    return 1.055f * pow(c, 1.0f / 2.4f) - 0.055f;
+}
+
+fn aces_fitted(c: vec3<f32>) -> vec3<f32> {
+    // Row-major matrices of the CPU twin, applied as m * c.
+    let i0 = vec3<f32>(0.59719f, 0.35458f, 0.04823f);
+    let i1 = vec3<f32>(0.07600f, 0.90834f, 0.01566f);
+    let i2 = vec3<f32>(0.02840f, 0.13383f, 0.83777f);
+    let v = vec3<f32>(dot(i0, c), dot(i1, c), dot(i2, c));
+    let f = (v * (v + vec3<f32>(0.0245786f)) - vec3<f32>(0.000090537f)) / (v * (0.983729f * v + vec3<f32>(0.432951f)) + vec3<f32>(0.238081f));
+    let o0 = vec3<f32>(1.60475f, -0.53108f, -0.07367f);
+    let o1 = vec3<f32>(-0.10208f, 1.10813f, -0.00605f);
+    let o2 = vec3<f32>(-0.00327f, -0.07276f, 1.07602f);
+    return clamp(vec3<f32>(dot(o0, f), dot(o1, f), dot(o2, f)), vec3<f32>(0.0f), vec3<f32>(1.0f));
+}
+
+@compute @workgroup_size(8, 8, 1)
+fn main(@builtin(global_invocation_id) id: vec3<u32>) {
+    if (id.x >= params.width || id.y >= params.height) {
+        return;
+    }
+    var c = radiance[id.x + params.width * id.y].xyz * params.scale;
+    // Non-finite radiance shows as black (the CPU twin does the same).
+    if (any(c != c) || any(abs(c) > vec3<f32>(3.0e38f))) {
+        c = vec3<f32>(0.0f);
+    }
+    if (params.mode == 0u) {
+        c = aces_fitted(c);
+    }
+    let out = vec3<f32>(srgb_encode(c.x), srgb_encode(c.y), srgb_encode(c.z));
+    textureStore(target_tex, id.xy, vec4<f32>(out, 1.0f));
+}
