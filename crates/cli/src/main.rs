@@ -105,6 +105,12 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Open the desktop viewer (the `mrpnn-viewer` binary beside this one) on a scene or volume.
+    View {
+        /// Arguments passed to mrpnn-viewer: [SCENE or VOLUME] [--weights FILE] ...
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<String>,
+    },
     /// Print error metrics of image A against reference B (both EXR).
     Compare {
         /// The image to judge.
@@ -198,6 +204,7 @@ fn main() -> ExitCode {
             weights,
             runs,
         } => bench_render::run(scene.as_deref(), weights.as_deref(), runs),
+        Command::View { args } => view(&args),
         Command::Compare { a, b } => reference::compare(&a, &b),
         Command::BenchReference { scene, spp, runs } => {
             bench_reference::run(scene.as_deref(), spp, runs)
@@ -230,5 +237,22 @@ fn convert(
     mrpnn_volume::save(&grid, output)?;
     let [x, y, z] = grid.dims();
     println!("wrote {} ({x} x {y} x {z})", output.display());
+    Ok(())
+}
+
+fn view(args: &[String]) -> Result<(), Box<dyn std::error::Error>> {
+    let exe = std::env::current_exe()?;
+    let viewer = exe.with_file_name(format!("mrpnn-viewer{}", std::env::consts::EXE_SUFFIX));
+    if !viewer.exists() {
+        return Err(format!(
+            "{} not found: build it with `cargo build --release -p mrpnn-viewer` (it installs beside mrpnn)",
+            viewer.display()
+        )
+        .into());
+    }
+    let status = std::process::Command::new(viewer).args(args).status()?;
+    if !status.success() {
+        return Err(format!("mrpnn-viewer exited with {status}").into());
+    }
     Ok(())
 }

@@ -139,6 +139,27 @@ impl GpuContext {
         })
     }
 
+    /// Wraps a device created elsewhere (e.g. by eframe), checking that it has the features the
+    /// renderer needs.
+    pub fn from_device(
+        device: wgpu::Device,
+        queue: wgpu::Queue,
+        adapter_info: wgpu::AdapterInfo,
+    ) -> Result<GpuContext, RenderError> {
+        let missing = REQUIRED_FEATURES - device.features();
+        if !missing.is_empty() {
+            return Err(RenderError::Unsupported {
+                adapter: adapter_info.name.clone(),
+                problem: format!("the device lacks {missing:?}"),
+            });
+        }
+        Ok(GpuContext {
+            device,
+            queue,
+            adapter_info,
+        })
+    }
+
     /// Human-readable adapter description: name, type and driver.
     pub fn describe(&self) -> String {
         let i = &self.adapter_info;

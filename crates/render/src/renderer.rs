@@ -112,6 +112,63 @@ impl Renderer {
         )
     }
 
+    /// Starts a progressive MRPNN render (features brought up to date for `settings`).
+    pub fn start_mrpnn(
+        &mut self,
+        ctx: &GpuContext,
+        settings: &RenderSettings,
+        seed: u32,
+    ) -> Result<crate::MrpnnProgress, RenderError> {
+        self.prepare(ctx, settings)?;
+        let volume = self.volume.as_ref().expect("prepared");
+        self.neural.start(
+            ctx,
+            volume,
+            &self.features,
+            settings,
+            seed,
+            NetworkMode::Enabled,
+        )
+    }
+
+    /// Adds frames to a progressive MRPNN render.
+    pub fn advance_mrpnn(
+        &self,
+        ctx: &GpuContext,
+        p: &mut crate::MrpnnProgress,
+        frames: u32,
+    ) -> Result<(), RenderError> {
+        self.neural.advance(ctx, p, frames)
+    }
+
+    /// Starts a progressive reference render.
+    pub fn start_reference(
+        &mut self,
+        ctx: &GpuContext,
+        settings: &RenderSettings,
+        seed: u32,
+    ) -> Result<crate::PathTraceProgress, RenderError> {
+        let volume = self.volume.as_ref().ok_or_else(|| {
+            RenderError::InvalidParameter("no volume loaded (call set_volume first)".into())
+        })?;
+        self.tracer.start(ctx, volume, settings, seed, true)
+    }
+
+    /// Adds samples per pixel to a progressive reference render.
+    pub fn advance_reference(
+        &self,
+        ctx: &GpuContext,
+        p: &mut crate::PathTraceProgress,
+        samples: u32,
+    ) -> Result<(), RenderError> {
+        self.tracer.advance(ctx, p, samples)
+    }
+
+    /// How many times each feature has been built (caching is visible here).
+    pub fn rebuild_counts(&self) -> crate::RebuildCounts {
+        self.features.counts()
+    }
+
     /// The reference path tracer on the same scene.
     pub fn reference(
         &mut self,

@@ -1,0 +1,47 @@
+//! `mrpnn-viewer`: real-time MRPNN in a window, with live sliders and the reference path tracer
+//! one key (R) away.
+
+mod app;
+
+use clap::Parser;
+use std::path::PathBuf;
+
+/// Command line of the viewer.
+#[derive(Parser, Debug, Clone)]
+#[command(name = "mrpnn-viewer", version, about = "Real-time MRPNN viewer")]
+pub struct Args {
+    /// A scene file (.toml) or a volume (.vdb, .vol, .bin, .raw/.json); default: the embedded cloud.
+    pub input: Option<PathBuf>,
+    /// Network weights (safetensors); default: the shipped weights.
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
+    /// Render resolution (square), pixels.
+    #[arg(long, default_value_t = 192, value_parser = clap::value_parser!(u32).range(8..=4096))]
+    pub size: u32,
+    /// Frames to accumulate before idling.
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..))]
+    pub target_spp: u32,
+    /// Start in reference (path tracer) mode.
+    #[arg(long)]
+    pub reference: bool,
+    /// Save a screenshot of the window to this PNG after --frames frames, then exit.
+    #[arg(long)]
+    pub screenshot: Option<PathBuf>,
+    /// Frames to accumulate before the screenshot.
+    #[arg(long, default_value_t = 8)]
+    pub frames: u32,
+    /// After the screenshot, change g and check that only the phase LUT is rebuilt (exit 1 if not).
+    #[arg(long)]
+    pub check_rebuilds: bool,
+}
+
+fn main() -> std::process::ExitCode {
+    let args = Args::parse();
+    match app::run(args) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,78 @@
+//! The viewer in a real window under Xvfb (`xvfb-run`): it opens the default scene, accumulates,
+//! screenshots itself, and the cloud must be in the picture; then a change of g through the
+//! app's state must rebuild the phase LUT only. Needs xvfb-run, a Vulkan adapter and weights
+//! (shared/reference in CI); skips with a message otherwise, unless MRPNN_REQUIRE_GPU=1.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn skip_or_fail(why: &str) {
+    if std::env::var("MRPNN_REQUIRE_GPU").as_deref() == Ok("1") {
+        panic!("{why}");
+    }
+    eprintln!("SKIPPED viewer smoke test: {why}");
+}
+
+#[test]
+fn viewer_shows_the_cloud_and_g_rebuilds_only_the_lut() {
+    if Command::new("xvfb-run").arg("--help").output().is_err() {
+        return skip_or_fail("xvfb-run is not installed (apt-get install xvfb)");
+    }
+    let weights = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/reference/mrpnn-official.safetensors");
+    if !weights.exists() {
+        eprintln!(
+            "SKIPPED viewer smoke test: {} is absent (the project ships no weights yet)",
+            weights.display()
+        );
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("mrpnn-viewer-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let shot = dir.join("shot.png");
+    let out = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1024x768x24"])
+        .arg(env!("CARGO_BIN_EXE_mrpnn-viewer"))
+        .arg("--weights")
+        .arg(&weights)
+        .args([
+            "--size",
+            "96",
+            "--frames",
+            "4",
+            "--check-rebuilds",
+            "--screenshot",
+        ])
+        .arg(&shot)
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "viewer failed: {stdout}\n{stderr}");
+    assert!(
+        stdout.contains("density mips 0, transmittance fields 0, phase LUT 1"),
+        "{stdout}"
+    );
+    let img = image::open(&shot).unwrap().to_rgb8();
+    // The viewport (96 x 96) sits top right, beside the controls and above the status line;
+    // count the cloud's grey-white pixels there only.
+    let (w, h) = img.dimensions();
+    let mut bright = 0;
+    for y in 0..h / 3 {
+        for x in w / 2..w {
+            let p = img.get_pixel(x, y);
+            // Cloud pixels are grey-white (near-equal channels, well above the black background).
+            let (r, g, b) = (p[0] as i32, p[1] as i32, p[2] as i32);
+            if r > 60 && (r - g).abs() < 12 && (g - b).abs() < 12 && r < 250 {
+                bright += 1;
+            }
+        }
+    }
+    eprintln!("screenshot {w} x {h}: {bright} cloud-like pixels");
+    assert!(
+        bright > 300,
+        "no cloud in the viewport ({bright} grey pixels)"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
