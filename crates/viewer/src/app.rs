@@ -330,12 +330,11 @@ impl App {
         Ok(())
     }
 
-    fn save_image(&self) -> Result<String, String> {
+    fn write_image(&self, stem: &str) -> Result<(), String> {
         let image = match self.progress.as_ref().ok_or("nothing rendered yet")? {
             Progress::Mrpnn(p) => p.image(&self.ctx).map_err(|e| e.to_string())?,
             Progress::Reference(p) => p.estimate(&self.ctx).map_err(|e| e.to_string())?.image,
         };
-        let stem = free_stem("mrpnn-view", &["exr", "png"]);
         image
             .write_exr(Path::new(&format!("{stem}.exr")))
             .map_err(|e| e.to_string())?;
@@ -345,17 +344,36 @@ impl App {
                 self.tone_map,
                 self.exposure,
             )
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| e.to_string())
+    }
+
+    /// The current settings as a scene that `mrpnn render` reproduces.
+    fn write_scene(&self, stem: &str) -> Result<(), String> {
+        let mut scene = self.scene.clone();
+        self.orbit.apply(&mut scene);
+        scene.sun.direction = self.settings()?.sun_direction;
+        std::fs::write(format!("{stem}.toml"), scene.to_toml()).map_err(|e| e.to_string())
+    }
+
+    fn save_to(&self, stem: &str) -> Result<(), String> {
+        for ext in ["exr", "png", "toml"] {
+            if Path::new(&format!("{stem}.{ext}")).exists() {
+                return Err(format!("{stem}.{ext} exists; not overwriting it"));
+            }
+        }
+        self.write_image(stem)?;
+        self.write_scene(stem)
+    }
+
+    fn save_image(&self) -> Result<String, String> {
+        let stem = free_stem("mrpnn-view", &["exr", "png"]);
+        self.write_image(&stem)?;
         Ok(format!("saved {stem}.exr and {stem}.png"))
     }
 
     fn save_scene(&self) -> Result<String, String> {
-        let mut scene = self.scene.clone();
-        self.orbit.apply(&mut scene);
-        let s = self.settings()?;
-        scene.sun.direction = s.sun_direction;
         let stem = free_stem("mrpnn-view", &["toml"]);
-        std::fs::write(format!("{stem}.toml"), scene.to_toml()).map_err(|e| e.to_string())?;
+        self.write_scene(&stem)?;
         Ok(format!("saved {stem}.toml"))
     }
 
@@ -495,6 +513,18 @@ impl App {
         let frames = self.progress.as_ref().map(|p| p.samples()).unwrap_or(0);
         if !self.screenshot_requested && frames >= self.args.frames.min(self.args.target_spp) {
             self.screenshot_requested = true;
+            if let Some(stem) = self.args.save_as.clone() {
+                match self.save_to(&stem.to_string_lossy()) {
+                    Ok(()) => eprintln!(
+                        "saved {} (.exr, .png, .toml) at {frames} frames",
+                        stem.display()
+                    ),
+                    Err(e) => {
+                        eprintln!("error: saving: {e}");
+                        *self.exit_code.lock().unwrap() = 1;
+                    }
+                }
+            }
             let result = self.screenshot_result.clone();
             ui.ctx().request_screenshot(move |image| {
                 let rgba: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();

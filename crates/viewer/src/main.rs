@@ -30,6 +30,9 @@ pub struct Args {
     /// Frames to accumulate before the screenshot.
     #[arg(long, default_value_t = 8)]
     pub frames: u32,
+    /// At --frames frames, also save the image (STEM.exr, STEM.png) and the scene (STEM.toml).
+    #[arg(long)]
+    pub save_as: Option<PathBuf>,
     /// After the screenshot, change g and check that only the phase LUT is rebuilt (exit 1 if not).
     #[arg(long)]
     pub check_rebuilds: bool,

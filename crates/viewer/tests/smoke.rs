@@ -44,12 +44,15 @@ fn viewer_shows_the_cloud_and_g_rebuilds_only_the_lut() {
             "--screenshot",
         ])
         .arg(&shot)
+        .arg("--save-as")
+        .arg(dir.join("saved"))
         .env_remove("WAYLAND_DISPLAY")
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "viewer failed: {stdout}\n{stderr}");
+    eprintln!("viewer: {stdout}{stderr}");
     assert!(
         stdout.contains("density mips 0, transmittance fields 0, phase LUT 1"),
         "{stdout}"
@@ -74,5 +77,32 @@ fn viewer_shows_the_cloud_and_g_rebuilds_only_the_lut() {
         bright > 300,
         "no cloud in the viewport ({bright} grey pixels)"
     );
+
+    // The saved scene, rendered by `mrpnn render` with the same seed and frame count, gives the
+    // viewer's image (the only difference: the sun direction is re-normalised on load).
+    let mrpnn = PathBuf::from(env!("CARGO_BIN_EXE_mrpnn-viewer")).with_file_name("mrpnn");
+    if !mrpnn.exists() {
+        return skip_or_fail("the mrpnn binary is not built (cargo test --workspace builds it)");
+    }
+    let rendered = dir.join("rendered.exr");
+    let out = Command::new(&mrpnn)
+        .arg("render")
+        .arg(dir.join("saved.toml"))
+        .arg("--weights")
+        .arg(&weights)
+        .args(["--spp", "4", "--seed", "1", "--out"])
+        .arg(&rendered)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let a = mrpnn_imaging::Image::read_exr(&dir.join("saved.exr")).unwrap();
+    let b = mrpnn_imaging::Image::read_exr(&rendered).unwrap();
+    let m = mrpnn_imaging::compare(&b, &a).unwrap();
+    eprintln!("saved scene re-rendered by mrpnn render vs the viewer's image: {m:?}");
+    assert!(m.relative_rmse < 1e-3, "{m:?}");
     std::fs::remove_dir_all(&dir).ok();
 }
