@@ -8,11 +8,19 @@ struct Params {
     // 2^exposure.
     scale: f32,
     mode: u32,
+    // 0: the image; 1: split, left half the image, right half `other`; 2: |image - other|
+    // relative to other's tone-mapped luminance, as a heat map.
+    view: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 @group(0) @binding(0) var<storage, read> radiance: array<vec4<f32>>;
 @group(0) @binding(1) var<uniform> params: Params;
 @group(0) @binding(2) var target_tex: texture_storage_2d<rgba8unorm, write>;
+// A second image of the same size (the last reference), for the split and difference views.
+@group(0) @binding(3) var<storage, read> other: array<vec4<f32>>;
 
 fn srgb_encode(v: f32) -> f32 {
     let c = clamp(v, 0.0f, 1.0f);
@@ -35,12 +43,9 @@ fn aces_fitted(c: vec3<f32>) -> vec3<f32> {
     return clamp(vec3<f32>(dot(o0, f), dot(o1, f), dot(o2, f)), vec3<f32>(0.0f), vec3<f32>(1.0f));
 }
 
-@compute @workgroup_size(8, 8, 1)
-fn main(@builtin(global_invocation_id) id: vec3<u32>) {
-    if (id.x >= params.width || id.y >= params.height) {
-        return;
-    }
-    var c = radiance[id.x + params.width * id.y].xyz * params.scale;
+// Exposure, tone map and sRGB encoding of linear radiance.
+fn display(radiance_in: vec3<f32>) -> vec3<f32> {
+    var c = radiance_in * params.scale;
     // Non-finite radiance shows as black (the CPU twin does the same).
     if (any(c != c) || any(abs(c) > vec3<f32>(3.0e38f))) {
         c = vec3<f32>(0.0f);
@@ -48,6 +53,29 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     if (params.mode == 0u) {
         c = aces_fitted(c);
     }
-    let out = vec3<f32>(srgb_encode(c.x), srgb_encode(c.y), srgb_encode(c.z));
-    textureStore(target_tex, id.xy, vec4<f32>(out, 1.0f));
+    return vec3<f32>(srgb_encode(c.x), srgb_encode(c.y), srgb_encode(c.z));
+}
+
+@compute @workgroup_size(8, 8, 1)
+fn main(@builtin(global_invocation_id) id: vec3<u32>) {
+    if (id.x >= params.width || id.y >= params.height) {
+        return;
+    }
+    let pixel = id.x + params.width * id.y;
+    var c = radiance[pixel].xyz;
+    if (params.view == 1u && id.x >= params.width / 2u) {
+        c = other[pixel].xyz;
+    }
+    c = display(c);
+    if (params.view == 2u) {
+        // Difference of the displayed values, amplified 4x: black = equal, red = brighter
+        // than the reference, blue = darker.
+        let d = (display(radiance[pixel].xyz) - display(other[pixel].xyz)) * 4.0f;
+        let l = dot(d, vec3<f32>(0.2126f, 0.7152f, 0.0722f));
+        c = clamp(vec3<f32>(max(l, 0.0f), 0.0f, max(-l, 0.0f)), vec3<f32>(0.0f), vec3<f32>(1.0f));
+    }
+    if (params.view == 1u && id.x == params.width / 2u) {
+        c = vec3<f32>(1.0f, 1.0f, 0.0f);
+    }
+    textureStore(target_tex, id.xy, vec4<f32>(c, 1.0f));
 }

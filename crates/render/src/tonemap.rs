@@ -1,4 +1,5 @@
-//! The display pass (`shaders/tonemap.wgsl`): a radiance buffer into an rgba8unorm texture.
+//! The display pass (`shaders/tonemap.wgsl`): a radiance buffer into an rgba8unorm texture,
+//! alone, split against a second image, or as a difference to it.
 
 use crate::{GpuContext, RenderError, shaders};
 use bytemuck::{Pod, Zeroable};
@@ -12,6 +13,20 @@ struct Params {
     height: u32,
     scale: f32,
     mode: u32,
+    view: u32,
+    _pad: [u32; 3],
+}
+
+/// What the display shows.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum View {
+    /// The image.
+    #[default]
+    Image,
+    /// Left half the image, right half the other image.
+    Split,
+    /// The difference of the displayed values, x4 (red: brighter than the other, blue: darker).
+    Difference,
 }
 
 /// The compiled display pass.
@@ -28,24 +43,33 @@ impl Tonemapper {
     }
 
     /// Encodes the pass: `radiance` (vec4 per pixel, `width x height`) times `2^exposure`,
-    /// tone-mapped into `target` (an rgba8unorm storage texture of the same size).
+    /// tone-mapped into `target` (an rgba8unorm storage texture of the same size); `other`
+    /// (same layout) is the second image of the split and difference views.
     #[allow(clippy::too_many_arguments)]
     pub fn encode(
         &self,
         ctx: &GpuContext,
         encoder: &mut wgpu::CommandEncoder,
         radiance: &wgpu::Buffer,
-        width: u32,
-        height: u32,
+        other: &wgpu::Buffer,
+        view: View,
+        (width, height): (u32, u32),
         exposure: f32,
         tone_map: ToneMap,
         target: &wgpu::TextureView,
     ) {
+        let view = match view {
+            View::Image => 0,
+            View::Split => 1,
+            View::Difference => 2,
+        };
         let params = Params {
             width,
             height,
             scale: exposure.exp2(),
             mode: (tone_map == ToneMap::Clamp) as u32,
+            view,
+            _pad: [0; 3],
         };
         let uniform = ctx
             .device
@@ -69,6 +93,10 @@ impl Tonemapper {
                 wgpu::BindGroupEntry {
                     binding: 2,
                     resource: wgpu::BindingResource::TextureView(target),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: other.as_entire_binding(),
                 },
             ],
         });

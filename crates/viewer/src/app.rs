@@ -4,7 +4,7 @@ use crate::Args;
 use eframe::egui;
 use eframe::egui_wgpu::wgpu;
 use mrpnn_imaging::ToneMap;
-use mrpnn_render::tonemap::Tonemapper;
+use mrpnn_render::tonemap::{Tonemapper, View};
 use mrpnn_render::{GpuContext, MrpnnProgress, PathTraceProgress, RenderSettings, Renderer};
 use mrpnn_scene::Scene;
 use std::path::{Path, PathBuf};
@@ -89,6 +89,11 @@ struct App {
     texture_view: wgpu::TextureView,
     texture_id: egui::TextureId,
     status: String,
+    // The last reference image (copied from the path tracer while it runs), for the split and
+    // difference views.
+    last_reference: wgpu::Buffer,
+    has_reference: bool,
+    view: View,
     last_frame_ms: f64,
     dirty: bool,
     screenshot_requested: bool,
@@ -222,6 +227,12 @@ impl App {
         let mut scene = scene;
         scene.camera.width = size;
         scene.camera.height = size;
+        let last_reference = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("last reference"),
+            size: size as u64 * size as u64 * 16,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
         Ok(App {
             mode: if args.reference {
                 Mode::Reference
@@ -249,6 +260,9 @@ impl App {
             texture_view,
             texture_id,
             status: String::new(),
+            last_reference,
+            has_reference: false,
+            view: View::Image,
             last_frame_ms: 0.0,
             dirty: true,
             screenshot_requested: false,
@@ -316,12 +330,28 @@ impl App {
         }
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         let size = self.args.size;
+        if let Progress::Reference(p) = progress {
+            enc.copy_buffer_to_buffer(
+                p.mean_buffer(),
+                0,
+                &self.last_reference,
+                0,
+                size as u64 * size as u64 * 16,
+            );
+            self.has_reference = true;
+        }
+        let view = if self.has_reference {
+            self.view
+        } else {
+            View::Image
+        };
         self.tonemapper.encode(
             &self.ctx,
             &mut enc,
             progress.buffer(),
-            size,
-            size,
+            &self.last_reference,
+            view,
+            (size, size),
             self.exposure,
             self.tone_map,
             &self.texture_view,
@@ -443,6 +473,15 @@ impl App {
             | ui.radio_value(&mut self.tone_map, ToneMap::Clamp, "clamp")
                 .changed();
         let _ = display_changed; // display changes re-run only the tone map, every frame
+        ui.add_enabled_ui(self.has_reference, |ui| {
+            ui.horizontal(|ui| {
+                ui.radio_value(&mut self.view, View::Image, "image");
+                ui.radio_value(&mut self.view, View::Split, "split vs reference");
+                ui.radio_value(&mut self.view, View::Difference, "difference");
+            })
+        })
+        .response
+        .on_disabled_hover_text("render the reference (R) once to compare against it");
         ui.heading("View");
         ui.horizontal(|ui| {
             let label = if self.mode == Mode::Mrpnn {
@@ -454,6 +493,7 @@ impl App {
                 self.toggle_mode();
             }
             if ui.button("reset camera").clicked() {
+                self.scene.camera = self.initial_scene.camera.clone();
                 self.orbit = Orbit::from_scene(&self.initial_scene);
                 changed = true;
             }
@@ -638,7 +678,18 @@ impl eframe::App for App {
                     .sense(egui::Sense::drag()),
             );
             let delta = response.drag_delta();
-            if delta != egui::Vec2::ZERO {
+            let pan = ui.input(|i| i.modifiers.shift)
+                || response.dragged_by(egui::PointerButton::Secondary);
+            if delta != egui::Vec2::ZERO && pan {
+                let (yaw, k) = (self.orbit.yaw, 0.002 * self.orbit.distance);
+                let right = [yaw.cos(), 0.0, -yaw.sin()];
+                let look = &mut self.scene.camera.look_at;
+                for a in 0..3 {
+                    look[a] -= delta.x * k * right[a];
+                }
+                look[1] += delta.y * k;
+                self.dirty = true;
+            } else if delta != egui::Vec2::ZERO {
                 self.orbit.yaw -= delta.x * 0.01;
                 self.orbit.pitch = (self.orbit.pitch + delta.y * 0.01).clamp(-1.5, 1.5);
                 self.dirty = true;
