@@ -46,10 +46,11 @@ fn aces_fitted(c: vec3<f32>) -> vec3<f32> {
 // Exposure, tone map and sRGB encoding of linear radiance.
 fn display(radiance_in: vec3<f32>) -> vec3<f32> {
     var c = radiance_in * params.scale;
-    // Non-finite radiance shows as black (the CPU twin does the same).
-    if (any(c != c) || any(abs(c) > vec3<f32>(3.0e38f))) {
-        c = vec3<f32>(0.0f);
-    }
+    // A non-finite channel shows as 0 (the CPU twin does the same). Tested on the exponent
+    // (2139095040 = 0x7f800000, all exponent bits set = inf or NaN)
+    // bits: shader compilers may assume floats are never NaN and drop `c != c`.
+    let exponent = bitcast<vec3<u32>>(c) & vec3<u32>(2139095040u);
+    c = select(c, vec3<f32>(0.0f), exponent == vec3<u32>(2139095040u));
     if (params.mode == 0u) {
         c = aces_fitted(c);
     }
