@@ -81,6 +81,18 @@ fn load_or_zero(t: texture_3d<f32>, level: i32, i: vec3<i32>, dims: vec3<i32>) -
     return textureLoad(t, i, level).x;
 }
 
+// Interpolates the 8 corners of a cell (cXYZ) at fractions w, x first, then y, then z (the
+// order the CPU twin uses).
+fn trilerp(c000: f32, c100: f32, c010: f32, c110: f32, c001: f32, c101: f32, c011: f32, c111: f32, w: vec3<f32>) -> f32 {
+    let x00 = c000 + w.x * (c100 - c000);
+    let x10 = c010 + w.x * (c110 - c010);
+    let x01 = c001 + w.x * (c101 - c001);
+    let x11 = c011 + w.x * (c111 - c011);
+    let y0 = x00 + w.y * (x10 - x00);
+    let y1 = x01 + w.y * (x11 - x01);
+    return y0 + w.z * (y1 - y0);
+}
+
 // Trilinear interpolation of `t` at `level` at continuous texel coordinates `q` (texel i spans
 // [i, i + 1], its centre at i + 0.5), with zero outside the texture. Done by hand from
 // textureLoad rather than a sampler so that it is full f32 precision on every GPU and matches
@@ -99,13 +111,7 @@ fn trilinear_zero(t: texture_3d<f32>, level: i32, q: vec3<f32>) -> f32 {
     let c101 = load_or_zero(t, level, i + vec3<i32>(1i, 0i, 1i), dims);
     let c011 = load_or_zero(t, level, i + vec3<i32>(0i, 1i, 1i), dims);
     let c111 = load_or_zero(t, level, i + vec3<i32>(1i, 1i, 1i), dims);
-    let x00 = c000 + w.x * (c100 - c000);
-    let x10 = c010 + w.x * (c110 - c010);
-    let x01 = c001 + w.x * (c101 - c001);
-    let x11 = c011 + w.x * (c111 - c011);
-    let y0 = x00 + w.y * (x10 - x00);
-    let y1 = x01 + w.y * (x11 - x01);
-    return y0 + w.z * (y1 - y0);
+    return trilerp(c000, c100, c010, c110, c001, c101, c011, c111, w);
 }
 
 // Trilinear interpolation as above but clamping to the edge texels instead of reading zero.
@@ -125,13 +131,7 @@ fn trilinear_clamp(t: texture_3d<f32>, level: i32, q: vec3<f32>) -> f32 {
     let c101 = textureLoad(t, vec3<i32>(i1.x, i0.y, i1.z), level).x;
     let c011 = textureLoad(t, vec3<i32>(i0.x, i1.y, i1.z), level).x;
     let c111 = textureLoad(t, vec3<i32>(i1.x, i1.y, i1.z), level).x;
-    let x00 = c000 + w.x * (c100 - c000);
-    let x10 = c010 + w.x * (c110 - c010);
-    let x01 = c001 + w.x * (c101 - c001);
-    let x11 = c011 + w.x * (c111 - c011);
-    let y0 = x00 + w.y * (x10 - x00);
-    let y1 = x01 + w.y * (x11 - x01);
-    return y0 + w.z * (y1 - y0);
+    return trilerp(c000, c100, c010, c110, c001, c101, c011, c111, w);
 }
 
 // Distance from `x` (inside the unit cube [-0.5, 0.5]^3) to where the ray x + s*d leaves it.

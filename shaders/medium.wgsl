@@ -200,3 +200,18 @@ fn sample_hg(w: vec3<f32>, g: f32) -> vec3<f32> {
     let local = vec3<f32>(sin_t * cos(phi), sin_t * sin(phi), cos_t);
     return normalize(basis(w) * local);
 }
+
+// Unit direction of a camera ray through pixel (px, py) of a width x height image (y down),
+// at a random position inside the pixel when `jitter`, else at its centre. `right` and `up`
+// are scaled to the image plane's half extents at unit distance.
+fn camera_direction(px: u32, py: u32, size: vec2<u32>, forward: vec3<f32>, right: vec3<f32>, up: vec3<f32>, jitter: bool) -> vec3<f32> {
+    var jx = 0.5f;
+    var jy = 0.5f;
+    if (jitter) {
+        jx = rand();
+        jy = rand();
+    }
+    let sx = 2.0f * (f32(px) + jx) / f32(size.x) - 1.0f;
+    let sy = 1.0f - 2.0f * (f32(py) + jy) / f32(size.y);
+    return normalize(forward + sx * right + sy * up);
+}

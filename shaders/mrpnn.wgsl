@@ -482,15 +482,8 @@ fn random_frame(omega: vec3<f32>) -> mat2x3<f32> {
 }
 
 fn camera_ray(px: u32, py: u32) -> vec3<f32> {
-    var jx = 0.5f;
-    var jy = 0.5f;
-    if (params.jitter == 1u) {
-        jx = rand();
-        jy = rand();
-    }
-    let sx = 2.0f * (f32(px) + jx) / f32(params.width) - 1.0f;
-    let sy = 1.0f - 2.0f * (f32(py) + jy) / f32(params.height);
-    return normalize(params.cam_forward + sx * params.cam_right + sy * params.cam_up);
+    let size = vec2<u32>(params.width, params.height);
+    return camera_direction(px, py, size, params.cam_forward, params.cam_right, params.cam_up, params.jitter == 1u);
 }
 
 @compute @workgroup_size(8, 8, 1)
