@@ -51,6 +51,8 @@ struct StencilPoint {
 @group(0) @binding(9) var<storage, read> stencil: array<StencilPoint, 192u>;
 @group(0) @binding(10) var<uniform> params: Params;
 @group(0) @binding(11) var<storage, read_write> accum: array<vec4<f32>>;
+// Network evaluations made by the render entry point (a counter the host reads on demand).
+@group(0) @binding(16) var<storage, read_write> evaluations: atomic<u32>;
 
 // Point mode: query u, omega, frame axis Y (Z = cross(omega, Y)); output 576 features + S_ms.
 struct PointQuery {
@@ -505,6 +507,7 @@ fn render(@builtin(global_invocation_id) id: vec3<u32>) {
             let frame = random_frame(omega);
             gather_descriptor(u, omega, frame[0u], frame[1u]);
             s_ms = network(params.g, acos_accurate(cos_ol), params.albedo);
+            atomicAdd(&evaluations, 1u);
         }
         let t_hat = track(u, l, 1e30f, 2u).transmittance;
         sample = (s_ms + t_hat * hg_pi(cos_ol, params.g)) * params.sun_intensity * params.albedo;

@@ -88,6 +88,7 @@ pub struct MrpnnProgress {
     uniform: wgpu::Buffer,
     _medium: wgpu::Buffer,
     accum: wgpu::Buffer,
+    evaluations: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
     bytes: u64,
 }
@@ -101,6 +102,31 @@ impl MrpnnProgress {
     /// The running mean radiance (vec4 per pixel), for display passes.
     pub fn mean_buffer(&self) -> &wgpu::Buffer {
         &self.accum
+    }
+
+    /// Network evaluations so far (pixels whose camera ray hit the medium, summed over frames);
+    /// a read-back, so call it rarely.
+    pub fn network_evaluations(&self, ctx: &GpuContext) -> Result<u64, RenderError> {
+        let staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("evaluations readback"),
+            size: 4,
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        enc.copy_buffer_to_buffer(&self.evaluations, 0, &staging, 0, 4);
+        ctx.queue.submit([enc.finish()]);
+        staging.slice(..).map_async(wgpu::MapMode::Read, |_| {});
+        ctx.wait()?;
+        let v = u32::from_le_bytes(
+            staging
+                .slice(..)
+                .get_mapped_range()
+                .map_err(|e| RenderError::Gpu(format!("map: {e}")))?[..4]
+                .try_into()
+                .unwrap(),
+        );
+        Ok(v as u64)
     }
 
     /// Reads the mean image back.
@@ -328,10 +354,15 @@ impl NeuralRenderer {
         let accum = ctx.checked("allocating the accumulation buffer", || {
             storage_init(ctx, "mrpnn accumulation", &vec![0u8; bytes as usize])
         })?;
+        let evaluations = storage_init(ctx, "network evaluations", &[0u8; 4]);
         let mut entries = self.common_entries(volume, &views, &medium, &params);
         entries.push(wgpu::BindGroupEntry {
             binding: 11,
             resource: accum.as_entire_binding(),
+        });
+        entries.push(wgpu::BindGroupEntry {
+            binding: 16,
+            resource: evaluations.as_entire_binding(),
         });
         let bind_group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("mrpnn render"),
@@ -342,6 +373,7 @@ impl NeuralRenderer {
             params: params_for(settings, 0, seed, mode, true, 0),
             uniform: params,
             _medium: medium,
+            evaluations,
             accum,
             bind_group,
             bytes,

@@ -94,8 +94,12 @@ struct App {
     last_reference: wgpu::Buffer,
     has_reference: bool,
     view: View,
+    // Network evaluations per MRPNN frame (read back once per restart).
+    evaluations_per_frame: Option<u64>,
     last_frame_ms: f64,
     dirty: bool,
+    // The in-app file browser: open while Some, showing this folder.
+    browsing: Option<PathBuf>,
     screenshot_requested: bool,
     screenshot_result: Arc<Mutex<Option<Result<(), String>>>>,
     exit_code: Arc<Mutex<u8>>,
@@ -263,8 +267,10 @@ impl App {
             last_reference,
             has_reference: false,
             view: View::Image,
+            evaluations_per_frame: None,
             last_frame_ms: 0.0,
             dirty: true,
+            browsing: None,
             screenshot_requested: false,
             screenshot_result: Arc::new(Mutex::new(None)),
             exit_code,
@@ -327,6 +333,11 @@ impl App {
             }
             .map_err(|e| e.to_string())?;
             self.last_frame_ms = t.elapsed().as_secs_f64() * 1e3;
+            if let Progress::Mrpnn(p) = progress
+                && p.frames() == 1
+            {
+                self.evaluations_per_frame = p.network_evaluations(&self.ctx).ok();
+            }
         }
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         let size = self.args.size;
@@ -499,6 +510,10 @@ impl App {
             }
         });
         ui.horizontal(|ui| {
+            if ui.button("open file...").clicked() {
+                self.browsing =
+                    Some(std::env::current_dir().unwrap_or_else(|_| PathBuf::from(".")));
+            }
             if ui.button("save image").clicked() {
                 self.status = self
                     .save_image()
@@ -535,6 +550,63 @@ impl App {
         self.scene = scene;
         self.dirty = true;
         Ok(())
+    }
+
+    /// A small file browser (folders and openable files of one folder) in a window.
+    fn file_browser(&mut self, ctx: &egui::Context) {
+        let Some(dir) = self.browsing.clone() else {
+            return;
+        };
+        let mut open = true;
+        let mut chosen: Option<PathBuf> = None;
+        let mut next_dir: Option<PathBuf> = None;
+        egui::Window::new("Open a scene or volume")
+            .open(&mut open)
+            .default_size([420.0, 360.0])
+            .show(ctx, |ui| {
+                ui.label(dir.display().to_string());
+                if ui.button("..").clicked() {
+                    next_dir = dir.parent().map(Path::to_path_buf);
+                }
+                let mut entries: Vec<PathBuf> = std::fs::read_dir(&dir)
+                    .map(|rd| rd.filter_map(|e| e.ok().map(|e| e.path())).collect())
+                    .unwrap_or_default();
+                entries.sort();
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    for path in entries {
+                        let name = path
+                            .file_name()
+                            .map(|n| n.to_string_lossy().into_owned())
+                            .unwrap_or_default();
+                        let openable = path.extension().and_then(|e| e.to_str()).is_some_and(|e| {
+                            matches!(
+                                e.to_ascii_lowercase().as_str(),
+                                "toml" | "vdb" | "vol" | "bin" | "raw" | "json"
+                            )
+                        });
+                        if path.is_dir() {
+                            if ui.button(format!("{name}/")).clicked() {
+                                next_dir = Some(path.clone());
+                            }
+                        } else if openable && ui.button(name).clicked() {
+                            chosen = Some(path.clone());
+                        }
+                    }
+                });
+            });
+        if let Some(d) = next_dir {
+            self.browsing = Some(d);
+        }
+        if let Some(path) = chosen {
+            self.browsing = None;
+            self.status = match self.open(&path) {
+                Ok(()) => format!("opened {}", path.display()),
+                Err(e) => format!("could not open {}: {e}", path.display()),
+            };
+        }
+        if !open {
+            self.browsing = None;
+        }
     }
 
     fn toggle_mode(&mut self) {
@@ -663,11 +735,18 @@ impl eframe::App for App {
             .show(ui, |ui| {
                 let samples = self.progress.as_ref().map(|p| p.samples()).unwrap_or(0);
                 ui.label(format!(
-                    "{} | {:?} | {samples}/{} frames | {:.1} ms/frame | {}",
+                    "{} | {:?} | {samples}/{} frames | {:.1} ms/frame{} | {}",
                     self.ctx.adapter_info.name,
                     self.mode,
                     self.args.target_spp,
                     self.last_frame_ms,
+                    match (self.mode, self.evaluations_per_frame) {
+                        (Mode::Mrpnn, Some(n)) if self.last_frame_ms > 0.0 => format!(
+                            " | {:.0} network evals/s",
+                            n as f64 / (self.last_frame_ms * 1e-3)
+                        ),
+                        _ => String::new(),
+                    },
                     self.status
                 ));
             });
@@ -703,6 +782,7 @@ impl eframe::App for App {
                 }
             }
         });
+        self.file_browser(&ui.ctx().clone());
         self.screenshot_flow(ui);
         let accumulating = self
             .progress
