@@ -28,6 +28,11 @@ struct Params {
     albedo: vec3<f32>,
     // Queries in point mode.
     query_count: u32,
+    // The band of rows this dispatch renders (a frame may take several dispatches).
+    row_offset: u32,
+    row_count: u32,
+    _pad0: u32,
+    _pad1: u32,
 }
 
 struct StencilPoint {
@@ -490,12 +495,13 @@ fn camera_ray(px: u32, py: u32) -> vec3<f32> {
 
 @compute @workgroup_size(8, 8, 1)
 fn render(@builtin(global_invocation_id) id: vec3<u32>) {
-    if (id.x >= params.width || id.y >= params.height) {
+    let py = id.y + params.row_offset;
+    if (id.x >= params.width || id.y >= params.row_count || py >= params.height) {
         return;
     }
-    let pixel = id.x + params.width * id.y;
+    let pixel = id.x + params.width * py;
     rng_seed(pixel, params.frame, params.seed);
-    let omega = camera_ray(id.x, id.y);
+    let omega = camera_ray(id.x, py);
     let hit = track(params.cam_origin, omega, 1e30f, 0u);
     var sample = params.sky;
     if (hit.t >= 0.0f) {

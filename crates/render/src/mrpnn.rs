@@ -26,6 +26,9 @@ struct Params {
     jitter: u32,
     albedo: [f32; 3],
     query_count: u32,
+    row_offset: u32,
+    row_count: u32,
+    _pad: [u32; 2],
 }
 
 #[repr(C)]
@@ -91,6 +94,7 @@ pub struct MrpnnProgress {
     evaluations: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
     bytes: u64,
+    next_row: u32,
 }
 
 impl MrpnnProgress {
@@ -194,6 +198,9 @@ fn params_for(
         jitter: jitter as u32,
         albedo: settings.albedo,
         query_count,
+        row_offset: 0,
+        row_count: settings.height,
+        _pad: [0; 2],
     }
 }
 
@@ -377,6 +384,7 @@ impl NeuralRenderer {
             accum,
             bind_group,
             bytes,
+            next_row: 0,
         })
     }
 
@@ -388,21 +396,41 @@ impl NeuralRenderer {
         frames: u32,
     ) -> Result<(), RenderError> {
         for _ in 0..frames {
-            ctx.queue
-                .write_buffer(&p.uniform, 0, bytemuck::bytes_of(&p.params));
-            let mut enc = ctx.device.create_command_encoder(&Default::default());
-            {
-                let mut pass = enc.begin_compute_pass(&Default::default());
-                pass.set_pipeline(&self.render);
-                pass.set_bind_group(0, &p.bind_group, &[]);
-                pass.dispatch_workgroups(
-                    p.params.width.div_ceil(8),
-                    p.params.height.div_ceil(8),
-                    1,
-                );
-            }
-            ctx.checked("the MRPNN render pass", || ctx.queue.submit([enc.finish()]))?;
-            ctx.wait()?;
+            self.advance_rows(ctx, p, p.params.height)?;
+        }
+        Ok(())
+    }
+
+    /// Renders the next `rows` rows of the frame in progress (at least one) and waits; the
+    /// frame counts as done once its last row is rendered. Lets a UI spend a bounded time per
+    /// refresh; the image equals that of whole-frame rendering.
+    pub fn advance_rows(
+        &self,
+        ctx: &GpuContext,
+        p: &mut MrpnnProgress,
+        rows: u32,
+    ) -> Result<(), RenderError> {
+        let h = p.params.height;
+        p.params.row_offset = p.next_row;
+        p.params.row_count = rows.clamp(1, h - p.next_row);
+        ctx.queue
+            .write_buffer(&p.uniform, 0, bytemuck::bytes_of(&p.params));
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = enc.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&self.render);
+            pass.set_bind_group(0, &p.bind_group, &[]);
+            pass.dispatch_workgroups(
+                p.params.width.div_ceil(8),
+                p.params.row_count.div_ceil(8),
+                1,
+            );
+        }
+        ctx.checked("the MRPNN render pass", || ctx.queue.submit([enc.finish()]))?;
+        ctx.wait()?;
+        p.next_row += p.params.row_count;
+        if p.next_row >= h {
+            p.next_row = 0;
             p.params.frame += 1;
         }
         Ok(())

@@ -141,6 +141,17 @@ impl Renderer {
         self.neural.advance(ctx, p, frames)
     }
 
+    /// Renders the next `rows` rows of a progressive MRPNN frame (see
+    /// [`NeuralRenderer::advance_rows`]).
+    pub fn advance_mrpnn_rows(
+        &self,
+        ctx: &GpuContext,
+        p: &mut crate::MrpnnProgress,
+        rows: u32,
+    ) -> Result<(), RenderError> {
+        self.neural.advance_rows(ctx, p, rows)
+    }
+
     /// Starts a progressive reference render.
     pub fn start_reference(
         &mut self,

@@ -94,6 +94,8 @@ struct App {
     last_reference: wgpu::Buffer,
     has_reference: bool,
     view: View,
+    // Rows of an MRPNN frame rendered per UI refresh, adapted to keep refreshes near 50 ms.
+    rows_per_refresh: u32,
     // Network evaluations per MRPNN frame (read back once per restart).
     evaluations_per_frame: Option<u64>,
     last_frame_ms: f64,
@@ -268,6 +270,7 @@ impl App {
             has_reference: false,
             view: View::Image,
             evaluations_per_frame: None,
+            rows_per_refresh: 8,
             last_frame_ms: 0.0,
             dirty: true,
             browsing: None,
@@ -327,16 +330,29 @@ impl App {
         };
         if progress.samples() < self.args.target_spp {
             let t = Instant::now();
+            let size = self.args.size;
             match progress {
-                Progress::Mrpnn(p) => self.renderer.advance_mrpnn(&self.ctx, p, 1),
-                Progress::Reference(p) => self.renderer.advance_reference(&self.ctx, p, 1),
-            }
-            .map_err(|e| e.to_string())?;
-            self.last_frame_ms = t.elapsed().as_secs_f64() * 1e3;
-            if let Progress::Mrpnn(p) = progress
-                && p.frames() == 1
-            {
-                self.evaluations_per_frame = p.network_evaluations(&self.ctx).ok();
+                // A band of rows per refresh, sized to about 50 ms, so the UI stays responsive
+                // on slow adapters; changes restart at the next refresh.
+                Progress::Mrpnn(p) => {
+                    let rows = self.rows_per_refresh;
+                    self.renderer
+                        .advance_mrpnn_rows(&self.ctx, p, rows)
+                        .map_err(|e| e.to_string())?;
+                    let ms = t.elapsed().as_secs_f64() * 1e3;
+                    self.last_frame_ms = ms * size as f64 / rows as f64;
+                    let next = (rows as f64 * 50.0 / ms.max(1.0)).round() as u32;
+                    self.rows_per_refresh = next.clamp(1, size);
+                    if p.frames() == 1 && self.evaluations_per_frame.is_none() {
+                        self.evaluations_per_frame = p.network_evaluations(&self.ctx).ok();
+                    }
+                }
+                Progress::Reference(p) => {
+                    self.renderer
+                        .advance_reference(&self.ctx, p, 1)
+                        .map_err(|e| e.to_string())?;
+                    self.last_frame_ms = t.elapsed().as_secs_f64() * 1e3;
+                }
             }
         }
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
