@@ -112,3 +112,32 @@ fn weights_files_are_checked_tensor_by_tensor() {
             .contains("safetensors")
     );
 }
+
+#[test]
+fn truncated_and_bit_flipped_weights_never_panic() {
+    let bytes = Weights::random(3, 0.1).to_bytes();
+    let mut state = 7u64;
+    let mut next = || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 33) as usize
+    };
+    let mut accepted = 0;
+    for cut in (0..bytes.len()).step_by(bytes.len() / 500) {
+        accepted += Weights::from_bytes(&bytes[..cut]).is_ok() as u32;
+    }
+    assert_eq!(accepted, 0, "a truncated file must be refused");
+    for k in 0..2000 {
+        let mut b = bytes.clone();
+        // Half of the flips land in the JSON header, where they change names, shapes, offsets.
+        let range = if k % 2 == 0 {
+            4096.min(b.len())
+        } else {
+            b.len()
+        };
+        let i = next() % range;
+        b[i] ^= 1 << (next() % 8);
+        let _ = Weights::from_bytes(&b);
+    }
+}

@@ -391,6 +391,34 @@ mod tests {
     }
 
     #[test]
+    fn mangled_scene_files_never_panic() {
+        let text = Scene::default_scene().to_toml();
+        let bytes = text.as_bytes();
+        let mut state = 5u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 33) as usize
+        };
+        for cut in 0..bytes.len() {
+            if let Ok(t) = std::str::from_utf8(&bytes[..cut]) {
+                let _ = Scene::from_toml(t, None);
+            }
+        }
+        for _ in 0..3000 {
+            let mut b = bytes.to_vec();
+            let i = next() % b.len();
+            b[i] ^= 1 << (next() % 7);
+            if let Ok(t) = std::str::from_utf8(&b)
+                && let Ok(s) = Scene::from_toml(t, None)
+            {
+                s.validate().expect("whatever parses is valid");
+            }
+        }
+    }
+
+    #[test]
     fn relative_volume_paths_follow_the_scene_file() {
         let s = Scene::from_toml(
             "[volume]\npath = \"clouds/a.vdb\"",

@@ -1,0 +1,82 @@
+//! Every volume reader on truncated and bit-flipped versions of every fixture: an error or a
+//! grid, never a panic (the fuzz targets of issue 7 go further).
+
+use mrpnn_volume::{authors_bin, mitsuba_vol, openvdb};
+use std::path::{Path, PathBuf};
+
+fn fixtures() -> Vec<PathBuf> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures");
+    let mut files = Vec::new();
+    for dir in ["vdb", "dense"] {
+        for e in std::fs::read_dir(root.join(dir)).unwrap() {
+            let p = e.unwrap().path();
+            if matches!(
+                p.extension().and_then(|e| e.to_str()),
+                Some("vdb" | "vol" | "bin" | "raw")
+            ) {
+                files.push(p);
+            }
+        }
+    }
+    files.sort();
+    files
+}
+
+/// Runs every reader that takes bytes on `bytes`; returns how many accepted them.
+fn read_all(bytes: &[u8]) -> usize {
+    let p = Path::new("hostile");
+    [
+        openvdb::parse(p, bytes).is_ok(),
+        mitsuba_vol::parse(p, bytes).is_ok(),
+        authors_bin::parse(p, bytes).is_ok(),
+    ]
+    .iter()
+    .filter(|ok| **ok)
+    .count()
+}
+
+/// A deterministic generator for positions and bit masks.
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> u64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        self.0 >> 33
+    }
+}
+
+#[test]
+fn truncated_and_bit_flipped_fixtures_never_panic() {
+    let mut rng = Lcg(42);
+    let mut cases = 0;
+    for file in fixtures() {
+        let bytes = std::fs::read(&file).unwrap();
+        // Truncations: every byte of the first 256, then 200 spread over the rest.
+        let cuts: Vec<usize> = (0..bytes.len().min(256))
+            .chain((0..200).map(|k| k * bytes.len() / 200))
+            .collect();
+        for cut in cuts {
+            read_all(&bytes[..cut]);
+            cases += 1;
+        }
+        // Bit flips: 1-3 random bits, 300 times per file, denser in the first 512 bytes.
+        for k in 0..300 {
+            let mut b = bytes.clone();
+            let range = if k % 2 == 0 {
+                b.len().min(512)
+            } else {
+                b.len()
+            };
+            for _ in 0..1 + rng.next() % 3 {
+                let i = (rng.next() as usize) % range;
+                b[i] ^= 1 << (rng.next() % 8);
+            }
+            read_all(&b);
+            cases += 1;
+        }
+    }
+    eprintln!("{cases} hostile inputs, no panic");
+    assert!(cases > 5000);
+}
