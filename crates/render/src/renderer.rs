@@ -50,6 +50,13 @@ impl Renderer {
         ctx: &GpuContext,
         grid: &DenseGrid,
     ) -> Result<PassTimes, RenderError> {
+        if self
+            .volume
+            .as_ref()
+            .is_some_and(|v| v.key() == crate::volume_gpu::grid_key(grid))
+        {
+            return Ok(PassTimes::default());
+        }
         let volume = VolumeGpu::upload(ctx, grid, Majorant::default())?;
         let t = self.features.set_volume(ctx, &volume)?;
         self.volume = Some(volume);

@@ -69,6 +69,15 @@ fn r32f_3d(ctx: &GpuContext, label: &str, dims: [u32; 3], data: &[f32]) -> wgpu:
     t
 }
 
+/// A hash of a grid's dimensions, voxel size and values: equal grids, equal keys.
+pub fn grid_key(grid: &DenseGrid) -> u64 {
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    grid.dims().hash(&mut h);
+    grid.voxel_size().map(f64::to_bits).hash(&mut h);
+    bytemuck::cast_slice::<f32, u8>(grid.data()).hash(&mut h);
+    h.finish()
+}
+
 impl VolumeGpu {
     /// Uploads `grid` and builds its majorant grid.
     pub fn upload(
@@ -87,11 +96,7 @@ impl VolumeGpu {
             Majorant::Global => *dims.iter().max().expect("3 axes"),
         };
         let (cells, maxima) = cpu::majorant_grid(grid, block);
-        let mut h = std::collections::hash_map::DefaultHasher::new();
-        dims.hash(&mut h);
-        grid.voxel_size().map(f64::to_bits).hash(&mut h);
-        bytemuck::cast_slice::<f32, u8>(grid.data()).hash(&mut h);
-        let key = h.finish();
+        let key = grid_key(grid);
         let p = grid.placement();
         let (density, majorant_tex) = ctx.checked("uploading the volume", || {
             (
@@ -140,6 +145,11 @@ impl VolumeGpu {
             density_scale,
             ..self.medium
         }
+    }
+
+    /// The key of the grid it holds (see [`grid_key`]).
+    pub fn key(&self) -> u64 {
+        self.key
     }
 
     /// Voxels per axis.
