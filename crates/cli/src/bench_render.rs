@@ -15,10 +15,7 @@ pub fn run(
     weights: Option<&Path>,
     runs: u32,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    let weights_path = match weights {
-        Some(p) => p.to_path_buf(),
-        None => crate::render::shipped_weights()?,
-    };
+    let weights_path = mrpnn_nn::resolve_weights_path(weights)?;
     let weights = mrpnn_nn::Weights::load(&weights_path)?;
     let (scene, grid) = crate::scene_input::load(scene)?;
     let ctx = GpuContext::new()?;

@@ -25,6 +25,46 @@ struct Cli {
     command: Command,
 }
 
+/// Where and how `render` and `reference` write their image.
+#[derive(clap::Args, Debug, Clone)]
+pub struct OutputArgs {
+    /// Output EXR (linear f32 RGB).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Also write a tone-mapped PNG.
+    #[arg(long)]
+    pub png: Option<PathBuf>,
+    /// PNG tone map: aces or clamp.
+    #[arg(long, default_value = "aces")]
+    pub tonemap: ToneMap,
+    /// PNG exposure, stops.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub exposure: f32,
+    /// Overwrite existing output files.
+    #[arg(long)]
+    pub force: bool,
+}
+
+impl OutputArgs {
+    /// Refuses, before any work, to replace existing files unless --force.
+    pub fn check(&self) -> Result<(), Box<dyn std::error::Error>> {
+        scene_input::check_overwrite(&self.out, self.force)?;
+        if let Some(p) = &self.png {
+            scene_input::check_overwrite(p, self.force)?;
+        }
+        Ok(())
+    }
+
+    /// Writes the EXR and, if asked, the PNG.
+    pub fn write(&self, image: &mrpnn_imaging::Image) -> Result<(), Box<dyn std::error::Error>> {
+        image.write_exr(&self.out)?;
+        if let Some(p) = &self.png {
+            image.write_png(p, self.tonemap, self.exposure)?;
+        }
+        Ok(())
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Print a volume's dimensions, active voxels, value range, placement and GPU memory.
@@ -54,24 +94,11 @@ enum Command {
         /// Frames (samples per pixel) to accumulate.
         #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
         spp: u32,
-        /// Output EXR (linear f32 RGB).
-        #[arg(long)]
-        out: PathBuf,
-        /// Also write a tone-mapped PNG.
-        #[arg(long)]
-        png: Option<PathBuf>,
+        #[command(flatten)]
+        output: OutputArgs,
         /// Random seed.
         #[arg(long, default_value_t = 1)]
         seed: u32,
-        /// PNG tone map: aces or clamp.
-        #[arg(long, default_value = "aces")]
-        tonemap: ToneMap,
-        /// PNG exposure, stops.
-        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-        exposure: f32,
-        /// Overwrite existing output files.
-        #[arg(long)]
-        force: bool,
         /// Leave the network out (single scattering only), for comparison.
         #[arg(long)]
         single_scatter_only: bool,
@@ -83,27 +110,14 @@ enum Command {
         /// Samples per pixel.
         #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..))]
         spp: u32,
-        /// Output EXR (linear f32 RGB).
-        #[arg(long)]
-        out: PathBuf,
-        /// Also write a tone-mapped PNG.
-        #[arg(long)]
-        png: Option<PathBuf>,
+        #[command(flatten)]
+        output: OutputArgs,
         /// Most scattering events per path.
         #[arg(long, default_value_t = mrpnn_render::settings::DEFAULT_MAX_BOUNCES)]
         bounces: u32,
         /// Random seed.
         #[arg(long, default_value_t = 1)]
         seed: u32,
-        /// PNG tone map: aces or clamp.
-        #[arg(long, default_value = "aces")]
-        tonemap: ToneMap,
-        /// PNG exposure, stops.
-        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-        exposure: f32,
-        /// Overwrite existing output files.
-        #[arg(long)]
-        force: bool,
     },
     /// Open the desktop viewer (the `mrpnn-viewer` binary beside this one) on a scene or volume.
     View {
@@ -159,45 +173,29 @@ fn main() -> ExitCode {
             scene,
             weights,
             spp,
-            out,
-            png,
+            output,
             seed,
-            tonemap,
-            exposure,
-            force,
             single_scatter_only,
         } => render::run(&render::RenderArgs {
             scene,
             weights,
             spp,
-            out,
-            png,
+            output,
             seed,
-            tone_map: tonemap,
-            exposure,
-            force,
             single_scatter_only,
         }),
         Command::Reference {
             scene,
             spp,
-            out,
-            png,
+            output,
             bounces,
             seed,
-            tonemap,
-            exposure,
-            force,
         } => reference::run(&reference::ReferenceArgs {
             scene,
             spp,
-            out,
-            png,
+            output,
             bounces,
             seed,
-            tone_map: tonemap,
-            exposure,
-            force,
         }),
         Command::BenchRender {
             scene,

@@ -1,7 +1,6 @@
 //! `mrpnn reference`: the ground-truth path tracer on a scene, to EXR (and PNG).
 
 use crate::progress;
-use mrpnn_imaging::ToneMap;
 use mrpnn_render::{GpuContext, Majorant, PathTracer, RenderSettings, Sampling, VolumeGpu};
 use std::path::{Path, PathBuf};
 
@@ -9,20 +8,13 @@ use std::path::{Path, PathBuf};
 pub struct ReferenceArgs {
     pub scene: Option<PathBuf>,
     pub spp: u32,
-    pub out: PathBuf,
-    pub png: Option<PathBuf>,
+    pub output: crate::OutputArgs,
     pub bounces: u32,
     pub seed: u32,
-    pub tone_map: ToneMap,
-    pub exposure: f32,
-    pub force: bool,
 }
 
 pub fn run(a: &ReferenceArgs) -> Result<(), Box<dyn std::error::Error>> {
-    crate::scene_input::check_overwrite(&a.out, a.force)?;
-    if let Some(p) = &a.png {
-        crate::scene_input::check_overwrite(p, a.force)?;
-    }
+    a.output.check()?;
     let (scene, grid) = crate::scene_input::load(a.scene.as_deref())?;
     let ctx = GpuContext::new()?;
     eprintln!("adapter: {}", ctx.describe());
@@ -43,10 +35,7 @@ pub fn run(a: &ReferenceArgs) -> Result<(), Box<dyn std::error::Error>> {
         |done, _| bar.set_position(done as u64),
     )?;
     bar.finish_and_clear();
-    est.image.write_exr(&a.out)?;
-    if let Some(p) = &a.png {
-        est.image.write_png(p, a.tone_map, a.exposure)?;
-    }
+    a.output.write(&est.image)?;
     let s = est.stats;
     let se: f64 = est
         .variance_of_mean
@@ -57,7 +46,7 @@ pub fn run(a: &ReferenceArgs) -> Result<(), Box<dyn std::error::Error>> {
     let mean = mrpnn_imaging::luminance(est.image.mean().map(|v| v as f32)) as f64;
     println!(
         "wrote {} ({} x {}, {} spp, bounce cap {}) in {:.2} s",
-        a.out.display(),
+        a.output.out.display(),
         settings.width,
         settings.height,
         a.spp,

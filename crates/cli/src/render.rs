@@ -1,55 +1,23 @@
 //! `mrpnn render`: the neural renderer on a scene, to EXR (and PNG).
 
 use crate::progress;
-use mrpnn_imaging::ToneMap;
 use mrpnn_render::mrpnn::NetworkMode;
 use mrpnn_render::{GpuContext, RenderSettings, Renderer};
-use std::path::{Path, PathBuf};
-
-/// Where the shipped weights live, relative to the repository root.
-pub const SHIPPED_WEIGHTS: &str = "assets/weights/mrpnn.safetensors";
-
-/// The shipped weights: in the working directory's `assets/`, or in the source tree this
-/// binary was built from.
-pub fn shipped_weights() -> Result<PathBuf, String> {
-    let candidates = [
-        PathBuf::from(SHIPPED_WEIGHTS),
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../..")
-            .join(SHIPPED_WEIGHTS),
-    ];
-    candidates.iter().find(|p| p.exists()).cloned().ok_or_else(|| {
-        format!(
-            "no weights given and none shipped yet ({SHIPPED_WEIGHTS} is missing: the project's own \
-             trained weights are not released yet). Pass a weights file with --weights FILE \
-             (a safetensors file in the layout of crates/nn, e.g. the authors' weights converted)"
-        )
-    })
-}
+use std::path::PathBuf;
 
 /// Options of `mrpnn render`.
 pub struct RenderArgs {
     pub scene: Option<PathBuf>,
     pub weights: Option<PathBuf>,
     pub spp: u32,
-    pub out: PathBuf,
-    pub png: Option<PathBuf>,
+    pub output: crate::OutputArgs,
     pub seed: u32,
-    pub tone_map: ToneMap,
-    pub exposure: f32,
-    pub force: bool,
     pub single_scatter_only: bool,
 }
 
 pub fn run(a: &RenderArgs) -> Result<(), Box<dyn std::error::Error>> {
-    crate::scene_input::check_overwrite(&a.out, a.force)?;
-    if let Some(p) = &a.png {
-        crate::scene_input::check_overwrite(p, a.force)?;
-    }
-    let weights_path = match &a.weights {
-        Some(p) => p.clone(),
-        None => shipped_weights()?,
-    };
+    a.output.check()?;
+    let weights_path = mrpnn_nn::resolve_weights_path(a.weights.as_deref())?;
     let weights = mrpnn_nn::Weights::load(&weights_path)?;
     let (scene, grid) = crate::scene_input::load(a.scene.as_deref())?;
     let ctx = GpuContext::new()?;
@@ -73,13 +41,10 @@ pub fn run(a: &RenderArgs) -> Result<(), Box<dyn std::error::Error>> {
             "the render produced non-finite pixels (please report this with the scene)".into(),
         );
     }
-    image.write_exr(&a.out)?;
-    if let Some(p) = &a.png {
-        image.write_png(p, a.tone_map, a.exposure)?;
-    }
+    a.output.write(&image)?;
     println!(
         "wrote {} ({} x {}, {} frames, weights {}) in {:.2} s; mean luminance {:.6}",
-        a.out.display(),
+        a.output.out.display(),
         settings.width,
         settings.height,
         a.spp,

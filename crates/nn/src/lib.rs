@@ -10,4 +10,4 @@ mod weights;
 pub use forward::{Descriptor, FEATURE_WIDTH, Network, decode};
 pub use layout::{PARAMETER_COUNT, STREAMS, TensorSpec, layout};
 pub use stencil::{HIGH_LAYERS, LAYERS, LOW_LAYERS, Layer, POINTS, Stencil};
-pub use weights::{Weights, WeightsError};
+pub use weights::{SHIPPED_WEIGHTS, Weights, WeightsError, resolve_weights_path};

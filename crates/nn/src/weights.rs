@@ -26,6 +26,31 @@ pub enum WeightsError {
     },
 }
 
+/// Where the project's trained weights are shipped, relative to the repository root.
+pub const SHIPPED_WEIGHTS: &str = "assets/weights/mrpnn.safetensors";
+
+/// The weights file to use: `explicit` if given, else the shipped weights (in the working
+/// directory's `assets/`, or in the source tree this crate was built from). The error says
+/// how to pass a file.
+pub fn resolve_weights_path(explicit: Option<&Path>) -> Result<PathBuf, String> {
+    if let Some(p) = explicit {
+        return Ok(p.to_path_buf());
+    }
+    let candidates = [
+        PathBuf::from(SHIPPED_WEIGHTS),
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../..")
+            .join(SHIPPED_WEIGHTS),
+    ];
+    candidates.into_iter().find(|p| p.exists()).ok_or_else(|| {
+        format!(
+            "no weights given and none shipped yet ({SHIPPED_WEIGHTS} is missing: the project's own \
+             trained weights are not released yet). Pass a weights file with --weights FILE \
+             (a safetensors file in the layout of crates/nn, e.g. the authors' weights converted)"
+        )
+    })
+}
+
 /// All parameters of a network, by canonical tensor name (row-major `[out, in]`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Weights {

@@ -120,21 +120,12 @@ fn load_input(input: Option<&Path>) -> Result<Scene, String> {
     Ok(scene)
 }
 
-fn weights_path(args: &Args) -> Result<PathBuf, String> {
-    if let Some(w) = &args.weights {
-        return Ok(w.clone());
-    }
-    let shipped =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/weights/mrpnn.safetensors");
-    [PathBuf::from("assets/weights/mrpnn.safetensors"), shipped].into_iter().find(|p| p.exists()).ok_or_else(|| {
-        "no weights given and none shipped yet (assets/weights/mrpnn.safetensors is missing); pass --weights FILE".to_string()
-    })
-}
-
 /// Opens the window and runs until it is closed (or the screenshot is taken).
 pub fn run(args: Args) -> Result<std::process::ExitCode, String> {
     // Fail before opening a window on what can be checked without one.
-    let weights = mrpnn_nn::Weights::load(&weights_path(&args)?).map_err(|e| e.to_string())?;
+    let weights =
+        mrpnn_nn::Weights::load(&mrpnn_nn::resolve_weights_path(args.weights.as_deref())?)
+            .map_err(|e| e.to_string())?;
     let scene = load_input(args.input.as_deref())?;
     let grid = mrpnn_volume::load_source(&scene.volume.path).map_err(|e| e.to_string())?;
 
