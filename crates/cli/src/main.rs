@@ -3,6 +3,7 @@
 mod bench_passes;
 mod bench_reference;
 mod bench_render;
+mod gen_data;
 mod info;
 mod progress;
 mod reference;
@@ -154,6 +155,8 @@ enum Command {
         #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=1000))]
         runs: u32,
     },
+    /// Make (or resume) a training data set: shards of descriptors and per-order labels.
+    GenData(gen_data::GenDataArgs),
     /// Time each precomputed pass at full size on the current adapter (median of several runs).
     BenchPasses {
         /// The volume to precompute for (default: the embedded cloud).
@@ -213,6 +216,7 @@ fn main() -> ExitCode {
             force,
         } => convert(&input, &output, force),
         Command::BenchPasses { volume, runs } => bench_passes::run(&volume, runs),
+        Command::GenData(args) => gen_data::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

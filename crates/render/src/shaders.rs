@@ -11,6 +11,7 @@ pub const MEDIUM: &str = include_str!("../../../shaders/medium.wgsl");
 const PATH_TRACE: &str = include_str!("../../../shaders/path_trace.wgsl");
 const MRPNN: &str = include_str!("../../../shaders/mrpnn.wgsl");
 const TONEMAP: &str = include_str!("../../../shaders/tonemap.wgsl");
+const LABEL_WALKS: &str = include_str!("../../../shaders/label_walks.wgsl");
 
 fn with_common(src: &str) -> String {
     format!("{COMMON}\n{src}")
@@ -42,6 +43,11 @@ pub fn mrpnn() -> String {
     format!("{COMMON}\n{MEDIUM}\n{MRPNN}")
 }
 
+/// Training labels (entry points `walks`, `first_collisions`).
+pub fn label_walks() -> String {
+    format!("{COMMON}\n{MEDIUM}\n{LABEL_WALKS}")
+}
+
 /// The display pass (entry point `main`).
 pub fn tonemap() -> String {
     TONEMAP.to_string()
@@ -56,6 +62,7 @@ pub fn all() -> Vec<(&'static str, String)> {
         ("path_trace", path_trace()),
         ("mrpnn", mrpnn()),
         ("tonemap", tonemap()),
+        ("label_walks", label_walks()),
     ]
 }
 

@@ -1,5 +1,6 @@
-//! Seeded, deterministic procedural volumes: a cumulus-like cloud (the embedded default scene)
-//! and simple analytic shapes for tests.
+//! Seeded, deterministic procedural volumes: a cumulus-like cloud (the embedded default scene),
+//! stratus, wispy and dense-core clouds and analytic shapes (the training family), and the
+//! paper's blur / noise-mixing augmentations.
 //!
 //! Only `+`, `*`, `floor` and comparisons are used on `f32`, so the same seed gives the same
 //! grid, bit for bit, on every platform.
@@ -149,6 +150,176 @@ pub fn sphere(res: usize, radius: f32) -> DenseGrid {
     DenseGrid::new([res; 3], data).expect("valid sphere grid")
 }
 
+/// Samples `f(p)` at every voxel centre p in [0, 1]^3 of a `res^3` grid (negative values
+/// clamp to 0).
+fn field(res: usize, f: impl Fn([f32; 3]) -> f32) -> DenseGrid {
+    let inv = 1.0 / res as f32;
+    let mut data = vec![0f32; res * res * res];
+    for z in 0..res {
+        for y in 0..res {
+            for x in 0..res {
+                let p = [x, y, z].map(|v| (v as f32 + 0.5) * inv);
+                data[x + res * (y + res * z)] = f(p).max(0.0);
+            }
+        }
+    }
+    DenseGrid::new([res; 3], data).expect("procedural densities are finite and non-negative")
+}
+
+/// Fades to zero within 0.06 of the grid's faces.
+fn face_margin(p: [f32; 3]) -> f32 {
+    p.iter()
+        .map(|v| smoothstep(0.0, 0.06, v.min(1.0 - v)))
+        .fold(1.0, f32::min)
+}
+
+/// A stratus-like layer: a wide slab of noisy thickness with a soft top and a lumpy base.
+pub fn stratus(res: usize, seed: u64) -> DenseGrid {
+    let mut rng = SplitMix(seed ^ 0x5747_4154);
+    let (centre, half) = (rng.range(0.38, 0.55), rng.range(0.08, 0.14));
+    let noise_seed = rng.next_u64();
+    field(res, |p| {
+        let n = fbm(p.map(|v| v * 6.0), 5, noise_seed);
+        let thickness = half * (0.5 + 1.2 * n);
+        let d = 1.0 - (p[1] - centre).abs() / thickness.max(1e-3);
+        smoothstep(0.0, 0.4, d) * face_margin(p)
+    })
+}
+
+/// Wispy, fragmented cloud: thin noise filaments (low fill, sharp density changes).
+pub fn wispy(res: usize, seed: u64) -> DenseGrid {
+    let mut rng = SplitMix(seed ^ 0x5749_5350);
+    let noise_seed = rng.next_u64();
+    let warp_seed = rng.next_u64();
+    let c = [
+        rng.range(0.4, 0.6),
+        rng.range(0.4, 0.6),
+        rng.range(0.4, 0.6),
+    ];
+    field(res, |p| {
+        let w = fbm(p.map(|v| v * 3.0), 3, warp_seed);
+        let q = [p[0] + 0.3 * w, p[1] - 0.2 * w, p[2] + 0.25 * w];
+        let n = fbm(q.map(|v| v * 10.0), 4, noise_seed);
+        let r2 = (p[0] - c[0]).powi(2) + 2.0 * (p[1] - c[1]).powi(2) + (p[2] - c[2]).powi(2);
+        let envelope = smoothstep(0.16, 0.04, r2);
+        smoothstep(0.55, 0.7, n) * envelope * face_margin(p)
+    })
+}
+
+/// A cumulus with a dense core: density ramps up to 1 toward the blobs' centres and the base
+/// is thin, so optical depth varies strongly inside.
+pub fn dense_core(res: usize, seed: u64) -> DenseGrid {
+    let base = cumulus(res, seed ^ 0xC0DE);
+    let c = 0.5 * res as f32;
+    let data = base
+        .data()
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| {
+            let (x, y, z) = (i % res, (i / res) % res, i / (res * res));
+            let r = [x, y, z]
+                .map(|a| (a as f32 + 0.5 - c) / c)
+                .iter()
+                .map(|a| a * a)
+                .sum::<f32>()
+                .sqrt();
+            v * (0.15 + 0.85 * smoothstep(0.8, 0.1, r))
+        })
+        .collect();
+    DenseGrid::new([res; 3], data).expect("finite")
+}
+
+/// Analytic test and training shapes of uniform density 1 with a soft (one-voxel) edge.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Shape {
+    /// A ball of radius 0.35.
+    Sphere,
+    /// An axis-aligned box, 0.6 x 0.4 x 0.5.
+    Box,
+    /// A torus of radii 0.28 / 0.1 in the xz plane.
+    Torus,
+    /// A hollow spherical shell, radii 0.25..0.38.
+    Shell,
+    /// A model-like solid with sharp edges: a stepped block with a cylindrical hole and a
+    /// spire.
+    Model,
+}
+
+/// Signed distance (negative inside, units of the grid side) of `shape` at p in [-0.5, 0.5]^3.
+fn shape_distance(shape: Shape, p: [f32; 3]) -> f32 {
+    let len = |v: [f32; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    let boxd = |p: [f32; 3], h: [f32; 3]| {
+        let q = [p[0].abs() - h[0], p[1].abs() - h[1], p[2].abs() - h[2]];
+        let outside = len(q.map(|v| v.max(0.0)));
+        outside + q[0].max(q[1]).max(q[2]).min(0.0)
+    };
+    match shape {
+        Shape::Sphere => len(p) - 0.35,
+        Shape::Box => boxd(p, [0.3, 0.2, 0.25]),
+        Shape::Torus => {
+            let ring = (p[0] * p[0] + p[2] * p[2]).sqrt() - 0.28;
+            (ring * ring + p[1] * p[1]).sqrt() - 0.1
+        }
+        Shape::Shell => (len(p) - 0.315).abs() - 0.065,
+        Shape::Model => {
+            let lower = boxd([p[0], p[1] + 0.2, p[2]], [0.35, 0.1, 0.3]);
+            let upper = boxd([p[0] - 0.1, p[1] - 0.02, p[2]], [0.18, 0.12, 0.18]);
+            let spire = boxd([p[0] + 0.2, p[1] - 0.05, p[2] + 0.15], [0.05, 0.3, 0.05]);
+            let hole = (p[1] * p[1] + (p[2] + 0.0).powi(2)).sqrt() - 0.07;
+            lower.min(upper).min(spire).max(-hole)
+        }
+    }
+}
+
+/// `shape` on a `res^3` grid: density 1 inside, 0 outside, linear over one voxel at the edge.
+pub fn shape(shape: Shape, res: usize) -> DenseGrid {
+    let voxel = 1.0 / res as f32;
+    field(res, |p| {
+        let d = shape_distance(shape, p.map(|v| v - 0.5));
+        (0.5 - d / voxel).clamp(0.0, 1.0)
+    })
+}
+
+/// The paper's augmentations: `blur` passes of a 3^3 box filter, then the density multiplied by
+/// `1 - noise + noise * fbm` (noise in [0, 1]).
+pub fn augment(grid: &DenseGrid, blur: u32, noise: f32, seed: u64) -> DenseGrid {
+    let [nx, ny, nz] = grid.dims();
+    let mut data = grid.data().to_vec();
+    for _ in 0..blur {
+        for axis in 0..3 {
+            let stride = [1, nx, nx * ny][axis];
+            let n = [nx, ny, nz][axis];
+            let src = data.clone();
+            for (i, v) in data.iter_mut().enumerate() {
+                let c = (i / stride) % n;
+                let mut sum = src[i];
+                let mut count = 1.0;
+                if c > 0 {
+                    sum += src[i - stride];
+                    count += 1.0;
+                }
+                if c + 1 < n {
+                    sum += src[i + stride];
+                    count += 1.0;
+                }
+                *v = sum / count;
+            }
+        }
+    }
+    if noise > 0.0 {
+        let inv = [nx, ny, nz].map(|n| 1.0 / n as f32);
+        for (i, v) in data.iter_mut().enumerate() {
+            let p = [
+                (i % nx) as f32 * inv[0],
+                ((i / nx) % ny) as f32 * inv[1],
+                (i / (nx * ny)) as f32 * inv[2],
+            ];
+            *v *= 1.0 - noise + noise * fbm(p.map(|x| x * 12.0), 4, seed);
+        }
+    }
+    DenseGrid::with_voxel_size(grid.dims(), grid.voxel_size(), data).expect("finite")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -170,5 +341,29 @@ mod tests {
                 assert_eq!(a.get(i, 31, j), 0.0);
             }
         }
+    }
+
+    #[test]
+    fn training_family_is_deterministic_and_non_empty() {
+        let grids = [
+            stratus(24, 3),
+            wispy(24, 3),
+            dense_core(24, 3),
+            shape(Shape::Sphere, 24),
+            shape(Shape::Box, 24),
+            shape(Shape::Torus, 24),
+            shape(Shape::Shell, 24),
+            shape(Shape::Model, 24),
+            augment(&cumulus(24, 3), 2, 0.5, 9),
+        ];
+        for (i, g) in grids.iter().enumerate() {
+            let s = g.stats();
+            assert!(
+                s.nonzero > 50 && s.max <= 1.0 && s.min >= 0.0,
+                "grid {i}: {s:?}"
+            );
+        }
+        assert_eq!(stratus(24, 3), grids[0]);
+        assert_eq!(augment(&cumulus(24, 3), 2, 0.5, 9), grids[8]);
     }
 }

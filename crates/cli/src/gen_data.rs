@@ -1,0 +1,139 @@
+//! `mrpnn gen-data`: makes (or resumes) a training data set, one shard per unit, with a
+//! progress bar and ETA, then writes the directory's manifest.
+
+use crate::progress;
+use mrpnn_datagen::{DatasetConfig, Generator, unit_done, units, write_manifest, write_shard};
+use mrpnn_render::GpuContext;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// The command's arguments.
+#[derive(clap::Args, Debug, Clone)]
+pub struct GenDataArgs {
+    /// Output directory (created; finished shards in it are kept and skipped).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// (light, density scale) groups per volume.
+    #[arg(long, default_value_t = DatasetConfig::default().groups_per_volume)]
+    pub groups: u32,
+    /// g values per group.
+    #[arg(long, default_value_t = DatasetConfig::default().g_per_group)]
+    pub g_per_group: u32,
+    /// Points per g value.
+    #[arg(long, default_value_t = DatasetConfig::default().points_per_g)]
+    pub points_per_g: u32,
+    /// Random walks per label.
+    #[arg(long, default_value_t = DatasetConfig::default().walks)]
+    pub walks: u32,
+    /// Collision orders per walk (bounce cap).
+    #[arg(long, default_value_t = DatasetConfig::default().max_orders)]
+    pub max_orders: u32,
+    /// Voxels per axis of the procedural volumes.
+    #[arg(long, default_value_t = DatasetConfig::default().resolution)]
+    pub resolution: usize,
+    /// Master seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Comma-separated volume names (default: every training and validation volume).
+    #[arg(long, value_delimiter = ',')]
+    pub volumes: Option<Vec<String>>,
+    /// This run's part, K/N: units i with i % N == K (independent, mergeable pieces).
+    #[arg(long, default_value = "0/1", value_parser = parse_shard)]
+    pub shard: (u32, u32),
+    /// Label queries per GPU dispatch.
+    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=65536))]
+    pub batch: u32,
+}
+
+fn parse_shard(s: &str) -> Result<(u32, u32), String> {
+    let (k, n) = s
+        .split_once('/')
+        .ok_or_else(|| format!("{s:?}: expected K/N, e.g. 0/4"))?;
+    let k: u32 = k
+        .trim()
+        .parse()
+        .map_err(|_| format!("{s:?}: K is not a number"))?;
+    let n: u32 = n
+        .trim()
+        .parse()
+        .map_err(|_| format!("{s:?}: N is not a number"))?;
+    if n == 0 || k >= n {
+        return Err(format!("{s:?}: need N >= 1 and 0 <= K < N"));
+    }
+    Ok((k, n))
+}
+
+/// Runs gen-data.
+pub fn run(a: &GenDataArgs) -> Result<(), Box<dyn std::error::Error>> {
+    let mut config = DatasetConfig {
+        resolution: a.resolution,
+        groups_per_volume: a.groups,
+        g_per_group: a.g_per_group,
+        points_per_g: a.points_per_g,
+        walks: a.walks,
+        max_orders: a.max_orders,
+        seed: a.seed,
+        ..DatasetConfig::default()
+    };
+    if let Some(v) = &a.volumes {
+        config.volumes = v.clone();
+    }
+    config.validate()?;
+    std::fs::create_dir_all(&a.out)
+        .map_err(|e| format!("cannot create {}: {e}", a.out.display()))?;
+    let todo: Vec<_> = units(&config, a.shard)
+        .into_iter()
+        .map(|u| unit_done(&a.out, &config, u).map(|done| (u, done)))
+        .collect::<Result<_, _>>()?;
+    let remaining: Vec<_> = todo.iter().filter(|(_, d)| !d).map(|(u, _)| *u).collect();
+    let per_unit = (config.g_per_group * config.points_per_g) as u64;
+    eprintln!(
+        "shard {}/{}: {} units ({} already done), {} points each, {} walks x {} orders per label",
+        a.shard.0,
+        a.shard.1,
+        todo.len(),
+        todo.len() - remaining.len(),
+        per_unit,
+        config.walks,
+        config.max_orders
+    );
+    let ctx = GpuContext::new()?;
+    eprintln!("adapter: {}", ctx.describe());
+    let mut generator = Generator::new(&ctx)?;
+    generator.batch = a.batch as usize;
+    let bar = progress::bar(remaining.len() as u64 * per_unit, "labels");
+    let started = Instant::now();
+    let (mut points, mut walks, mut collisions, mut capped, mut step_capped) = (0u64, 0, 0, 0, 0);
+    for unit in remaining {
+        let before = bar.position();
+        let (bytes, report) = generator.run_unit(&ctx, &config, unit, |done| {
+            bar.set_position(before + done as u64)
+        })?;
+        write_shard(&a.out, &unit.file_name(&config), &bytes)?;
+        bar.set_position(before + per_unit);
+        points += report.points as u64;
+        walks += report.stats.walks;
+        collisions += report.stats.collisions;
+        capped += report.stats.bounce_capped;
+        step_capped += report.stats.step_capped;
+    }
+    bar.finish_and_clear();
+    let secs = started.elapsed().as_secs_f64();
+    if points > 0 {
+        println!(
+            "labelled {points} points in {secs:.1} s: {:.1} labels/s, {:.0} walks/s, {:.1} \
+             collisions/walk, {capped} walks at the bounce cap, {step_capped} step-capped rays",
+            points as f64 / secs,
+            walks as f64 / secs,
+            collisions as f64 / walks.max(1) as f64
+        );
+    }
+    let manifest = write_manifest(&a.out, &config)?;
+    println!(
+        "{}: {} shards, {} points",
+        a.out.join("manifest.json").display(),
+        manifest.shards.len(),
+        manifest.points
+    );
+    Ok(())
+}

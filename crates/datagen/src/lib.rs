@@ -1,0 +1,625 @@
+//! Training data for the network (spec section 7): points from delta-tracking walks of camera
+//! rays, parameters drawn over documented ranges, descriptors from the render kernel's point
+//! mode, labels from GPU random walks with per-order sums, written as safetensors shards with a
+//! manifest.
+//!
+//! The work is cut into units, one per (volume, group); a group is one light direction and
+//! density scale (one transmittance rebuild) and `g_per_group` phase asymmetries (one phase LUT
+//! each) of `points_per_g` points. Each unit is one shard file, written atomically and named
+//! after the unit, so a run can be resumed (finished units are skipped), split with
+//! `shard = (k, n)` (unit i belongs to shard i % n) and merged by putting the files in one
+//! directory: the manifest lists whatever finished units the directory holds. Every random
+//! choice comes from the seed and the unit's indices, so a unit's content does not depend on
+//! which shard or run made it (on a given adapter).
+
+pub mod volumes;
+
+use mrpnn_nn::Weights;
+use mrpnn_render::{
+    CollisionRay, FeatureInputs, GpuContext, LabelWalker, Majorant, NeuralRenderer, PointQuery,
+    PrecomputedFeatures, RenderSettings, VolumeGpu, WalkQuery, WalkSettings, WalkStats,
+};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use volumes::VolumeSpec;
+
+/// Descriptor values stored per point: 192 density, 192 transmittance, 192 phase, g, gamma.
+pub const DESCRIPTOR_WIDTH: usize = 578;
+
+/// What can go wrong.
+#[derive(Debug, thiserror::Error)]
+pub enum DatagenError {
+    /// A GPU pass failed.
+    #[error(transparent)]
+    Render(#[from] mrpnn_render::RenderError),
+    /// Reading or writing a file failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// A setting or an existing file is inconsistent; the message says which.
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// The sampling ranges (documented in the model card; they cover the viewer's sliders).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Ranges {
+    /// Density scale, drawn log-uniformly.
+    pub density_scale: [f32; 2],
+    /// g, drawn uniformly from [0, max] with probability `g_positive`, else from [min, 0].
+    pub g: [f32; 2],
+    /// Probability of a non-negative g.
+    pub g_positive: f32,
+}
+
+impl Default for Ranges {
+    fn default() -> Ranges {
+        Ranges {
+            density_scale: [0.5, 512.0],
+            g: [-0.95, 0.95],
+            g_positive: 0.8,
+        }
+    }
+}
+
+/// A data set's settings: everything that determines its content.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DatasetConfig {
+    /// Voxels per axis of every procedural volume.
+    pub resolution: usize,
+    /// (light, density scale) groups per volume.
+    pub groups_per_volume: u32,
+    /// g values per group.
+    pub g_per_group: u32,
+    /// Points per g value.
+    pub points_per_g: u32,
+    /// Random walks per label.
+    pub walks: u32,
+    /// Collision orders per walk (the bounce cap).
+    pub max_orders: u32,
+    /// Master seed.
+    pub seed: u64,
+    /// Parameter ranges.
+    pub ranges: Ranges,
+    /// The volumes sampled, by name.
+    pub volumes: Vec<String>,
+}
+
+impl Default for DatasetConfig {
+    fn default() -> DatasetConfig {
+        DatasetConfig {
+            resolution: 128,
+            groups_per_volume: 16,
+            g_per_group: 4,
+            points_per_g: 64,
+            walks: 1024,
+            max_orders: 512,
+            seed: 1,
+            ranges: Ranges::default(),
+            volumes: volumes::sampled()
+                .iter()
+                .map(|v| v.name.to_string())
+                .collect(),
+        }
+    }
+}
+
+impl DatasetConfig {
+    /// Checks ranges and names; the message names the bad setting.
+    pub fn validate(&self) -> Result<Vec<&'static VolumeSpec>, DatagenError> {
+        let bad = |m: String| Err(DatagenError::Invalid(m));
+        if !(8..=512).contains(&self.resolution) {
+            return bad(format!(
+                "resolution {}: must be in 8..=512",
+                self.resolution
+            ));
+        }
+        for (name, v) in [
+            ("groups per volume", self.groups_per_volume),
+            ("g per group", self.g_per_group),
+            ("points per g", self.points_per_g),
+            ("walks", self.walks),
+            ("max orders", self.max_orders),
+        ] {
+            if v == 0 {
+                return bad(format!("{name} is 0: must be >= 1"));
+            }
+        }
+        if self.max_orders > 4096 || self.walks > 1 << 20 {
+            return bad(format!(
+                "{} walks x {} orders: at most 2^20 walks and 4096 orders",
+                self.walks, self.max_orders
+            ));
+        }
+        let r = self.ranges;
+        let density_ok = r.density_scale[0] > 0.0 && r.density_scale[1] >= r.density_scale[0];
+        let g_ok = r.g[0] > -1.0 && r.g[0] <= 0.0 && r.g[1] >= 0.0 && r.g[1] < 1.0;
+        if !density_ok || !g_ok || !(0.0..=1.0).contains(&r.g_positive) {
+            return bad(format!(
+                "ranges {r:?}: need 0 < density min <= max, -1 < g min <= 0 <= g max < 1, g_positive in [0, 1]"
+            ));
+        }
+        self.volumes
+            .iter()
+            .map(|n| {
+                volumes::by_name(n).ok_or_else(|| {
+                    DatagenError::Invalid(format!("unknown volume {n:?} (see volumes::ALL)"))
+                })
+            })
+            .collect()
+    }
+
+    /// Total units (shard files) of the data set.
+    pub fn unit_count(&self) -> u32 {
+        self.volumes.len() as u32 * self.groups_per_volume
+    }
+}
+
+/// One unit of work: a volume and a group.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Unit {
+    /// Index into the config's volumes.
+    pub volume: u32,
+    /// Group within the volume.
+    pub group: u32,
+}
+
+impl Unit {
+    /// The shard file name.
+    pub fn file_name(&self, config: &DatasetConfig) -> String {
+        format!(
+            "{}-g{:04}.safetensors",
+            config.volumes[self.volume as usize], self.group
+        )
+    }
+}
+
+/// The units of shard `k` of `n`, in order.
+pub fn units(config: &DatasetConfig, shard: (u32, u32)) -> Vec<Unit> {
+    (0..config.unit_count())
+        .filter(|i| i % shard.1 == shard.0)
+        .map(|i| Unit {
+            volume: i / config.groups_per_volume,
+            group: i % config.groups_per_volume,
+        })
+        .collect()
+}
+
+/// SplitMix64, seeded per unit so units are independent of scheduling.
+struct Rng(u64);
+
+impl Rng {
+    fn new(seed: u64, a: u64, b: u64, c: u64) -> Rng {
+        let mut r = Rng(seed ^ 0x6A09_E667_F3BC_C908);
+        for v in [a, b, c] {
+            r.0 ^= v.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+            r.next();
+        }
+        r
+    }
+
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    fn uniform(&mut self) -> f32 {
+        (self.next() >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    fn unit_vector(&mut self) -> [f32; 3] {
+        let z = 1.0 - 2.0 * self.uniform();
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        let phi = std::f32::consts::TAU * self.uniform();
+        [r * phi.cos(), r * phi.sin(), z]
+    }
+}
+
+fn normalize(v: [f32; 3]) -> [f32; 3] {
+    let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    v.map(|x| x / l)
+}
+
+fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// The group's light and density scale.
+pub fn group_parameters(config: &DatasetConfig, unit: Unit) -> ([f32; 3], f32) {
+    let mut rng = Rng::new(config.seed, unit.volume as u64, unit.group as u64, 0);
+    let light = rng.unit_vector();
+    let [lo, hi] = config.ranges.density_scale;
+    let density = lo * (hi / lo).powf(rng.uniform());
+    (light, density)
+}
+
+fn draw_g(rng: &mut Rng, r: &Ranges) -> f32 {
+    if rng.uniform() < r.g_positive {
+        r.g[1] * rng.uniform()
+    } else {
+        r.g[0] * rng.uniform()
+    }
+}
+
+/// Points drawn at the first collisions of camera rays from random viewpoints outside the
+/// volume, aimed at random points of its central region; each with a random stencil roll.
+fn sample_points(
+    ctx: &GpuContext,
+    walker: &LabelWalker,
+    volume: &VolumeGpu,
+    density_scale: f32,
+    rng: &mut Rng,
+    count: usize,
+    seed: u32,
+) -> Result<Vec<PointQuery>, DatagenError> {
+    let mut points = Vec::with_capacity(count);
+    // Thin media let most rays through: try up to 32 rounds of 4x the points still needed.
+    for round in 0..32u32 {
+        let need = count - points.len();
+        if need == 0 {
+            break;
+        }
+        let rays: Vec<CollisionRay> = (0..need * 4)
+            .map(|i| {
+                let eye = rng.unit_vector().map(|v| 1.6 * v);
+                let target = [0, 1, 2].map(|_| 0.7 * rng.uniform() - 0.35);
+                CollisionRay {
+                    origin: eye,
+                    id: round * 1_000_003 + i as u32,
+                    direction: normalize([0, 1, 2].map(|a| target[a] - eye[a])),
+                    _pad: 0,
+                }
+            })
+            .collect();
+        let hits = walker.first_collisions(ctx, volume, density_scale, &rays, seed)?;
+        for (ray, t) in rays.iter().zip(hits) {
+            let Some(t) = t else { continue };
+            if points.len() == count {
+                break;
+            }
+            let u = [0, 1, 2].map(|a| ray.origin[a] + t * ray.direction[a]);
+            let w = ray.direction;
+            // A random unit vector orthogonal to omega: the stencil roll.
+            let y = loop {
+                let c = cross(w, rng.unit_vector());
+                let l2 = c[0] * c[0] + c[1] * c[1] + c[2] * c[2];
+                if l2 > 1e-4 {
+                    break normalize(c);
+                }
+            };
+            points.push(PointQuery::new(u, w, y));
+        }
+    }
+    Ok(points)
+}
+
+/// The GPU state gen-data keeps between units.
+pub struct Generator {
+    walker: LabelWalker,
+    neural: NeuralRenderer,
+    features: PrecomputedFeatures,
+    current: Option<(String, VolumeGpu)>,
+    /// Label queries per dispatch (bounds a dispatch's run time and memory).
+    pub batch: usize,
+}
+
+/// What one unit produced.
+#[derive(Clone, Debug, Default)]
+pub struct UnitReport {
+    /// Points labelled.
+    pub points: usize,
+    /// Walk counters.
+    pub stats: WalkStats,
+    /// Wall time, seconds.
+    pub seconds: f64,
+}
+
+impl Generator {
+    /// Compiles the pipelines (the point mode's network weights are irrelevant: only its
+    /// descriptor is kept).
+    pub fn new(ctx: &GpuContext) -> Result<Generator, DatagenError> {
+        Ok(Generator {
+            walker: LabelWalker::new(ctx)?,
+            neural: NeuralRenderer::new(ctx, &Weights::random(0, 0.1))?,
+            features: PrecomputedFeatures::new(ctx)?,
+            current: None,
+            batch: 64,
+        })
+    }
+
+    /// Makes one unit's shard bytes. `progress(points_done)` is called after each label batch.
+    pub fn run_unit(
+        &mut self,
+        ctx: &GpuContext,
+        config: &DatasetConfig,
+        unit: Unit,
+        mut progress: impl FnMut(usize),
+    ) -> Result<(Vec<u8>, UnitReport), DatagenError> {
+        let started = std::time::Instant::now();
+        let name = &config.volumes[unit.volume as usize];
+        let spec = volumes::by_name(name)
+            .ok_or_else(|| DatagenError::Invalid(format!("unknown volume {name:?}")))?;
+        if self.current.as_ref().map(|c| &c.0) != Some(name) {
+            let grid = spec.build(config.resolution);
+            let gpu = VolumeGpu::upload(ctx, &grid, Majorant::default())?;
+            self.features.set_volume(ctx, &gpu)?;
+            self.current = Some((name.clone(), gpu));
+        }
+        let volume = &self.current.as_ref().expect("set above").1;
+        let (light, density_scale) = group_parameters(config, unit);
+        let mut settings = RenderSettings::from_scene(&mrpnn_scene::Scene::default_scene());
+        settings.sun_direction = light;
+        settings.density_scale = density_scale;
+        settings.albedo = [1.0; 3];
+        let walk = WalkSettings {
+            sun_direction: light,
+            density_scale,
+            walks: config.walks,
+            max_orders: config.max_orders,
+            walk_albedo: 1.0,
+            seed: (config.seed as u32) ^ 0x5EED,
+        };
+        let mut descriptors = Vec::new();
+        let mut queries_out = Vec::new();
+        let mut labels = Vec::new();
+        let mut report = UnitReport::default();
+        for gi in 0..config.g_per_group {
+            let mut rng = Rng::new(
+                config.seed,
+                unit.volume as u64,
+                unit.group as u64,
+                1 + gi as u64,
+            );
+            let g = draw_g(&mut rng, &config.ranges);
+            settings.g = g;
+            self.features.update(
+                ctx,
+                &FeatureInputs {
+                    light,
+                    density_scale,
+                    g,
+                },
+            )?;
+            let id_base =
+                ((unit.volume * config.groups_per_volume + unit.group) * config.g_per_group + gi)
+                    .wrapping_mul(config.points_per_g);
+            let points = sample_points(
+                ctx,
+                &self.walker,
+                volume,
+                density_scale,
+                &mut rng,
+                config.points_per_g as usize,
+                id_base ^ (config.seed as u32),
+            )?;
+            let results =
+                self.neural
+                    .evaluate_points(ctx, volume, &self.features, &settings, &points)?;
+            let walk_queries: Vec<WalkQuery> = points
+                .iter()
+                .enumerate()
+                .map(|(i, p)| WalkQuery {
+                    u: p.u,
+                    g,
+                    omega: p.omega,
+                    id: id_base.wrapping_add(i as u32),
+                })
+                .collect();
+            for chunk in walk_queries.chunks(self.batch.max(1)) {
+                let (l, s) = self.walker.walk(ctx, volume, &walk, chunk)?;
+                labels.extend(l);
+                report.stats.walks += s.walks;
+                report.stats.collisions += s.collisions;
+                report.stats.lookups += s.lookups;
+                report.stats.bounce_capped += s.bounce_capped;
+                report.stats.step_capped += s.step_capped;
+                report.points += chunk.len();
+                progress(report.points);
+            }
+            for (r, q) in results.iter().zip(&walk_queries) {
+                let d = &r.descriptor;
+                descriptors.extend_from_slice(&d.density);
+                descriptors.extend_from_slice(&d.transmittance);
+                descriptors.extend_from_slice(&d.phase);
+                descriptors.push(d.g);
+                descriptors.push(d.gamma);
+                queries_out.extend_from_slice(&q.u);
+                queries_out.extend_from_slice(&q.omega);
+                queries_out.push(q.g);
+            }
+        }
+        let n = labels.len();
+        let k = labels
+            .iter()
+            .map(|l| l.orders.len())
+            .max()
+            .unwrap_or(0)
+            .max(1);
+        let mut orders = vec![0f32; n * k];
+        for (i, l) in labels.iter().enumerate() {
+            orders[i * k..i * k + l.orders.len()].copy_from_slice(&l.orders);
+        }
+        let mean: Vec<f32> = labels.iter().map(|l| l.mean).collect();
+        let err: Vec<f32> = labels.iter().map(|l| l.std_error).collect();
+        let mut meta = HashMap::new();
+        meta.insert("volume".to_string(), name.clone());
+        meta.insert(
+            "split".to_string(),
+            serde_json::to_value(spec.split)
+                .expect("serialises")
+                .as_str()
+                .unwrap_or("train")
+                .to_string(),
+        );
+        meta.insert("group".to_string(), unit.group.to_string());
+        meta.insert("light".to_string(), format!("{light:?}"));
+        meta.insert("density_scale".to_string(), density_scale.to_string());
+        meta.insert("config".to_string(), config_fingerprint(config));
+        report.seconds = started.elapsed().as_secs_f64();
+        let bytes = write_tensors(
+            &[
+                ("descriptor", vec![n, DESCRIPTOR_WIDTH], &descriptors),
+                ("orders", vec![n, k], &orders),
+                ("label_mean", vec![n], &mean),
+                ("label_std_error", vec![n], &err),
+                ("query", vec![n, 7], &queries_out),
+            ],
+            meta,
+        );
+        Ok((bytes, report))
+    }
+}
+
+/// The config as canonical JSON: units made with different settings never mix.
+pub fn config_fingerprint(config: &DatasetConfig) -> String {
+    serde_json::to_string(config).expect("serialises")
+}
+
+fn write_tensors(tensors: &[(&str, Vec<usize>, &[f32])], meta: HashMap<String, String>) -> Vec<u8> {
+    let views: Vec<(String, safetensors::tensor::TensorView)> = tensors
+        .iter()
+        .map(|(name, shape, data)| {
+            (
+                name.to_string(),
+                safetensors::tensor::TensorView::new(
+                    safetensors::Dtype::F32,
+                    shape.clone(),
+                    bytemuck::cast_slice(data),
+                )
+                .expect("shape matches data"),
+            )
+        })
+        .collect();
+    safetensors::serialize(views, Some(meta)).expect("serialises")
+}
+
+/// One finished shard as the manifest lists it.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ShardEntry {
+    /// File name, relative to the manifest.
+    pub file: String,
+    /// Volume name.
+    pub volume: String,
+    /// train or validation.
+    pub split: String,
+    /// Points in the shard.
+    pub points: usize,
+    /// Light direction of the group.
+    pub light: String,
+    /// Density scale of the group.
+    pub density_scale: f32,
+}
+
+/// The data set's index: its settings and every finished shard in the directory.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Manifest {
+    /// Format version.
+    pub version: u32,
+    /// The settings all shards were made with.
+    pub config: DatasetConfig,
+    /// Total points.
+    pub points: usize,
+    /// The shards, sorted by file name.
+    pub shards: Vec<ShardEntry>,
+}
+
+/// Reads a shard's metadata and point count; `None` if the file is not a complete shard.
+pub fn read_shard_entry(path: &Path) -> Option<(ShardEntry, String)> {
+    let bytes = std::fs::read(path).ok()?;
+    let st = safetensors::SafeTensors::deserialize(&bytes).ok()?;
+    let (_, meta) = safetensors::SafeTensors::read_metadata(&bytes).ok()?;
+    let meta = meta.metadata().clone()?;
+    let points = st.tensor("label_mean").ok()?.shape()[0];
+    let entry = ShardEntry {
+        file: path.file_name()?.to_string_lossy().into_owned(),
+        volume: meta.get("volume")?.clone(),
+        split: meta.get("split")?.clone(),
+        points,
+        light: meta.get("light")?.clone(),
+        density_scale: meta.get("density_scale")?.parse().ok()?,
+    };
+    Some((entry, meta.get("config")?.clone()))
+}
+
+/// Scans `dir` for finished shards of `config` and writes `manifest.json`; refuses shards made
+/// with other settings.
+pub fn write_manifest(dir: &Path, config: &DatasetConfig) -> Result<Manifest, DatagenError> {
+    let io = |source| DatagenError::Io {
+        path: dir.to_path_buf(),
+        source,
+    };
+    let want = config_fingerprint(config);
+    let mut shards = Vec::new();
+    for e in std::fs::read_dir(dir).map_err(io)? {
+        let path = e.map_err(io)?.path();
+        if path.extension().and_then(|s| s.to_str()) != Some("safetensors") {
+            continue;
+        }
+        match read_shard_entry(&path) {
+            Some((entry, fp)) if fp == want => shards.push(entry),
+            Some(_) => {
+                return Err(DatagenError::Invalid(format!(
+                    "{} was made with other settings than this run's; use another output \
+                     directory or the same settings",
+                    path.display()
+                )));
+            }
+            None => {}
+        }
+    }
+    shards.sort_by(|a, b| a.file.cmp(&b.file));
+    let manifest = Manifest {
+        version: 1,
+        config: config.clone(),
+        points: shards.iter().map(|s| s.points).sum(),
+        shards,
+    };
+    let path = dir.join("manifest.json");
+    let text = serde_json::to_string_pretty(&manifest).expect("serialises");
+    std::fs::write(&path, text).map_err(|source| DatagenError::Io { path, source })?;
+    Ok(manifest)
+}
+
+/// Whether `dir/unit` already holds a finished shard of `config` (resuming skips it).
+pub fn unit_done(dir: &Path, config: &DatasetConfig, unit: Unit) -> Result<bool, DatagenError> {
+    let path = dir.join(unit.file_name(config));
+    if !path.exists() {
+        return Ok(false);
+    }
+    match read_shard_entry(&path) {
+        Some((_, fp)) if fp == config_fingerprint(config) => Ok(true),
+        Some(_) => Err(DatagenError::Invalid(format!(
+            "{} was made with other settings than this run's; use another output directory or \
+             the same settings",
+            path.display()
+        ))),
+        // An unreadable file is not ours to delete: say so.
+        None => Err(DatagenError::Invalid(format!(
+            "{} exists but is not a complete shard; remove it to regenerate that unit",
+            path.display()
+        ))),
+    }
+}
+
+/// Writes a shard atomically (temporary file, then rename).
+pub fn write_shard(dir: &Path, name: &str, bytes: &[u8]) -> Result<(), DatagenError> {
+    let tmp = dir.join(format!(".{name}.partial"));
+    let path = dir.join(name);
+    std::fs::write(&tmp, bytes).map_err(|source| DatagenError::Io {
+        path: tmp.clone(),
+        source,
+    })?;
+    std::fs::rename(&tmp, &path).map_err(|source| DatagenError::Io { path, source })
+}

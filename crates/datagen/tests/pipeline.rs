@@ -1,0 +1,211 @@
+//! The whole pipeline on a tiny data set: gen-data (deterministic, resumable, shardable) ->
+//! the Python trainer (a few steps) -> export -> the Rust loader, the plain-Rust forward pass
+//! and the GPU kernel reproduce the trainer's outputs on the same descriptors.
+//!
+//! Needs a Vulkan adapter (lavapipe) and the trainer's environment (`training/.venv`, or the
+//! interpreter named by MRPNN_PYTHON). Without them the test says SKIPPED and why, unless
+//! MRPNN_REQUIRE_GPU=1 / MRPNN_REQUIRE_TRAINER=1 (set by `.ci/run`) make that a failure.
+
+use mrpnn_datagen::{
+    DatasetConfig, Generator, Unit, unit_done, units, write_manifest, write_shard,
+};
+use mrpnn_nn::{Descriptor, Network, Weights, decode};
+use mrpnn_render::{GpuContext, NeuralRenderer};
+use std::path::{Path, PathBuf};
+
+fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn python_or_skip() -> Option<PathBuf> {
+    let p = std::env::var_os("MRPNN_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| repo_root().join("training/.venv/bin/python"));
+    if p.exists() {
+        return Some(p);
+    }
+    let why = format!(
+        "{} not found (install: python3 -m venv training/.venv && training/.venv/bin/pip \
+         install -r training/requirements.txt)",
+        p.display()
+    );
+    if std::env::var("MRPNN_REQUIRE_TRAINER").as_deref() == Ok("1") {
+        panic!("{why}");
+    }
+    eprintln!("SKIPPED pipeline: {why} (set MRPNN_REQUIRE_TRAINER=1 to make this a failure)");
+    None
+}
+
+fn gpu_or_skip() -> Option<GpuContext> {
+    match GpuContext::new() {
+        Ok(ctx) => Some(ctx),
+        Err(e) if std::env::var("MRPNN_REQUIRE_GPU").as_deref() != Ok("1") => {
+            eprintln!("SKIPPED pipeline: {e} (set MRPNN_REQUIRE_GPU=1 to make this a failure)");
+            None
+        }
+        Err(e) => panic!("{e}"),
+    }
+}
+
+fn tiny_config() -> DatasetConfig {
+    DatasetConfig {
+        resolution: 24,
+        groups_per_volume: 1,
+        g_per_group: 2,
+        points_per_g: 48,
+        walks: 32,
+        max_orders: 64,
+        seed: 3,
+        volumes: vec!["cumulus-101".into(), "cumulus-104".into()],
+        ..DatasetConfig::default()
+    }
+}
+
+fn tensor(bytes: &[u8], name: &str) -> (Vec<usize>, Vec<f32>) {
+    let st = safetensors::SafeTensors::deserialize(bytes).unwrap();
+    let t = st.tensor(name).unwrap();
+    let v = t
+        .data()
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect();
+    (t.shape().to_vec(), v)
+}
+
+fn descriptor(v: &[f32]) -> Descriptor {
+    Descriptor {
+        density: v[..192].to_vec(),
+        transmittance: v[192..384].to_vec(),
+        phase: v[384..576].to_vec(),
+        g: v[576],
+        gamma: v[577],
+    }
+}
+
+#[test]
+fn shards_are_disjoint_and_cover_every_unit() {
+    let mut c = tiny_config();
+    c.groups_per_volume = 5;
+    let all = units(&c, (0, 1));
+    let mut joined: Vec<Unit> = (0..3).flat_map(|k| units(&c, (k, 3))).collect();
+    joined.sort_by_key(|u| (u.volume, u.group));
+    assert_eq!(joined, all);
+    assert_eq!(all.len(), 10);
+}
+
+#[test]
+fn gen_data_train_export_and_parity() {
+    let Some(ctx) = gpu_or_skip() else { return };
+    let Some(python) = python_or_skip() else {
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("mrpnn-pipeline-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = tiny_config();
+    config.validate().unwrap();
+    let mut generator = Generator::new(&ctx).unwrap();
+    let all = units(&config, (0, 1));
+    let mut first = None;
+    for u in &all {
+        assert!(!unit_done(&dir, &config, *u).unwrap());
+        let (bytes, report) = generator.run_unit(&ctx, &config, *u, |_| {}).unwrap();
+        assert_eq!(report.points, 96);
+        assert_eq!(report.stats.step_capped, 0);
+        write_shard(&dir, &u.file_name(&config), &bytes).unwrap();
+        first.get_or_insert(bytes);
+    }
+    // Resuming finds every unit done; a unit made again is bit-identical (deterministic).
+    for u in &all {
+        assert!(unit_done(&dir, &config, *u).unwrap());
+    }
+    let (again, _) = generator.run_unit(&ctx, &config, all[0], |_| {}).unwrap();
+    for name in [
+        "descriptor",
+        "orders",
+        "label_mean",
+        "label_std_error",
+        "query",
+    ] {
+        assert!(
+            tensor(&again, name) == tensor(first.as_ref().unwrap(), name),
+            "unit 0's {name} differs when made again"
+        );
+    }
+    let manifest = write_manifest(&dir, &config).unwrap();
+    assert_eq!(manifest.points, 192);
+    // Settings that differ from the shards' are refused, not mixed.
+    let mut other = config.clone();
+    other.walks = 64;
+    assert!(write_manifest(&dir, &other).is_err());
+    let (shape, labels) = tensor(first.as_ref().unwrap(), "label_mean");
+    assert_eq!(shape, vec![96]);
+    assert!(labels.iter().all(|v| v.is_finite() && *v >= 0.0));
+    assert!(labels.iter().any(|v| *v > 0.0));
+
+    let weights = dir.join("weights.safetensors");
+    let parity = dir.join("parity.safetensors");
+    let out = std::process::Command::new(&python)
+        .current_dir(repo_root().join("training"))
+        .args(["-m", "mrpnn_train.train", "--data"])
+        .arg(&dir)
+        .arg("--out")
+        .arg(&weights)
+        .arg("--parity")
+        .arg(&parity)
+        .args(["--steps", "24", "--val-every", "8", "--batch", "16"])
+        .output()
+        .expect("run the trainer");
+    let log =
+        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "trainer failed:\n{log}");
+    assert!(log.contains("parameters: 49,673"), "{log}");
+
+    // The Rust loader accepts the export unchanged.
+    let w = Weights::load(&weights).unwrap();
+    let p = std::fs::read(&parity).unwrap();
+    let (dshape, descs) = tensor(&p, "descriptor");
+    let (_, albedo) = tensor(&p, "albedo");
+    let (_, yhat) = tensor(&p, "yhat");
+    let (_, s_ms) = tensor(&p, "s_ms");
+    let n = dshape[0];
+    assert!(n >= 32, "{n} parity rows");
+    let net = Network::new(w.clone());
+    let mut worst_cpu = 0f32;
+    let mut inputs = Vec::new();
+    for i in 0..n {
+        let d = descriptor(&descs[i * 578..(i + 1) * 578]);
+        let (f, pool) = net.features(&d);
+        let y = net.albedo_stage(&f, &pool, &d, albedo[i]);
+        let rel = (y - yhat[i]).abs() / yhat[i].abs().max(1e-2);
+        worst_cpu = worst_cpu.max(rel);
+        let s = decode(y, albedo[i]);
+        assert!(
+            (s - s_ms[i]).abs() <= 1e-4 * s_ms[i].abs().max(1e-2),
+            "row {i}: CPU S_ms {s} vs trainer {}",
+            s_ms[i]
+        );
+        inputs.push((d, albedo[i]));
+    }
+    let gpu = NeuralRenderer::new(&ctx, &w)
+        .unwrap()
+        .evaluate_network(&ctx, &inputs)
+        .unwrap();
+    let mut worst_gpu = 0f32;
+    for (i, s) in gpu.iter().enumerate() {
+        let rel = (s - s_ms[i]).abs() / s_ms[i].abs().max(1e-2);
+        worst_gpu = worst_gpu.max(rel);
+    }
+    eprintln!(
+        "parity over {n} rows: CPU yhat max rel {worst_cpu:.2e}, GPU S_ms max rel {worst_gpu:.2e}"
+    );
+    assert!(
+        worst_cpu <= 1e-4,
+        "CPU forward differs from the trainer: {worst_cpu}"
+    );
+    assert!(
+        worst_gpu <= 1e-4,
+        "GPU kernel differs from the trainer: {worst_gpu}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,0 +1,392 @@
+//! Training labels of spec section 7 on the GPU (`shaders/label_walks.wgsl`): random walks from
+//! a point with per-collision-order sums, and the first collisions of given rays (where
+//! gen-data puts its points). Same medium code (`medium.wgsl`) as the path tracer.
+
+use crate::{GpuContext, RenderError, VolumeGpu, shaders};
+use bytemuck::{Pod, Zeroable};
+use wgpu::util::DeviceExt;
+
+/// One label query: a point, its view direction and the phase asymmetry.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct WalkQuery {
+    /// The point u (unit-cube world units).
+    pub u: [f32; 3],
+    /// HG asymmetry g.
+    pub g: f32,
+    /// Unit view direction omega (camera to medium).
+    pub omega: [f32; 3],
+    /// Stable index: selects the query's random stream, whatever the batching.
+    pub id: u32,
+}
+
+/// A ray for [`LabelWalker::first_collisions`].
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct CollisionRay {
+    /// Ray origin.
+    pub origin: [f32; 3],
+    /// Stable index (random stream).
+    pub id: u32,
+    /// Unit direction.
+    pub direction: [f32; 3],
+    /// Padding.
+    pub _pad: u32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+struct LabelParams {
+    sun_dir: [f32; 3],
+    count: u32,
+    threads_per_query: u32,
+    walks_per_thread: u32,
+    max_orders: u32,
+    seed: u32,
+    walk_albedo: f32,
+    _pad: [u32; 3],
+}
+
+/// How labels are estimated.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WalkSettings {
+    /// Unit vector toward the sun.
+    pub sun_direction: [f32; 3],
+    /// Extinction per unit density (eps).
+    pub density_scale: f32,
+    /// Walks per query (rounded up to a multiple of the walks per invocation).
+    pub walks: u32,
+    /// Collision orders kept, i.e. the bounce cap (the authors: 512).
+    pub max_orders: u32,
+    /// Throughput factor per collision; 1 gives per-order sums valid for every albedo.
+    pub walk_albedo: f32,
+    /// Seed of the random streams.
+    pub seed: u32,
+}
+
+/// Work counters of a label batch.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct WalkStats {
+    /// Walks run.
+    pub walks: u64,
+    /// Collisions (scattering vertices) over all walks.
+    pub collisions: u64,
+    /// Density lookups.
+    pub lookups: u64,
+    /// Walks stopped by the bounce cap (their higher orders are dropped).
+    pub bounce_capped: u64,
+    /// Tracked rays stopped by the step cap (should be 0).
+    pub step_capped: u64,
+}
+
+/// The label estimate at one query.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PointLabel {
+    /// Mean contribution of collision order k+1 over the walks (`orders[0]` = first collision
+    /// after u); with walk albedo 1 these are the c_k of spec section 7.
+    pub orders: Vec<f32>,
+    /// Mean of the walk totals: the label at the walk albedo.
+    pub mean: f32,
+    /// Standard error of `mean` (from the walks' sample variance).
+    pub std_error: f32,
+    /// Walks averaged.
+    pub walks: u32,
+}
+
+impl PointLabel {
+    /// S_ms at albedo `a` from the per-order sums: sum over k of a^k c_k (valid when the walks
+    /// ran at walk albedo 1).
+    pub fn s_ms(&self, a: f32) -> f32 {
+        let mut w = 1.0f64;
+        let mut s = 0.0f64;
+        for &c in &self.orders {
+            w *= a as f64;
+            s += w * c as f64;
+        }
+        s as f32
+    }
+}
+
+/// Walks per invocation: long enough to amortise a dispatch, short enough that a query's walks
+/// spread over many invocations.
+const WALKS_PER_THREAD: u32 = 32;
+
+/// The label pipelines.
+pub struct LabelWalker {
+    walks: wgpu::ComputePipeline,
+    first: wgpu::ComputePipeline,
+}
+
+fn storage(ctx: &GpuContext, label: &str, bytes: &[u8], read: bool) -> wgpu::Buffer {
+    let mut usage = wgpu::BufferUsages::STORAGE;
+    if read {
+        usage |= wgpu::BufferUsages::COPY_SRC;
+    }
+    ctx.device
+        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents: bytes,
+            usage,
+        })
+}
+
+impl LabelWalker {
+    /// Compiles the two entry points.
+    pub fn new(ctx: &GpuContext) -> Result<LabelWalker, RenderError> {
+        let src = shaders::label_walks();
+        Ok(LabelWalker {
+            walks: ctx.compute_pipeline("label walks", &src, "walks")?,
+            first: ctx.compute_pipeline("first collisions", &src, "first_collisions")?,
+        })
+    }
+
+    fn medium_entries<'a>(
+        volume: &'a VolumeGpu,
+        medium: &'a wgpu::Buffer,
+        params: &'a wgpu::Buffer,
+    ) -> Vec<wgpu::BindGroupEntry<'a>> {
+        vec![
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::TextureView(&volume.density_view),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: wgpu::BindingResource::Sampler(&volume.sampler),
+            },
+            wgpu::BindGroupEntry {
+                binding: 2,
+                resource: wgpu::BindingResource::TextureView(&volume.majorant_view),
+            },
+            wgpu::BindGroupEntry {
+                binding: 3,
+                resource: medium.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 4,
+                resource: params.as_entire_binding(),
+            },
+        ]
+    }
+
+    fn uniforms(
+        ctx: &GpuContext,
+        volume: &VolumeGpu,
+        density_scale: f32,
+        p: &LabelParams,
+    ) -> (wgpu::Buffer, wgpu::Buffer) {
+        let make = |bytes: &[u8]| {
+            ctx.device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("label uniforms"),
+                    contents: bytes,
+                    usage: wgpu::BufferUsages::UNIFORM,
+                })
+        };
+        (
+            make(bytemuck::bytes_of(&volume.medium_params(density_scale))),
+            make(bytemuck::bytes_of(p)),
+        )
+    }
+
+    fn run(
+        &self,
+        ctx: &GpuContext,
+        pipeline: &wgpu::ComputePipeline,
+        entries: &[wgpu::BindGroupEntry],
+        invocations: u32,
+    ) -> Result<(), RenderError> {
+        let bg = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("labels"),
+            layout: &pipeline.get_bind_group_layout(0),
+            entries,
+        });
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = enc.begin_compute_pass(&Default::default());
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, &bg, &[]);
+            pass.dispatch_workgroups(invocations.div_ceil(64), 1, 1);
+        }
+        ctx.checked("the label pass", || ctx.queue.submit([enc.finish()]))?;
+        ctx.wait()
+    }
+
+    /// Distance along each ray to its first real collision (delta tracking at `density_scale`),
+    /// or `None` where the ray leaves the medium.
+    pub fn first_collisions(
+        &self,
+        ctx: &GpuContext,
+        volume: &VolumeGpu,
+        density_scale: f32,
+        rays: &[CollisionRay],
+        seed: u32,
+    ) -> Result<Vec<Option<f32>>, RenderError> {
+        if rays.is_empty() {
+            return Ok(Vec::new());
+        }
+        if !(density_scale.is_finite() && density_scale > 0.0) {
+            return Err(RenderError::InvalidParameter(format!(
+                "density scale {density_scale}: must be finite and > 0"
+            )));
+        }
+        let p = LabelParams {
+            sun_dir: [0.0, 1.0, 0.0],
+            count: rays.len() as u32,
+            threads_per_query: 1,
+            walks_per_thread: 1,
+            max_orders: 1,
+            seed,
+            walk_albedo: 1.0,
+            _pad: [0; 3],
+        };
+        let (medium, params) = Self::uniforms(ctx, volume, density_scale, &p);
+        let ray_buf = storage(ctx, "rays", bytemuck::cast_slice(rays), false);
+        let bytes = rays.len() as u64 * 4;
+        let hits = storage(ctx, "hits", &vec![0u8; bytes as usize], true);
+        let mut entries = Self::medium_entries(volume, &medium, &params);
+        entries.push(wgpu::BindGroupEntry {
+            binding: 9,
+            resource: ray_buf.as_entire_binding(),
+        });
+        entries.push(wgpu::BindGroupEntry {
+            binding: 10,
+            resource: hits.as_entire_binding(),
+        });
+        self.run(ctx, &self.first, &entries, rays.len() as u32)?;
+        let t = crate::readback::read_buffer_f32(ctx, &hits, bytes)?;
+        Ok(t.into_iter().map(|t| (t >= 0.0).then_some(t)).collect())
+    }
+
+    /// Estimates the label at each query with `settings.walks` walks (see the module docs).
+    pub fn walk(
+        &self,
+        ctx: &GpuContext,
+        volume: &VolumeGpu,
+        settings: &WalkSettings,
+        queries: &[WalkQuery],
+    ) -> Result<(Vec<PointLabel>, WalkStats), RenderError> {
+        validate(settings)?;
+        if queries.is_empty() {
+            return Ok((Vec::new(), WalkStats::default()));
+        }
+        for q in queries {
+            if !(q.g.is_finite() && q.g.abs() < 1.0) || q.u.iter().any(|v| !v.is_finite()) {
+                return Err(RenderError::InvalidParameter(format!(
+                    "label query {}: g {} must be in (-1, 1) and u {:?} finite",
+                    q.id, q.g, q.u
+                )));
+            }
+        }
+        let per_thread = WALKS_PER_THREAD.min(settings.walks);
+        let threads = settings.walks.div_ceil(per_thread);
+        let slots = queries.len() as u64 * threads as u64;
+        let order_bytes = slots * settings.max_orders as u64 * 4;
+        let limit = ctx.device.limits().max_storage_buffer_binding_size;
+        if order_bytes > limit {
+            return Err(RenderError::InvalidParameter(format!(
+                "{} queries x {} walks x {} orders need {order_bytes} bytes; this adapter allows \
+                 {limit}: use smaller batches",
+                queries.len(),
+                settings.walks,
+                settings.max_orders
+            )));
+        }
+        let p = LabelParams {
+            sun_dir: settings.sun_direction,
+            count: queries.len() as u32,
+            threads_per_query: threads,
+            walks_per_thread: per_thread,
+            max_orders: settings.max_orders,
+            seed: settings.seed,
+            walk_albedo: settings.walk_albedo,
+            _pad: [0; 3],
+        };
+        let (medium, params) = Self::uniforms(ctx, volume, settings.density_scale, &p);
+        let qbuf = storage(ctx, "label queries", bytemuck::cast_slice(queries), false);
+        let (orders, moments, stats) = ctx.checked("allocating label buffers", || {
+            (
+                storage(ctx, "orders", &vec![0u8; order_bytes as usize], true),
+                storage(ctx, "moments", &vec![0u8; slots as usize * 8], true),
+                storage(ctx, "label stats", &[0u8; 32], true),
+            )
+        })?;
+        let mut entries = Self::medium_entries(volume, &medium, &params);
+        for (binding, buf) in [(5, &qbuf), (6, &orders), (7, &moments), (8, &stats)] {
+            entries.push(wgpu::BindGroupEntry {
+                binding,
+                resource: buf.as_entire_binding(),
+            });
+        }
+        self.run(ctx, &self.walks, &entries, slots as u32)?;
+        let order_data = crate::readback::read_buffer_f32(ctx, &orders, order_bytes)?;
+        let moment_data = crate::readback::read_buffer_f32(ctx, &moments, slots * 8)?;
+        let s = crate::readback::read_buffer_f32(ctx, &stats, 32)?;
+        let s: &[u32] = bytemuck::cast_slice(&s);
+        let stats = WalkStats {
+            walks: s[0] as u64,
+            collisions: s[1] as u64,
+            lookups: s[2] as u64,
+            bounce_capped: s[3] as u64,
+            step_capped: s[4] as u64,
+        };
+        let n = (threads * per_thread) as f64;
+        let k = settings.max_orders as usize;
+        let labels = (0..queries.len())
+            .map(|qi| {
+                let mut sums = vec![0f64; k];
+                let (mut sum, mut sum_sq) = (0f64, 0f64);
+                for t in 0..threads as usize {
+                    let slot = qi * threads as usize + t;
+                    for (acc, v) in sums.iter_mut().zip(&order_data[slot * k..(slot + 1) * k]) {
+                        *acc += *v as f64;
+                    }
+                    sum += moment_data[slot * 2] as f64;
+                    sum_sq += moment_data[slot * 2 + 1] as f64;
+                }
+                let mean = sum / n;
+                let var = ((sum_sq / n - mean * mean) * n / (n - 1.0).max(1.0)).max(0.0);
+                let mut orders: Vec<f32> = sums.iter().map(|v| (v / n) as f32).collect();
+                while orders.last() == Some(&0.0) {
+                    orders.pop();
+                }
+                PointLabel {
+                    orders,
+                    mean: mean as f32,
+                    std_error: (var / n).sqrt() as f32,
+                    walks: n as u32,
+                }
+            })
+            .collect();
+        Ok((labels, stats))
+    }
+}
+
+fn validate(s: &WalkSettings) -> Result<(), RenderError> {
+    let l = s.sun_direction;
+    let len = (l[0] * l[0] + l[1] * l[1] + l[2] * l[2]).sqrt();
+    if !(len.is_finite() && (len - 1.0).abs() < 1e-3) {
+        return Err(RenderError::InvalidParameter(format!(
+            "sun direction {l:?}: must be a unit vector"
+        )));
+    }
+    if !(s.density_scale.is_finite() && s.density_scale > 0.0) {
+        return Err(RenderError::InvalidParameter(format!(
+            "density scale {}: must be finite and > 0",
+            s.density_scale
+        )));
+    }
+    if s.walks == 0 || s.max_orders == 0 {
+        return Err(RenderError::InvalidParameter(format!(
+            "{} walks x {} orders: both must be >= 1",
+            s.walks, s.max_orders
+        )));
+    }
+    if !(0.0..=1.0).contains(&s.walk_albedo) {
+        return Err(RenderError::InvalidParameter(format!(
+            "walk albedo {}: must be in [0, 1]",
+            s.walk_albedo
+        )));
+    }
+    Ok(())
+}

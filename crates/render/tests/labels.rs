@@ -1,0 +1,240 @@
+//! Training labels (spec section 7) against independent estimates.
+//!
+//! 1. Finite differencing two path-traced renders: with albedo 1, sky 0 and I = 1, a pixel of
+//!    the full path tracer minus the same pixel with the bounce cap at 1 (single scattering)
+//!    is E[S_ms(u, omega)] over the camera ray's first collisions u. The label pass estimates
+//!    the same per pixel from first collisions of the same (unjittered) rays and walks from
+//!    each. Both are unbiased Monte Carlo with their own error bars (Welford variances of
+//!    the two renders; the sample variance of the per-collision labels), so each pixel's
+//!    difference divided by the combined standard error is ~N(0, 1): we require |z| < 5 on
+//!    every pixel (64 pixels: a false alarm has probability < 1e-4) and mean z^2 in
+//!    [0.5, 1.6] (the mean of 64 chi^2_1 draws has standard deviation 0.18, so this is a
+//!    >3-sigma band; it also fails if the error bars were grossly overestimated).
+//! 2. Per-order reconstruction: labels reconstructed at albedo 0.8 and 0.95 from albedo-1
+//!    walks (sum a^k c_k) equal labels walked directly at that albedo, within 5 combined
+//!    standard errors per point. The albedo-1 error bar is used for the reconstruction: it
+//!    bounds the error at a < 1 (every order's weight shrinks), so this test is conservative.
+
+mod common;
+
+use common::gpu_or_skip;
+use mrpnn_render::{
+    CollisionRay, LabelWalker, Majorant, PathTracer, RenderSettings, Sampling, VolumeGpu,
+    WalkQuery, WalkSettings,
+};
+use mrpnn_scene::Scene;
+use mrpnn_volume::procedural;
+
+fn settings(size: u32, density: f32) -> RenderSettings {
+    let mut scene = Scene::default_scene();
+    scene.camera.width = size;
+    scene.camera.height = size;
+    scene.volume.density_scale = density;
+    scene.medium.g = 0.6;
+    scene.medium.albedo = [1.0; 3];
+    scene.sky.radiance = [0.0; 3];
+    scene.sun.intensity = [1.0; 3];
+    scene.sun.direction = [0.6, 0.8, 0.0];
+    scene.camera.fov_y_degrees = 20.0;
+    scene.camera.look_at = [0.0, 0.05, 0.0];
+    scene.validate().unwrap();
+    RenderSettings::from_scene(&scene)
+}
+
+#[test]
+fn labels_match_finite_differenced_path_traced_renders() {
+    let Some(ctx) = gpu_or_skip("labels_match_finite_differenced_path_traced_renders") else {
+        return;
+    };
+    let grid = procedural::cumulus(32, 5);
+    let size = 8u32;
+    let s = settings(size, 24.0);
+    let volume = VolumeGpu::upload(&ctx, &grid, Majorant::default()).unwrap();
+    let tracer = PathTracer::new(&ctx).unwrap();
+    let spp = 4096;
+    let sampling = |seed| Sampling {
+        spp,
+        seed,
+        jitter: false,
+    };
+    let full = tracer
+        .render(&ctx, &volume, &s, sampling(1), |_, _| {})
+        .unwrap();
+    let mut single_settings = s;
+    single_settings.max_bounces = 1;
+    let single = tracer
+        .render(&ctx, &volume, &single_settings, sampling(2), |_, _| {})
+        .unwrap();
+    assert_eq!(
+        full.stats.bounce_capped, 0,
+        "full render hit the bounce cap"
+    );
+
+    let walker = LabelWalker::new(&ctx).unwrap();
+    let per_pixel = 48usize;
+    let mut rays = Vec::new();
+    for py in 0..size {
+        for px in 0..size {
+            let d = s.camera.ray(size, size, px as f32 + 0.5, py as f32 + 0.5);
+            for _ in 0..per_pixel {
+                rays.push(CollisionRay {
+                    origin: s.camera.origin,
+                    id: rays.len() as u32 + 7,
+                    direction: d,
+                    _pad: 0,
+                });
+            }
+        }
+    }
+    let hits = walker
+        .first_collisions(&ctx, &volume, s.density_scale, &rays, 3)
+        .unwrap();
+    let queries: Vec<WalkQuery> = rays
+        .iter()
+        .zip(&hits)
+        .filter_map(|(r, t)| {
+            t.map(|t| WalkQuery {
+                u: [0, 1, 2].map(|a| r.origin[a] + t * r.direction[a]),
+                g: s.g,
+                omega: r.direction,
+                id: r.id,
+            })
+        })
+        .collect();
+    let walk = WalkSettings {
+        sun_direction: s.sun_direction,
+        density_scale: s.density_scale,
+        walks: 64,
+        max_orders: 1024,
+        walk_albedo: 1.0,
+        seed: 4,
+    };
+    let mut labels = Vec::new();
+    for chunk in queries.chunks(256) {
+        let (l, stats) = walker.walk(&ctx, &volume, &walk, chunk).unwrap();
+        assert_eq!(stats.bounce_capped, 0);
+        assert_eq!(stats.step_capped, 0);
+        labels.extend(l);
+    }
+    let mut label_of = labels.iter().zip(&queries).map(|(l, q)| (q.id, l.mean));
+    let mut next = label_of.next();
+    let mut z2 = Vec::new();
+    for (pixel, chunk) in rays.chunks(per_pixel).enumerate() {
+        // Per-ray values: the label where the ray collided, 0 where it escaped.
+        let values: Vec<f64> = chunk
+            .iter()
+            .map(|r| match next {
+                Some((id, v)) if id == r.id => {
+                    next = label_of.next();
+                    v as f64
+                }
+                _ => 0.0,
+            })
+            .collect();
+        let n = values.len() as f64;
+        let mean = values.iter().sum::<f64>() / n;
+        let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
+        let (px, py) = (pixel as u32 % size, pixel as u32 / size);
+        let diff = full.image.get(px, py)[1] as f64 - single.image.get(px, py)[1] as f64;
+        let err2 = full.variance_of_mean.get(px, py)[1] as f64
+            + single.variance_of_mean.get(px, py)[1] as f64
+            + var / n;
+        if err2 == 0.0 {
+            assert!(
+                mean == 0.0 && diff.abs() < 1e-6,
+                "pixel {pixel}: {mean} vs {diff}"
+            );
+            continue;
+        }
+        let z = (mean - diff) / err2.sqrt();
+        assert!(
+            z.abs() < 5.0,
+            "pixel {pixel}: labels {mean:.4} vs path-traced difference {diff:.4} (z = {z:.2})"
+        );
+        z2.push(z * z);
+    }
+    let mean_z2 = z2.iter().sum::<f64>() / z2.len() as f64;
+    eprintln!(
+        "labels vs finite-differenced renders: {} pixels, mean z^2 = {mean_z2:.3}",
+        z2.len()
+    );
+    assert!(z2.len() >= 32, "too few lit pixels: {}", z2.len());
+    assert!((0.5..=1.6).contains(&mean_z2), "mean z^2 = {mean_z2}");
+}
+
+#[test]
+fn per_order_sums_reconstruct_labels_walked_at_lower_albedo() {
+    let Some(ctx) = gpu_or_skip("per_order_sums_reconstruct_labels_walked_at_lower_albedo") else {
+        return;
+    };
+    let grid = procedural::cumulus(32, 6);
+    let volume = VolumeGpu::upload(&ctx, &grid, Majorant::default()).unwrap();
+    let walker = LabelWalker::new(&ctx).unwrap();
+    let density_scale = 64.0;
+    // Points inside the cloud: first collisions of rays toward the centre.
+    let rays: Vec<CollisionRay> = (0..64)
+        .map(|i| {
+            let a = i as f32 * 0.7;
+            let o = [1.2 * a.cos(), 0.3 * (i as f32 * 0.37).sin(), 1.2 * a.sin()];
+            let d = [-o[0], -o[1], -o[2]];
+            let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            CollisionRay {
+                origin: o,
+                id: i,
+                direction: d.map(|v| v / l),
+                _pad: 0,
+            }
+        })
+        .collect();
+    let hits = walker
+        .first_collisions(&ctx, &volume, density_scale, &rays, 1)
+        .unwrap();
+    let queries: Vec<WalkQuery> = rays
+        .iter()
+        .zip(hits)
+        .filter_map(|(r, t)| {
+            t.map(|t| WalkQuery {
+                u: [0, 1, 2].map(|a| r.origin[a] + t * r.direction[a]),
+                g: 0.857,
+                omega: r.direction,
+                id: r.id,
+            })
+        })
+        .take(16)
+        .collect();
+    assert!(queries.len() >= 12, "{} points", queries.len());
+    let base = WalkSettings {
+        sun_direction: [0.0, 0.6, 0.8],
+        density_scale,
+        walks: 4096,
+        max_orders: 512,
+        walk_albedo: 1.0,
+        seed: 10,
+    };
+    let (per_order, _) = walker.walk(&ctx, &volume, &base, &queries).unwrap();
+    for a in [0.8f32, 0.95] {
+        let direct_settings = WalkSettings {
+            walk_albedo: a,
+            seed: 11,
+            ..base
+        };
+        let (direct, _) = walker
+            .walk(&ctx, &volume, &direct_settings, &queries)
+            .unwrap();
+        for (i, (p, d)) in per_order.iter().zip(&direct).enumerate() {
+            let rec = p.s_ms(a) as f64;
+            let err = ((p.std_error as f64).powi(2) + (d.std_error as f64).powi(2)).sqrt();
+            let z = (rec - d.mean as f64) / err;
+            assert!(
+                z.abs() < 5.0,
+                "albedo {a}, point {i}: reconstructed {rec:.5} vs direct {:.5} +- {:.5}",
+                d.mean,
+                d.std_error
+            );
+            assert!(
+                rec < p.mean as f64,
+                "a lower albedo must give a smaller label"
+            );
+        }
+    }
+}

@@ -1,0 +1,93 @@
+"""Reads a gen-data directory: its manifest(s) and safetensors shards, streamed a few shards
+at a time so the data set may exceed memory.
+
+A shard holds, per point, the 578 descriptor values, the per-order label sums c_k (walks at
+albedo 1) and the label's standard error. The trainer draws an albedo per sample and uses the
+label S_ms(a) = sum_k a^k c_k (spec section 7), so one walk set serves every albedo.
+"""
+
+import json
+import os
+
+import numpy as np
+from safetensors.numpy import load_file
+
+
+def load_manifests(paths):
+    """Shard entries (with absolute 'path') from gen-data directories or manifest files;
+    several directories merge. Raises ValueError naming the problem."""
+    shards, configs = [], []
+    for p in paths:
+        mf = os.path.join(p, "manifest.json") if os.path.isdir(p) else p
+        if not os.path.exists(mf):
+            raise ValueError(f"{mf}: no manifest (run `mrpnn gen-data --out {p}` first)")
+        with open(mf) as f:
+            m = json.load(f)
+        if m.get("version") != 1:
+            raise ValueError(f"{mf}: manifest version {m.get('version')!r}, expected 1")
+        configs.append(m["config"])
+        base = os.path.dirname(os.path.abspath(mf))
+        for s in m["shards"]:
+            shards.append(dict(s, path=os.path.join(base, s["file"])))
+    if not shards:
+        raise ValueError(f"{paths}: the manifests list no shards")
+    return shards, configs
+
+
+def draw_albedo(rng, n):
+    """Grey albedos in [0.05, 1], concentrated toward 1 where multiple scattering matters:
+    a = 1 - 0.95 u^2 (the model card documents this range)."""
+    u = rng.random(n, dtype=np.float32)
+    return (1.0 - 0.95 * u * u).astype(np.float32)
+
+
+def s_ms_at(orders, albedo):
+    """sum_k a^k c_k for orders [n, K] (order 1 first) and albedo [n]."""
+    k = np.arange(1, orders.shape[1] + 1, dtype=np.float64)
+    w = albedo.astype(np.float64)[:, None] ** k[None, :]
+    return (orders.astype(np.float64) * w).sum(axis=1).astype(np.float32)
+
+
+def read_shard(path):
+    t = load_file(path)
+    d = t["descriptor"]
+    if d.ndim != 2 or d.shape[1] != 578:
+        raise ValueError(f"{path}: descriptor shape {d.shape}, expected [n, 578]")
+    return d, t["orders"]
+
+
+def stream(shards, rng, window=8, albedos_per_point=1):
+    """Yields (descriptor, albedo, S_ms) arrays of shuffled samples, `window` shards in memory
+    at a time; each point is used `albedos_per_point` times with independent albedos."""
+    order = rng.permutation(len(shards))
+    for w in range(0, len(order), window):
+        ds, ars, ss = [], [], []
+        for i in order[w : w + window]:
+            d, o = read_shard(shards[i]["path"])
+            for _ in range(albedos_per_point):
+                a = draw_albedo(rng, d.shape[0])
+                ds.append(d)
+                ars.append(a)
+                ss.append(s_ms_at(o, a))
+        d = np.concatenate(ds)
+        a = np.concatenate(ars)
+        s = np.concatenate(ss)
+        perm = rng.permutation(d.shape[0])
+        yield d[perm], a[perm], s[perm]
+
+
+def fixed_set(shards, seed, limit=None):
+    """All points of `shards` with seeded albedos: a fixed validation set."""
+    rng = np.random.default_rng(seed)
+    ds, ars, ss = [], [], []
+    for s in shards:
+        d, o = read_shard(s["path"])
+        a = draw_albedo(rng, d.shape[0])
+        ds.append(d)
+        ars.append(a)
+        ss.append(s_ms_at(o, a))
+    d, a, s = np.concatenate(ds), np.concatenate(ars), np.concatenate(ss)
+    if limit is not None and d.shape[0] > limit:
+        idx = rng.choice(d.shape[0], limit, replace=False)
+        d, a, s = d[idx], a[idx], s[idx]
+    return d, a, s

@@ -1,0 +1,179 @@
+"""Train the network on gen-data shards and export safetensors weights.
+
+    training/.venv/bin/python -m mrpnn_train.train --data DATA_DIR --out weights.safetensors
+
+Training shards are the manifest's 'train' split, validation the 'validation' split (split by
+volume). Loss: MSE on ln(S / albedo^4 + 1) (spec section 7); AdaBound, lr 1e-3, final lr 0.1,
+batch 64 (the paper's settings). The weights with the best validation loss are exported.
+"""
+
+import argparse
+import json
+import os
+import sys
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+from safetensors.numpy import save_file
+
+from . import data, model
+from .adabound import adabound
+
+
+def parse_args(argv):
+    p = argparse.ArgumentParser(prog="mrpnn_train.train", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--data", nargs="+", required=True, help="gen-data directories (merged)")
+    p.add_argument("--out", required=True, help="exported weights (.safetensors)")
+    p.add_argument("--force", action="store_true", help="overwrite --out and --report")
+    p.add_argument("--steps", type=int, default=200_000, help="optimizer steps (upper bound)")
+    p.add_argument("--minutes", type=float, default=None, help="stop after this wall time")
+    p.add_argument("--batch", type=int, default=64)
+    p.add_argument("--lr", type=float, default=1e-3)
+    p.add_argument("--final-lr", type=float, default=0.1)
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--val-every", type=int, default=2000, help="steps between validations")
+    p.add_argument("--val-limit", type=int, default=20_000, help="validation points used")
+    p.add_argument("--albedos-per-point", type=int, default=4,
+                   help="albedo draws per labelled point per pass over the data")
+    p.add_argument("--window", type=int, default=16, help="shards held in memory at once")
+    p.add_argument("--report", default=None, help="write a JSON training report here")
+    p.add_argument("--parity", default=None,
+                   help="write validation descriptors with the exported model's outputs here "
+                        "(safetensors), for the Rust parity test")
+    return p.parse_args(argv)
+
+
+def refuse_overwrite(path, force):
+    if path and os.path.exists(path) and not force:
+        sys.exit(f"error: {path} exists; pass --force to overwrite it")
+
+
+def export(params, path, meta):
+    tensors = {k: np.asarray(v, dtype=np.float32) for k, v in params.items()}
+    tmp = path + ".partial"
+    save_file(tensors, tmp, metadata={k: str(v) for k, v in meta.items()})
+    os.replace(tmp, path)
+
+
+def main(argv=None):
+    a = parse_args(argv)
+    refuse_overwrite(a.out, a.force)
+    refuse_overwrite(a.report, a.force)
+    refuse_overwrite(a.parity, a.force)
+    if a.batch < 1 or a.steps < 1:
+        sys.exit("error: --batch and --steps must be >= 1")
+    try:
+        shards, _ = data.load_manifests(a.data)
+    except ValueError as e:
+        sys.exit(f"error: {e}")
+    train = [s for s in shards if s["split"] == "train"]
+    val = [s for s in shards if s["split"] == "validation"]
+    if not train or not val:
+        sys.exit(f"error: need both train and validation shards; found {len(train)} train, "
+                 f"{len(val)} validation (validation volumes are listed in "
+                 "crates/datagen/src/volumes.rs)")
+    n_train = sum(s["points"] for s in train)
+    val_d, val_a, val_s = data.fixed_set(val, a.seed + 1000, a.val_limit)
+    val_t = np.asarray(model.target(val_s, val_a))
+    params = model.init_params(a.seed, output_bias=float(np.mean(val_t)))
+    count = model.parameter_count(params)
+    print(f"parameters: {count:,}", flush=True)
+    if count != model.PARAMETER_COUNT:
+        sys.exit(f"error: {count} parameters, the spec says {model.PARAMETER_COUNT}")
+    print(f"devices: {jax.devices()}; train: {len(train)} shards, {n_train} points "
+          f"(x{a.albedos_per_point} albedos per pass); validation: {len(val)} shards, "
+          f"{val_d.shape[0]} points", flush=True)
+
+    opt = adabound(lr=a.lr, final_lr=a.final_lr)
+    opt_state = opt.init(params)
+
+    def loss_fn(p, d, alb, s):
+        y = model.predict(p, d, alb)
+        return jnp.mean((y - model.target(s, alb)) ** 2)
+
+    @jax.jit
+    def step(p, st, d, alb, s):
+        loss, g = jax.value_and_grad(loss_fn)(p, d, alb, s)
+        upd, st = opt.update(g, st, p)
+        return optax.apply_updates(p, upd), st, loss
+
+    @jax.jit
+    def val_loss_batch(p, d, alb, s):
+        return jnp.sum((model.predict(p, d, alb) - model.target(s, alb)) ** 2)
+
+    def validate(p):
+        total, vb = 0.0, 4096
+        for i in range(0, val_d.shape[0], vb):
+            total += float(val_loss_batch(p, val_d[i:i + vb], val_a[i:i + vb], val_s[i:i + vb]))
+        return total / val_d.shape[0]
+
+    rng = np.random.default_rng(a.seed)
+    best = (validate(params), 0, params)
+    print(f"step 0: validation loss {best[0]:.5f}", flush=True)
+    started = time.time()
+    steps, passes, running, history = 0, 0, [], []
+    deadline = started + 60 * a.minutes if a.minutes else None
+    done = False
+    while not done:
+        passes += 1
+        for d, alb, s in data.stream(train, rng, a.window, a.albedos_per_point):
+            for i in range(0, d.shape[0] - a.batch + 1, a.batch):
+                params, opt_state, loss = step(params, opt_state, d[i:i + a.batch],
+                                               alb[i:i + a.batch], s[i:i + a.batch])
+                running.append(loss)
+                steps += 1
+                if steps % a.val_every == 0 or steps == a.steps:
+                    v = validate(params)
+                    tl = float(np.mean(np.asarray(running)))
+                    running = []
+                    el = time.time() - started
+                    rate = steps * a.batch / el
+                    left = (a.steps - steps) * a.batch / rate
+                    if deadline:
+                        left = min(left, deadline - time.time())
+                    mark = ""
+                    if v < best[0]:
+                        best = (v, steps, params)
+                        mark = " (best)"
+                    history.append(dict(step=steps, train_loss=tl, val_loss=v, seconds=el))
+                    print(f"step {steps}/{a.steps} pass {passes}: train {tl:.5f} "
+                          f"validation {v:.5f}{mark}; {rate:,.0f} samples/s, "
+                          f"ETA {max(left, 0) / 60:.1f} min", flush=True)
+                if steps >= a.steps or (deadline and time.time() > deadline):
+                    done = True
+                    break
+            if done:
+                break
+    if not history or history[-1]["step"] != steps:
+        v = validate(params)
+        if v < best[0]:
+            best = (v, steps, params)
+        history.append(dict(step=steps, val_loss=v, seconds=time.time() - started))
+    val_loss, best_step, params = best
+    seconds = time.time() - started
+    meta = dict(format="mrpnn weights, layout of spec section 5", steps=steps,
+                best_step=best_step, validation_loss=f"{val_loss:.6f}",
+                train_points=n_train, batch=a.batch, seed=a.seed)
+    export(params, a.out, meta)
+    print(f"exported {a.out}: step {best_step} of {steps}, validation loss {val_loss:.5f}, "
+          f"{seconds / 60:.1f} min", flush=True)
+    if a.parity:
+        n = min(256, val_d.shape[0])
+        y = np.asarray(model.predict(params, val_d[:n], val_a[:n]))
+        s = np.asarray(model.decode(y, val_a[:n]))
+        save_file({"descriptor": val_d[:n], "albedo": val_a[:n], "yhat": y.astype(np.float32),
+                   "s_ms": s.astype(np.float32)}, a.parity)
+    if a.report:
+        with open(a.report, "w") as f:
+            json.dump(dict(meta, seconds=seconds, passes=passes, history=history,
+                           train_shards=len(train), validation_shards=len(val),
+                           validation_points=int(val_d.shape[0]),
+                           devices=str(jax.devices())), f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
