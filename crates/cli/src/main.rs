@@ -1,11 +1,14 @@
 //! `mrpnn`: the command-line front end of the renderer.
 
+mod bench_error;
 mod bench_passes;
 mod bench_reference;
 mod bench_render;
 mod gen_data;
 mod info;
+mod plot;
 mod progress;
+mod quality;
 mod reference;
 mod render;
 mod scene_input;
@@ -157,6 +160,10 @@ enum Command {
     },
     /// Make (or resume) a training data set: shards of descriptors and per-order labels.
     GenData(gen_data::GenDataArgs),
+    /// The held-out quality table: single scatter vs baseline vs our weights, per light, g, albedo.
+    Quality(quality::QualityArgs),
+    /// Error against run time of MRPNN and the path tracer; prints the equal-error speed-up.
+    BenchError(bench_error::BenchErrorArgs),
     /// Time each precomputed pass at full size on the current adapter (median of several runs).
     BenchPasses {
         /// The volume to precompute for (default: the embedded cloud).
@@ -217,6 +224,8 @@ fn main() -> ExitCode {
         } => convert(&input, &output, force),
         Command::BenchPasses { volume, runs } => bench_passes::run(&volume, runs),
         Command::GenData(args) => gen_data::run(&args),
+        Command::Quality(args) => quality::run(&args),
+        Command::BenchError(args) => bench_error::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -61,13 +61,17 @@ pub fn save(grid: &DenseGrid, path: &Path) -> Result<(), VolumeError> {
 }
 
 /// Names of the built-in volumes accepted by [`load_source`] after `builtin:`.
-pub const BUILTIN_VOLUMES: &[&str] = &["cloud"];
+pub const BUILTIN_VOLUMES: &[&str] = &["cloud", "model"];
 
 /// Loads a volume named either `builtin:NAME` (see [`BUILTIN_VOLUMES`]; `builtin:cloud` is the
-/// embedded default scene) or a file path.
+/// embedded default scene, `builtin:model` a sharp-edged solid, 128^3) or a file path.
 pub fn load_source(source: &str) -> Result<DenseGrid, VolumeError> {
     match source.strip_prefix("builtin:") {
         Some("cloud") => Ok(crate::procedural::default_cloud()),
+        Some("model") => Ok(crate::procedural::shape(
+            crate::procedural::Shape::Model,
+            crate::procedural::DEFAULT_CLOUD_RESOLUTION,
+        )),
         Some(other) => Err(VolumeError::InvalidGrid {
             path: None,
             problem: format!(

@@ -1,0 +1,240 @@
+//! `mrpnn quality`: the held-out quality table of the training issue. For each test volume
+//! (never sampled by gen-data), 3 light directions x 3 g x 2 albedos, the tone-mapped RMSE x100
+//! (the paper's Table 1 measure) against the path tracer of (a) single scattering only,
+//! (b) a baseline network (e.g. the authors' weights) and (c) the weights under test.
+
+use mrpnn_datagen::volumes;
+use mrpnn_imaging::compare;
+use mrpnn_render::{
+    FeatureInputs, GpuContext, Majorant, NetworkMode, NeuralRenderer, PathTracer,
+    PrecomputedFeatures, RenderSettings, Sampling, VolumeGpu,
+};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+/// The command's arguments.
+#[derive(clap::Args, Debug, Clone)]
+pub struct QualityArgs {
+    /// The weights under test (default: the shipped weights).
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
+    /// Baseline weights to compare with (e.g. the authors').
+    #[arg(long)]
+    pub baseline: Option<PathBuf>,
+    /// Test volumes (comma-separated names).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "cumulus-1,stratus-9,model"
+    )]
+    pub volumes: Vec<String>,
+    /// Image side, pixels.
+    #[arg(long, default_value_t = 40, value_parser = clap::value_parser!(u32).range(8..=1024))]
+    pub size: u32,
+    /// MRPNN frames per image.
+    #[arg(long, default_value_t = 32, value_parser = clap::value_parser!(u32).range(1..))]
+    pub frames: u32,
+    /// Path-tracer samples per pixel of the reference.
+    #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(1..))]
+    pub spp: u32,
+    /// Density scale.
+    #[arg(long, default_value_t = 128.0)]
+    pub density: f32,
+    /// Volume resolution.
+    #[arg(long, default_value_t = 128)]
+    pub resolution: usize,
+    /// Write the markdown table here (refuses to overwrite without --force).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Overwrite --out.
+    #[arg(long)]
+    pub force: bool,
+}
+
+const LIGHTS: [(&str, [f32; 3]); 3] = [
+    ("side", [1.0, 0.0, 0.0]),
+    ("front", [0.3, 0.3, 0.9]),
+    ("back", [0.3, 0.3, -0.9]),
+];
+const GS: [f32; 3] = [0.0, 0.5, 0.857];
+const ALBEDOS: [[f32; 3]; 2] = [[1.0; 3], [0.8, 0.9, 1.0]];
+
+/// One configuration's errors.
+struct Row {
+    cloud: bool,
+    single: f64,
+    base: Option<f64>,
+    ours: f64,
+}
+
+fn unit(v: [f32; 3]) -> [f32; 3] {
+    let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    v.map(|c| c / l)
+}
+
+/// Runs the table.
+pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
+    if let Some(out) = &a.out {
+        crate::scene_input::check_overwrite(out, a.force)?;
+    }
+    let specs: Vec<_> = a
+        .volumes
+        .iter()
+        .map(|n| volumes::by_name(n).ok_or_else(|| format!("unknown volume {n:?}")))
+        .collect::<Result<_, _>>()?;
+    for s in &specs {
+        if s.split != volumes::Split::Test {
+            eprintln!(
+                "warning: {} is not a test volume (it is sampled by gen-data)",
+                s.name
+            );
+        }
+    }
+    let ours_path = mrpnn_nn::resolve_weights_path(a.weights.as_deref())?;
+    let ours = mrpnn_nn::Weights::load(&ours_path)?;
+    let baseline = a
+        .baseline
+        .as_ref()
+        .map(|p| mrpnn_nn::Weights::load(p).map(|w| (p.clone(), w)))
+        .transpose()?;
+    let ctx = GpuContext::new()?;
+    let adapter = ctx.describe();
+    eprintln!("adapter: {adapter}");
+    let net_ours = NeuralRenderer::new(&ctx, &ours)?;
+    let net_base = baseline
+        .as_ref()
+        .map(|(_, w)| NeuralRenderer::new(&ctx, w))
+        .transpose()?;
+    let tracer = PathTracer::new(&ctx)?;
+    let mut features = PrecomputedFeatures::new(&ctx)?;
+    let total = (specs.len() * LIGHTS.len() * GS.len() * ALBEDOS.len()) as u64;
+    let bar = crate::progress::bar(total, "configurations");
+    let mut md = String::new();
+    writeln!(
+        md,
+        "Tone-mapped RMSE x100 against the path tracer ({} spp), {}x{} px, {} MRPNN frames, \
+         density scale {}, volumes at {}^3; adapter: {adapter}.\n",
+        a.spp, a.size, a.size, a.frames, a.density, a.resolution
+    )?;
+    writeln!(
+        md,
+        "(a) single scatter only, (b) baseline `{}`, (c) `{}`.\n",
+        baseline
+            .as_ref()
+            .map(|(p, _)| p.display().to_string())
+            .unwrap_or_else(|| "none".into()),
+        ours_path.display()
+    )?;
+    writeln!(
+        md,
+        "| volume | light | g | albedo | (a) single | (b) baseline | (c) ours | (c)/(b) |"
+    )?;
+    writeln!(md, "|---|---|---|---|---|---|---|---|")?;
+    let mut rows = Vec::new();
+    for spec in &specs {
+        let grid = spec.build(a.resolution);
+        let volume = VolumeGpu::upload(&ctx, &grid, Majorant::default())?;
+        features.set_volume(&ctx, &volume)?;
+        let mut settings = RenderSettings::from_scene(&mrpnn_scene::Scene::default_scene());
+        settings.width = a.size;
+        settings.height = a.size;
+        settings.density_scale = a.density;
+        settings.sky = [0.0; 3];
+        for (lname, l) in LIGHTS {
+            settings.sun_direction = unit(l);
+            for g in GS {
+                settings.g = g;
+                features.update(
+                    &ctx,
+                    &FeatureInputs {
+                        light: settings.sun_direction,
+                        density_scale: a.density,
+                        g,
+                    },
+                )?;
+                for albedo in ALBEDOS {
+                    settings.albedo = albedo;
+                    let reference = tracer.render(
+                        &ctx,
+                        &volume,
+                        &settings,
+                        Sampling {
+                            spp: a.spp,
+                            seed: 17,
+                            jitter: true,
+                        },
+                        |_, _| {},
+                    )?;
+                    let render = |net: &NeuralRenderer, mode| {
+                        net.render(
+                            &ctx,
+                            &volume,
+                            &features,
+                            &settings,
+                            a.frames,
+                            5,
+                            mode,
+                            |_, _| {},
+                        )
+                    };
+                    let err = |img: &mrpnn_imaging::Image| {
+                        compare(img, &reference.image).map(|m| m.tonemapped_rmse_x100)
+                    };
+                    let single = err(&render(&net_ours, NetworkMode::SingleScatterOnly)?)?;
+                    let ours = err(&render(&net_ours, NetworkMode::Enabled)?)?;
+                    let base = match &net_base {
+                        Some(n) => Some(err(&render(n, NetworkMode::Enabled)?)?),
+                        None => None,
+                    };
+                    let fmt = |v: Option<f64>| v.map(|v| format!("{v:.2}")).unwrap_or("-".into());
+                    writeln!(
+                        md,
+                        "| {} | {lname} | {g} | {:?} | {single:.2} | {} | {ours:.2} | {} |",
+                        spec.name,
+                        albedo,
+                        fmt(base),
+                        fmt(base.map(|b| ours / b))
+                    )?;
+                    rows.push(Row {
+                        cloud: spec.is_cloud(),
+                        single,
+                        base,
+                        ours,
+                    });
+                    bar.inc(1);
+                }
+            }
+        }
+    }
+    bar.finish_and_clear();
+    let summary = |cloud: bool| {
+        let r: Vec<&Row> = rows.iter().filter(|r| r.cloud == cloud).collect();
+        if r.is_empty() {
+            return None;
+        }
+        let n = r.len() as f64;
+        let single = r.iter().map(|x| x.single).sum::<f64>() / n;
+        let ours = r.iter().map(|x| x.ours).sum::<f64>() / n;
+        let base = r.iter().map(|x| x.base).sum::<Option<f64>>().map(|b| b / n);
+        let wide = r.iter().filter(|x| x.ours < x.single * 0.5).count();
+        Some((single, base, ours, wide, r.len()))
+    };
+    writeln!(md)?;
+    for (cloud, what) in [(true, "clouds"), (false, "other shapes")] {
+        if let Some((s, b, o, wide, n)) = summary(cloud) {
+            writeln!(
+                md,
+                "Mean over {what}: single {s:.2}, baseline {}, ours {o:.2}{}; ours below half of \
+                 single scattering in {wide} of {n}.",
+                b.map(|b| format!("{b:.2}")).unwrap_or("-".into()),
+                b.map(|b| format!(" ({:+.0}% vs baseline)", 100.0 * (o / b - 1.0)))
+                    .unwrap_or_default()
+            )?;
+        }
+    }
+    print!("{md}");
+    if let Some(out) = &a.out {
+        std::fs::write(out, &md).map_err(|e| format!("{}: {e}", out.display()))?;
+    }
+    Ok(())
+}
