@@ -504,7 +504,12 @@ fn render(@builtin(global_invocation_id) id: vec3<u32>) {
     let omega = camera_ray(id.x, py);
     let hit = track(params.cam_origin, omega, 1e30f, 0u);
     var sample = params.sky;
-    if (hit.t >= 0.0f) {
+    // Without sun light reaching the medium (no sun, or albedo 0) a collision contributes
+    // nothing (sky in-scattering is not modelled): skip the network and the shadow ray.
+    let lit = any(params.sun_intensity * params.albedo > vec3<f32>(0.0f));
+    if (hit.t >= 0.0f && !lit) {
+        sample = vec3<f32>(0.0f);
+    } else if (hit.t >= 0.0f) {
         let u = params.cam_origin + hit.t * omega;
         let l = params.sun_dir;
         let cos_ol = dot(omega, l);

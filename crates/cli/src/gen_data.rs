@@ -40,6 +40,10 @@ pub struct GenDataArgs {
     /// This run's part, K/N: units i with i % N == K (independent, mergeable pieces).
     #[arg(long, default_value = "0/1", value_parser = parse_shard)]
     pub shard: (u32, u32),
+    /// Only (re)write the manifest from the finished shards in --out (e.g. after copying the
+    /// pieces of a sharded run into one directory); make nothing.
+    #[arg(long)]
+    pub index_only: bool,
     /// Label queries per GPU dispatch.
     #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=65536))]
     pub batch: u32,
@@ -81,6 +85,17 @@ pub fn run(a: &GenDataArgs) -> Result<(), Box<dyn std::error::Error>> {
     config.validate()?;
     std::fs::create_dir_all(&a.out)
         .map_err(|e| format!("cannot create {}: {e}", a.out.display()))?;
+    if a.index_only {
+        let m = write_manifest(&a.out, &config)?;
+        println!(
+            "{}: {} shards, {} points (of {} units)",
+            a.out.join("manifest.json").display(),
+            m.shards.len(),
+            m.points,
+            config.unit_count()
+        );
+        return Ok(());
+    }
     let todo: Vec<_> = units(&config, a.shard)
         .into_iter()
         .map(|u| unit_done(&a.out, &config, u).map(|done| (u, done)))

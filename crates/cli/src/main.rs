@@ -4,6 +4,8 @@ mod bench_error;
 mod bench_passes;
 mod bench_reference;
 mod bench_render;
+mod bench_report;
+mod bench_skip;
 mod gen_data;
 mod info;
 mod plot;
@@ -164,6 +166,10 @@ enum Command {
     Quality(quality::QualityArgs),
     /// Error against run time of MRPNN and the path tracer; prints the equal-error speed-up.
     BenchError(bench_error::BenchErrorArgs),
+    /// The performance report: pass times, ms/frame, evaluations/s, FMA rate vs the adapter's peak.
+    BenchReport(bench_report::BenchReportArgs),
+    /// What leaving out unneeded work saves (grey albedo, no sun, majorant grid, caches).
+    BenchSkip(bench_skip::BenchSkipArgs),
     /// Time each precomputed pass at full size on the current adapter (median of several runs).
     BenchPasses {
         /// The volume to precompute for (default: the embedded cloud).
@@ -226,6 +232,8 @@ fn main() -> ExitCode {
         Command::GenData(args) => gen_data::run(&args),
         Command::Quality(args) => quality::run(&args),
         Command::BenchError(args) => bench_error::run(&args),
+        Command::BenchReport(args) => bench_report::run(&args),
+        Command::BenchSkip(args) => bench_skip::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

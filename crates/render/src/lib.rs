@@ -8,6 +8,7 @@ mod error;
 pub mod features;
 pub mod gpu;
 pub mod labels;
+pub mod microbench;
 pub mod mrpnn;
 pub mod params;
 pub mod path_trace;

@@ -11,6 +11,7 @@ pub const MEDIUM: &str = include_str!("../../../shaders/medium.wgsl");
 const PATH_TRACE: &str = include_str!("../../../shaders/path_trace.wgsl");
 const MRPNN: &str = include_str!("../../../shaders/mrpnn.wgsl");
 const TONEMAP: &str = include_str!("../../../shaders/tonemap.wgsl");
+const FMA_PEAK: &str = include_str!("../../../shaders/fma_peak.wgsl");
 const LABEL_WALKS: &str = include_str!("../../../shaders/label_walks.wgsl");
 
 fn with_common(src: &str) -> String {
@@ -48,6 +49,11 @@ pub fn label_walks() -> String {
     format!("{COMMON}\n{MEDIUM}\n{LABEL_WALKS}")
 }
 
+/// The FMA-rate microbenchmark (entry point `main`).
+pub fn fma_peak() -> String {
+    FMA_PEAK.to_string()
+}
+
 /// The display pass (entry point `main`).
 pub fn tonemap() -> String {
     TONEMAP.to_string()
@@ -63,6 +69,7 @@ pub fn all() -> Vec<(&'static str, String)> {
         ("mrpnn", mrpnn()),
         ("tonemap", tonemap()),
         ("label_walks", label_walks()),
+        ("fma_peak", fma_peak()),
     ]
 }
 

@@ -54,19 +54,35 @@ pub fn sidecar_path(path: &Path) -> PathBuf {
 pub fn load(path: &Path) -> Result<DenseGrid, VolumeError> {
     let json_path = sidecar_path(path);
     let text = std::fs::read_to_string(&json_path).map_err(|e| VolumeError::io(&json_path, e))?;
-    let sidecar: Sidecar = serde_json::from_str(&text)
-        .map_err(|e| VolumeError::format(&json_path, format!("invalid sidecar: {e}")))?;
+    let sidecar = parse_sidecar(&json_path, &text)?;
     let data_path = match &sidecar.data {
         Some(name) => json_path.parent().unwrap_or(Path::new(".")).join(name),
         None => json_path.with_extension("raw"),
     };
-    crate::grid::check_dims(sidecar.dims).map_err(|e| e.in_file(&json_path))?;
     let bytes = read_file(&data_path)?;
+    grid_from(&sidecar, &data_path, &bytes)
+}
+
+/// Parses and checks a sidecar's text (`json_path` names it in errors).
+pub fn parse_sidecar(json_path: &Path, text: &str) -> Result<Sidecar, VolumeError> {
+    let sidecar: Sidecar = serde_json::from_str(text)
+        .map_err(|e| VolumeError::format(json_path, format!("invalid sidecar: {e}")))?;
+    crate::grid::check_dims(sidecar.dims).map_err(|e| e.in_file(json_path))?;
+    Ok(sidecar)
+}
+
+/// Builds the grid a checked sidecar describes from the raw file's bytes (`data_path` names
+/// it in errors).
+pub fn grid_from(
+    sidecar: &Sidecar,
+    data_path: &Path,
+    bytes: &[u8],
+) -> Result<DenseGrid, VolumeError> {
     let [nx, ny, nz] = sidecar.dims;
     let n = nx * ny * nz;
     if bytes.len() != n * 4 {
         return Err(VolumeError::format(
-            &data_path,
+            data_path,
             format!(
                 "{nx} x {ny} x {nz} f32 voxels need {} bytes, the file has {}{}",
                 n * 4,
@@ -79,7 +95,7 @@ pub fn load(path: &Path) -> Result<DenseGrid, VolumeError> {
             ),
         ));
     }
-    let src = f32s_from_le(&bytes);
+    let src = f32s_from_le(bytes);
     let data = match sidecar.layout {
         Layout::XFastest => src,
         Layout::ZFastest => {
@@ -95,7 +111,7 @@ pub fn load(path: &Path) -> Result<DenseGrid, VolumeError> {
         }
     };
     DenseGrid::with_voxel_size(sidecar.dims, sidecar.voxel_size, data)
-        .map_err(|e| e.in_file(&data_path))
+        .map_err(|e| e.in_file(data_path))
 }
 
 /// Writes `grid` as `<path>.raw` (x fastest) plus its `<path>.json` sidecar.

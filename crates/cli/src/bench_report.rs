@@ -1,0 +1,188 @@
+//! `mrpnn bench-report`: the performance report (docs/performance.md) in one command: per-pass
+//! times, MRPNN and path-tracer ms/frame at two image sizes, network evaluations per second in
+//! the fused render kernel, and its multiply-add rate as a fraction of the adapter's measured
+//! FMA peak. Every figure is the median of `--runs` timed runs after a warm-up.
+
+use mrpnn_render::{FeatureInputs, GpuContext, Majorant, PrecomputedFeatures, Renderer, VolumeGpu};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// The command's arguments.
+#[derive(clap::Args, Debug, Clone)]
+pub struct BenchReportArgs {
+    /// Network weights (default: the shipped weights).
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
+    /// Timed runs per figure (after a warm-up).
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]
+    pub runs: u32,
+    /// Image sides to time, pixels.
+    #[arg(long, value_delimiter = ',', default_value = "256,1024")]
+    pub sizes: Vec<u32>,
+    /// Write the markdown report here (refuses to overwrite without --force).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Overwrite --out.
+    #[arg(long)]
+    pub force: bool,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+/// Multiply-adds of one network evaluation with one distinct albedo channel: every weight
+/// matrix entry is one multiply-add (biases and activations are not counted).
+fn macs_per_evaluation() -> (usize, usize) {
+    let (mut feature, mut albedo) = (0, 0);
+    for t in mrpnn_nn::layout() {
+        if t.bias {
+            continue;
+        }
+        if t.name.starts_with("albedo.") {
+            albedo += t.len();
+        } else {
+            feature += t.len();
+        }
+    }
+    (feature, albedo)
+}
+
+/// Runs the report.
+pub fn run(a: &BenchReportArgs) -> Result<(), Box<dyn std::error::Error>> {
+    if let Some(out) = &a.out {
+        crate::scene_input::check_overwrite(out, a.force)?;
+    }
+    if a.sizes.iter().any(|s| *s == 0 || *s > 4096) {
+        return Err(format!("--sizes {:?}: each must be in 1..=4096", a.sizes).into());
+    }
+    let weights = mrpnn_nn::Weights::load(&mrpnn_nn::resolve_weights_path(a.weights.as_deref())?)?;
+    let ctx = GpuContext::new()?;
+    let adapter = ctx.describe();
+    eprintln!("adapter: {adapter}");
+    let scene = mrpnn_scene::Scene::default_scene();
+    let grid = mrpnn_volume::procedural::default_cloud();
+    let runs = a.runs;
+    let total =
+        3 * (runs + 1) as u64 + a.sizes.len() as u64 * 2 * (runs + 1) as u64 + runs as u64 + 1;
+    let bar = crate::progress::bar(total, "timed runs");
+
+    // Per-pass times, every input changed each run.
+    let mut features = PrecomputedFeatures::new(&ctx)?;
+    let volume = VolumeGpu::upload(&ctx, &grid, Majorant::default())?;
+    let mut pass: [Vec<f64>; 3] = Default::default();
+    for run in 0..=runs {
+        features.invalidate();
+        let t = features.set_volume(&ctx, &volume)?;
+        let u = features.update(
+            &ctx,
+            &FeatureInputs {
+                light: [1.0, 0.2 + 0.01 * run as f32, 0.3],
+                density_scale: 64.0 + run as f32,
+                g: 0.857 - 0.001 * run as f32,
+            },
+        )?;
+        let ms = |d: Option<Duration>| d.map(|d| d.as_secs_f64() * 1e3).unwrap_or(f64::NAN);
+        if run > 0 {
+            pass[0].push(ms(t.density_mips));
+            pass[1].push(ms(u.transmittance_fields));
+            pass[2].push(ms(u.phase_lut));
+        }
+        bar.inc(3);
+    }
+
+    // Frames at each size; the network counter gives evaluations per MRPNN frame.
+    let mut renderer = Renderer::new(&ctx, &weights)?;
+    renderer.set_volume(&ctx, &grid)?;
+    let mut frames = Vec::new();
+    for &size in &a.sizes {
+        let mut s = mrpnn_render::RenderSettings::from_scene(&scene);
+        let mut cam = scene.camera.clone();
+        cam.width = size;
+        cam.height = size;
+        s.camera = mrpnn_render::params::Camera::from_scene(&cam);
+        s.width = size;
+        s.height = size;
+        let (mut m, mut p, mut evals) = (Vec::new(), Vec::new(), Vec::new());
+        for run in 0..=runs {
+            let mut prog = renderer.start_mrpnn(&ctx, &s, run)?;
+            let t = Instant::now();
+            renderer.advance_mrpnn(&ctx, &mut prog, 1)?;
+            let secs = t.elapsed().as_secs_f64();
+            bar.inc(1);
+            let mut q = renderer.start_reference(&ctx, &s, run)?;
+            let t = Instant::now();
+            renderer.advance_reference(&ctx, &mut q, 1)?;
+            let pt = t.elapsed().as_secs_f64();
+            bar.inc(1);
+            if run > 0 {
+                m.push(secs);
+                p.push(pt);
+                evals.push(prog.network_evaluations(&ctx)? as f64 / secs);
+            }
+        }
+        frames.push((size, median(m), median(p), median(evals)));
+    }
+
+    // The adapter's FMA peak.
+    let fma = mrpnn_render::microbench::fma_rate(&ctx, 1 << 16, 4096, runs)?;
+    bar.inc(runs as u64 + 1);
+    bar.finish_and_clear();
+
+    let (feature_macs, albedo_macs) = macs_per_evaluation();
+    let macs = (feature_macs + albedo_macs) as f64;
+    let mut md = String::new();
+    writeln!(md, "# Performance\n")?;
+    writeln!(
+        md,
+        "Made by `mrpnn bench-report` (median of {runs} runs after a warm-up; wall time around \
+         each dispatch and its wait). Adapter: **{adapter}**. Scene: the embedded default cloud \
+         (128^3, density 128, g 0.857, grey albedo 1, side sun).\n"
+    )?;
+    writeln!(md, "## Precomputed passes\n")?;
+    writeln!(md, "| pass | ms |\n|---|---|")?;
+    for (name, t) in [
+        "density mips 256^3 .. 1^3",
+        "transmittance fields 128^3 .. 1^3 (128 steps)",
+        "phase LUT 512^2",
+    ]
+    .iter()
+    .zip(pass)
+    {
+        writeln!(md, "| {name} | {:.1} |", median(t))?;
+    }
+    writeln!(md, "\n## Frames (1 sample per pixel)\n")?;
+    writeln!(
+        md,
+        "| size | MRPNN ms/frame | path tracer ms/frame | network evaluations/s | achieved multiply-adds/s | fraction of FMA peak |"
+    )?;
+    writeln!(md, "|---|---|---|---|---|---|")?;
+    for (size, m, p, e) in &frames {
+        writeln!(
+            md,
+            "| {size}^2 | {:.1} | {:.1} | {:.3e} | {:.3e} | {:.1}% |",
+            m * 1e3,
+            p * 1e3,
+            e,
+            e * macs,
+            100.0 * e * macs / fma
+        )?;
+    }
+    writeln!(
+        md,
+        "\nOne evaluation with one distinct albedo channel = {feature_macs} (feature stage) + \
+         {albedo_macs} (albedo stage) = {} multiply-adds (weight-matrix entries; the descriptor \
+         gather, activations and tracking are not counted, so the fraction is a lower bound of \
+         the kernel's arithmetic rate). FMA peak of this adapter, measured in the same run \
+         (`shaders/fma_peak.wgsl`, 2^16 invocations x 4096 x 16 independent FMAs): {:.3e} FMA/s.",
+        feature_macs + albedo_macs,
+        fma
+    )?;
+    print!("{md}");
+    if let Some(out) = &a.out {
+        std::fs::write(out, &md).map_err(|e| format!("{}: {e}", out.display()))?;
+    }
+    Ok(())
+}
