@@ -113,3 +113,22 @@ fn reference_renders_a_scene_file_and_compare_reads_it() {
     assert!(!ok && err.contains("medium.g"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn gen_data_and_quality_reject_bad_settings_before_any_work() {
+    let dir = temp_dir("gen-data-bad");
+    let out = dir.to_string_lossy().into_owned();
+    let cases: [(&[&str], &str); 5] = [
+        (&["gen-data", "--out", &out, "--shard", "3/2"], "0 <= K < N"),
+        (&["gen-data", "--out", &out, "--walks", "0"], "walks is 0"),
+        (&["gen-data", "--out", &out, "--volumes", "nope"], "unknown volume \"nope\""),
+        (&["gen-data", "--out", &out, "--resolution", "4"], "resolution 4"),
+        (&["quality", "--volumes", "nope"], "unknown volume \"nope\""),
+    ];
+    for (args, want) in cases {
+        let (ok, _, err) = mrpnn(args);
+        assert!(!ok && err.contains(want), "{args:?}: {err}");
+    }
+    // Nothing was written for the refused runs.
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
+}
