@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
-from safetensors.numpy import save_file
+from safetensors.numpy import load_file, save_file
 
 from . import data, model
 from .adabound import adabound
@@ -40,6 +40,8 @@ def parse_args(argv):
     p.add_argument("--albedos-per-point", type=int, default=4,
                    help="albedo draws per labelled point per pass over the data")
     p.add_argument("--window", type=int, default=16, help="shards held in memory at once")
+    p.add_argument("--init", default=None,
+                   help="start from these weights (.safetensors) instead of a random init")
     p.add_argument("--report", default=None, help="write a JSON training report here")
     p.add_argument("--parity", default=None,
                    help="write validation descriptors with the exported model's outputs here "
@@ -80,6 +82,11 @@ def main(argv=None):
     val_d, val_a, val_s = data.fixed_set(val, a.seed + 1000, a.val_limit)
     val_t = np.asarray(model.target(val_s, val_a))
     params = model.init_params(a.seed, output_bias=float(np.mean(val_t)))
+    if a.init:
+        loaded = load_file(a.init)
+        if set(loaded) != set(params) or any(loaded[k].shape != params[k].shape for k in params):
+            sys.exit(f"error: {a.init} does not hold the network of spec section 5")
+        params = {k: jnp.asarray(loaded[k]) for k in params}
     count = model.parameter_count(params)
     print(f"parameters: {count:,}", flush=True)
     if count != model.PARAMETER_COUNT:
@@ -155,7 +162,7 @@ def main(argv=None):
         history.append(dict(step=steps, val_loss=v, seconds=time.time() - started))
     val_loss, best_step, params = best
     seconds = time.time() - started
-    meta = dict(format="mrpnn weights, layout of spec section 5", steps=steps,
+    meta = dict(format="mrpnn weights, layout of spec section 5", steps=steps, init=a.init or "random",
                 best_step=best_step, validation_loss=f"{val_loss:.6f}",
                 train_points=n_train, batch=a.batch, seed=a.seed)
     export(params, a.out, meta)

@@ -121,8 +121,14 @@ fn gen_data_and_quality_reject_bad_settings_before_any_work() {
     let cases: [(&[&str], &str); 5] = [
         (&["gen-data", "--out", &out, "--shard", "3/2"], "0 <= K < N"),
         (&["gen-data", "--out", &out, "--walks", "0"], "walks is 0"),
-        (&["gen-data", "--out", &out, "--volumes", "nope"], "unknown volume \"nope\""),
-        (&["gen-data", "--out", &out, "--resolution", "4"], "resolution 4"),
+        (
+            &["gen-data", "--out", &out, "--volumes", "nope"],
+            "unknown volume \"nope\"",
+        ),
+        (
+            &["gen-data", "--out", &out, "--resolution", "4"],
+            "resolution 4",
+        ),
         (&["quality", "--volumes", "nope"], "unknown volume \"nope\""),
     ];
     for (args, want) in cases {
