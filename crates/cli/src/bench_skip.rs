@@ -212,10 +212,14 @@ pub fn run(a: &BenchSkipArgs) -> Result<(), Box<dyn std::error::Error>> {
     writeln!(md, "| what | with the saving | ms | without | ms | ratio |")?;
     writeln!(md, "|---|---|---|---|---|---|")?;
     for (what, with, t_with, without, t_without) in &rows {
+        let ratio = if *t_with < 0.01 {
+            "all of it (nothing to do)".to_string()
+        } else {
+            format!("{:.2}x", t_without / t_with)
+        };
         writeln!(
             md,
-            "| {what} | {with} | {t_with:.2} | {without} | {t_without:.2} | {:.2}x |",
-            t_without / t_with.max(1e-6)
+            "| {what} | {with} | {t_with:.2} | {without} | {t_without:.2} | {ratio} |"
         )?;
     }
     print!("{md}");
