@@ -444,9 +444,11 @@ impl App {
                 }
             }
         }
+        // The range the shipped weights were trained on (assets/weights/README.md); a scene
+        // file may still set any positive value.
         changed |= ui
             .add(
-                egui::Slider::new(&mut self.scene.volume.density_scale, 0.1..=1000.0)
+                egui::Slider::new(&mut self.scene.volume.density_scale, 0.5..=512.0)
                     .logarithmic(true)
                     .text("density scale"),
             )
