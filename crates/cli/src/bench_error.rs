@@ -127,16 +127,10 @@ fn run_scene(
     scene_path: Option<&Path>,
 ) -> Result<SceneResult, Box<dyn std::error::Error>> {
     let (scene, grid) = crate::scene_input::load(scene_path)?;
-    let mut settings = RenderSettings::from_scene(&scene);
-    if let Some(s) = a.size {
-        settings.width = s;
-        settings.height = s;
-        // Keep the scene's aspect-corrected camera: rebuild it for a square image.
-        let mut cam = scene.camera.clone();
-        cam.width = s;
-        cam.height = s;
-        settings.camera = mrpnn_render::params::Camera::from_scene(&cam);
-    }
+    let settings = match a.size {
+        Some(size) => crate::bench_util::square_settings(&scene, size),
+        None => RenderSettings::from_scene(&scene),
+    };
     let name = scene_path
         .and_then(|p| p.file_stem())
         .map(|s| s.to_string_lossy().into_owned())

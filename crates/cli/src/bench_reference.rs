@@ -6,10 +6,7 @@ use mrpnn_render::{
 };
 use std::path::Path;
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
-}
+use crate::bench_util::median;
 
 pub fn run(scene: Option<&Path>, spp: u32, runs: u32) -> Result<(), Box<dyn std::error::Error>> {
     let (scene, grid) = crate::scene_input::load(scene)?;

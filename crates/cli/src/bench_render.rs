@@ -5,10 +5,7 @@ use mrpnn_render::{GpuContext, PointQuery, RenderSettings, Renderer, Sampling};
 use std::path::Path;
 use std::time::Instant;
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
-}
+use crate::bench_util::median;
 
 pub fn run(
     scene: Option<&Path>,

@@ -28,10 +28,7 @@ pub struct BenchReportArgs {
     pub force: bool,
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
-}
+use crate::bench_util::median;
 
 /// Multiply-adds of one network evaluation with one distinct albedo channel: every weight
 /// matrix entry is one multiply-add (biases and activations are not counted).
@@ -98,13 +95,7 @@ pub fn run(a: &BenchReportArgs) -> Result<(), Box<dyn std::error::Error>> {
     renderer.set_volume(&ctx, &grid)?;
     let mut frames = Vec::new();
     for &size in &a.sizes {
-        let mut s = mrpnn_render::RenderSettings::from_scene(&scene);
-        let mut cam = scene.camera.clone();
-        cam.width = size;
-        cam.height = size;
-        s.camera = mrpnn_render::params::Camera::from_scene(&cam);
-        s.width = size;
-        s.height = size;
+        let s = crate::bench_util::square_settings(&scene, size);
         let (mut m, mut p, mut evals) = (Vec::new(), Vec::new(), Vec::new());
         for run in 0..=runs {
             let mut prog = renderer.start_mrpnn(&ctx, &s, run)?;

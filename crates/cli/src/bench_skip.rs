@@ -33,10 +33,7 @@ pub struct BenchSkipArgs {
     pub force: bool,
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
-}
+use crate::bench_util::median;
 
 fn timed(
     runs: u32,
@@ -64,13 +61,7 @@ pub fn run(a: &BenchSkipArgs) -> Result<(), Box<dyn std::error::Error>> {
     eprintln!("adapter: {adapter}");
     let scene = mrpnn_scene::Scene::default_scene();
     let grid = mrpnn_volume::procedural::default_cloud();
-    let mut s = RenderSettings::from_scene(&scene);
-    let mut cam = scene.camera.clone();
-    cam.width = a.size;
-    cam.height = a.size;
-    s.camera = mrpnn_render::params::Camera::from_scene(&cam);
-    s.width = a.size;
-    s.height = a.size;
+    let s = crate::bench_util::square_settings(&scene, a.size);
     let neural = NeuralRenderer::new(&ctx, &weights)?;
     let tracer = PathTracer::new(&ctx)?;
     let mut features = PrecomputedFeatures::new(&ctx)?;

@@ -6,6 +6,7 @@ mod bench_reference;
 mod bench_render;
 mod bench_report;
 mod bench_skip;
+mod bench_util;
 mod gen_data;
 mod info;
 mod plot;

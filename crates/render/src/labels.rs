@@ -145,28 +145,12 @@ impl LabelWalker {
         medium: &'a wgpu::Buffer,
         params: &'a wgpu::Buffer,
     ) -> Vec<wgpu::BindGroupEntry<'a>> {
-        vec![
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::TextureView(&volume.density_view),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: wgpu::BindingResource::Sampler(&volume.sampler),
-            },
-            wgpu::BindGroupEntry {
-                binding: 2,
-                resource: wgpu::BindingResource::TextureView(&volume.majorant_view),
-            },
-            wgpu::BindGroupEntry {
-                binding: 3,
-                resource: medium.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 4,
-                resource: params.as_entire_binding(),
-            },
-        ]
+        let mut e = volume.medium_entries(medium).to_vec();
+        e.push(wgpu::BindGroupEntry {
+            binding: 4,
+            resource: params.as_entire_binding(),
+        });
+        e
     }
 
     fn uniforms(

@@ -140,6 +140,29 @@ impl VolumeGpu {
     }
 
     /// The medium uniforms for a density scale.
+    /// Bind-group entries 0-3 of `medium.wgsl` (density, sampler, majorant grid, `medium`
+    /// uniform), shared by every pass that tracks through the medium.
+    pub fn medium_entries<'a>(&'a self, medium: &'a wgpu::Buffer) -> [wgpu::BindGroupEntry<'a>; 4] {
+        [
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::TextureView(&self.density_view),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: wgpu::BindingResource::Sampler(&self.sampler),
+            },
+            wgpu::BindGroupEntry {
+                binding: 2,
+                resource: wgpu::BindingResource::TextureView(&self.majorant_view),
+            },
+            wgpu::BindGroupEntry {
+                binding: 3,
+                resource: medium.as_entire_binding(),
+            },
+        ]
+    }
+
     pub fn medium_params(&self, density_scale: f32) -> MediumParams {
         MediumParams {
             density_scale,
