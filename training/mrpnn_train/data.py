@@ -34,11 +34,15 @@ def load_manifests(paths):
     return shards, configs
 
 
-def draw_albedo(rng, n):
+def draw_albedo(rng, n, at_one=0.0):
     """Grey albedos in [0.05, 1], concentrated toward 1 where multiple scattering matters:
-    a = 1 - 0.95 u^2 (the model card documents this range)."""
+    a = 1 - 0.95 u^2, and a fraction `at_one` of the samples at exactly 1 (the default scene
+    and clouds: at high g the target still grows ~40% from a = 0.95 to 1, which the network
+    underfit with the plain law). The model card documents this range."""
     u = rng.random(n, dtype=np.float32)
-    return (1.0 - 0.95 * u * u).astype(np.float32)
+    a = (1.0 - 0.95 * u * u).astype(np.float32)
+    a[rng.random(n) < at_one] = 1.0
+    return a
 
 
 def s_ms_at(orders, albedo):
@@ -56,16 +60,22 @@ def read_shard(path):
     return d, t["orders"]
 
 
-def stream(shards, rng, window=8, albedos_per_point=1):
+HIGH_G = 0.6
+
+
+def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.0):
     """Yields (descriptor, albedo, S_ms) arrays of shuffled samples, `window` shards in memory
-    at a time; each point is used `albedos_per_point` times with independent albedos."""
+    at a time; each point is used `albedos_per_point` times with independent albedos, points
+    with g >= HIGH_G `high_g_draws` times more (see `draw_albedo` for `at_one`)."""
     order = rng.permutation(len(shards))
     for w in range(0, len(order), window):
         ds, ars, ss = [], [], []
         for i in order[w : w + window]:
-            d, o = read_shard(shards[i]["path"])
-            for _ in range(albedos_per_point):
-                a = draw_albedo(rng, d.shape[0])
+            d_all, o_all = read_shard(shards[i]["path"])
+            high = d_all[:, 576] >= HIGH_G
+            for r in range(albedos_per_point + high_g_draws):
+                d, o = (d_all, o_all) if r < albedos_per_point else (d_all[high], o_all[high])
+                a = draw_albedo(rng, d.shape[0], at_one)
                 ds.append(d)
                 ars.append(a)
                 ss.append(s_ms_at(o, a))

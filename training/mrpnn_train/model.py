@@ -135,8 +135,9 @@ def features(p, d):
 SEGMENTS = ((0, 32), (32, 64), (64, 96), (96, 104), (104, 112), (112, 120))
 
 
-def albedo_stage(p, feats, pool, d, albedo):
-    """yhat [B] (the log-space prediction) for one albedo per row."""
+def albedo_stage(p, feats, pool, d, albedo, output_relu=True):
+    """yhat [B] (the log-space prediction) for one albedo per row. `output_relu=False` leaves
+    out the output layer's ReLU (the training loss, see `train.loss_fn`)."""
     a4 = (albedo**ALPHA)[:, None]
     scalars = jnp.concatenate([d[:, 576:577], d[:, 577:578], a4], axis=1)
     e = jax.nn.relu(_dense(p, "albedo.embed", scalars))
@@ -148,13 +149,14 @@ def albedo_stage(p, feats, pool, d, albedo):
     for b in range(6):
         r = jax.nn.relu(_dense(p, f"albedo.res{b}.fca", y))
         y = y + jax.nn.relu(_dense(p, f"albedo.res{b}.fcb", r))
-    return jax.nn.relu(_dense(p, "albedo.output", y))[:, 0]
+    out = _dense(p, "albedo.output", y)[:, 0]
+    return jax.nn.relu(out) if output_relu else out
 
 
-def predict(p, d, albedo):
+def predict(p, d, albedo, output_relu=True):
     """yhat [B] for descriptors d [B, 578] and grey albedos [B]."""
     f, pool = features(p, d)
-    return albedo_stage(p, f, pool, d, albedo)
+    return albedo_stage(p, f, pool, d, albedo, output_relu)
 
 
 def decode(yhat, albedo):

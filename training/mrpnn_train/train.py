@@ -3,7 +3,7 @@
     training/.venv/bin/python -m mrpnn_train.train --data DATA_DIR --out weights.safetensors
 
 Training shards are the manifest's 'train' split, validation the 'validation' split (split by
-volume). Loss: MSE on ln(S / albedo^4 + 1) (spec section 7); AdaBound, lr 1e-3, final lr 0.1,
+volume). Loss: MSE on ln(S / albedo^4 + 1) (spec section 7), taken before the output ReLU; AdaBound, lr 1e-3, final lr 0.1,
 batch 64 (the paper's settings). The weights with the best validation loss are exported.
 """
 
@@ -39,6 +39,12 @@ def parse_args(argv):
     p.add_argument("--val-limit", type=int, default=20_000, help="validation points used")
     p.add_argument("--albedos-per-point", type=int, default=4,
                    help="albedo draws per labelled point per pass over the data")
+    p.add_argument("--high-g-draws", type=int, default=0,
+                   help="extra albedo draws per pass for points with g >= 0.6 (the clouds' "
+                        "regime, where the network fits worst)")
+    p.add_argument("--albedo-one", type=float, default=0.25,
+                   help="fraction of training samples drawn at albedo exactly 1 (the rest: "
+                        "a = 1 - 0.95 u^2); validation always uses the plain law")
     p.add_argument("--window", type=int, default=16, help="shards held in memory at once")
     p.add_argument("--init", default=None,
                    help="start from these weights (.safetensors) instead of a random init")
@@ -98,8 +104,13 @@ def main(argv=None):
     opt = adabound(lr=a.lr, final_lr=a.final_lr)
     opt_state = opt.init(params)
 
+    # The loss sees the output layer before its ReLU (inference keeps it). Through the ReLU, a
+    # point whose pre-activation went negative gets no gradient and stays predicted at 0: the
+    # network shipped on 2026-12-14 output exactly 0 at 27% of its dense training points.
+    # Without it the loss pulls them back; since targets are >= 0, ReLU(y) is never farther
+    # from a target than y, so the inference error is at most the training error.
     def loss_fn(p, d, alb, s):
-        y = model.predict(p, d, alb)
+        y = model.predict(p, d, alb, output_relu=False)
         return jnp.mean((y - model.target(s, alb)) ** 2)
 
     @jax.jit
@@ -127,7 +138,8 @@ def main(argv=None):
     done = False
     while not done:
         passes += 1
-        for d, alb, s in data.stream(train, rng, a.window, a.albedos_per_point):
+        for d, alb, s in data.stream(train, rng, a.window, a.albedos_per_point, a.high_g_draws,
+                                      a.albedo_one):
             for i in range(0, d.shape[0] - a.batch + 1, a.batch):
                 params, opt_state, loss = step(params, opt_state, d[i:i + a.batch],
                                                alb[i:i + a.batch], s[i:i + a.batch])

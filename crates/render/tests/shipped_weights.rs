@@ -1,0 +1,148 @@
+//! The shipped network against labels at the default scene's own collision points: the
+//! default cloud (`cumulus-1`) is a test volume, never trained on, so this checks that the
+//! network generalises where the README's first command renders, point by point, before any
+//! image error hides why.
+//!
+//! Points: first collisions of a grid of the default camera's rays (the points the render
+//! kernel evaluates the network at). Labels: 128 albedo-1 walks each (spec section 7; per-label
+//! relative standard error ~30%, so the mean over the ~60-80 lit points is known to ~4%). The
+//! network runs in point mode (the render kernel's own descriptor and network code).
+//! Tolerances are the network's, not the noise's: its mean prediction within [0.8, 1.25] of
+//! the mean label (the authors' network gives 1.17 here), and at most 10% of the points with a
+//! clear label (> 0.05) predicted at under a tenth of it. The weights shipped on 2026-12-14
+//! failed both (0.40 over 111 points; exact zeros at most shadowed points, a dead output
+//! ReLU); those of 2026-12-16 have no dead points but still predict about half the labels at
+//! this g (0.857) and albedo (1): at high g the network underfits its own training data near
+//! albedo 1 (the model card's "Where it stands"). Until the shipped weights pass, the test is
+//! ignored: `cargo test --release -p mrpnn-render --test shipped_weights -- --ignored --nocapture`.
+
+mod common;
+
+use common::gpu_or_skip;
+use mrpnn_nn::Weights;
+use mrpnn_render::{
+    CollisionRay, FeatureInputs, LabelWalker, Majorant, NeuralRenderer, PointQuery,
+    PrecomputedFeatures, RenderSettings, VolumeGpu, WalkQuery, WalkSettings,
+};
+use mrpnn_scene::Scene;
+use std::path::PathBuf;
+
+#[test]
+#[ignore = "the shipped weights predict ~0.5x the labels here (issue #5 is open); run with --ignored"]
+fn shipped_weights_predict_the_labels_at_the_default_scenes_collisions() {
+    let test = "shipped_weights_predict_the_labels_at_the_default_scenes_collisions";
+    let Some(ctx) = gpu_or_skip(test) else {
+        return;
+    };
+    let scene = Scene::default_scene();
+    let grid = mrpnn_volume::load_source(&scene.volume.path).unwrap();
+    let s = RenderSettings::from_scene(&scene);
+    let volume = VolumeGpu::upload(&ctx, &grid, Majorant::default()).unwrap();
+    let mut features = PrecomputedFeatures::new(&ctx).unwrap();
+    features.set_volume(&ctx, &volume).unwrap();
+    features
+        .update(
+            &ctx,
+            &FeatureInputs {
+                light: s.sun_direction,
+                density_scale: s.density_scale,
+                g: s.g,
+            },
+        )
+        .unwrap();
+    let walker = LabelWalker::new(&ctx).unwrap();
+    let n = 24u32;
+    let rays: Vec<CollisionRay> = (0..n * n)
+        .map(|i| CollisionRay {
+            origin: s.camera.origin,
+            id: i,
+            direction: s
+                .camera
+                .ray(n, n, (i % n) as f32 + 0.5, (i / n) as f32 + 0.5),
+            _pad: 0,
+        })
+        .collect();
+    let hits = walker
+        .first_collisions(&ctx, &volume, s.density_scale, &rays, 3)
+        .unwrap();
+    let (mut points, mut queries) = (Vec::new(), Vec::new());
+    for (r, t) in rays.iter().zip(&hits) {
+        let Some(t) = t else { continue };
+        let u = [0, 1, 2].map(|a| r.origin[a] + t * r.direction[a]);
+        let w = r.direction;
+        // Any unit vector orthogonal to omega will do as the stencil roll; vary it per ray.
+        let phi = r.id as f32 * 2.4;
+        let a = [phi.cos(), phi.sin(), 0.5];
+        let c = [
+            w[1] * a[2] - w[2] * a[1],
+            w[2] * a[0] - w[0] * a[2],
+            w[0] * a[1] - w[1] * a[0],
+        ];
+        let l = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+        points.push(PointQuery::new(u, w, c.map(|v| v / l)));
+        queries.push(WalkQuery {
+            u,
+            g: s.g,
+            omega: w,
+            id: r.id,
+        });
+    }
+    assert!(
+        points.len() >= 40,
+        "only {} rays hit the cloud",
+        points.len()
+    );
+    let walk = WalkSettings {
+        sun_direction: s.sun_direction,
+        density_scale: s.density_scale,
+        walks: 128,
+        max_orders: 512,
+        walk_albedo: 1.0,
+        seed: 9,
+    };
+    let mut labels = Vec::new();
+    for chunk in queries.chunks(64) {
+        labels.extend(walker.walk(&ctx, &volume, &walk, chunk).unwrap().0);
+    }
+    let albedo = s.albedo[0];
+    let label: Vec<f32> = labels.iter().map(|l| l.s_ms(albedo)).collect();
+    let mean_label = label.iter().sum::<f32>() / label.len() as f32;
+
+    let predict = |weights: &Weights| -> Vec<f32> {
+        let neural = NeuralRenderer::new(&ctx, weights).unwrap();
+        neural
+            .evaluate_points(&ctx, &volume, &features, &s, &points)
+            .unwrap()
+            .iter()
+            .map(|r| r.s_ms[0])
+            .collect()
+    };
+    let summary = |pred: &[f32]| {
+        let ratio = pred.iter().sum::<f32>() / pred.len() as f32 / mean_label;
+        let clear: Vec<usize> = (0..label.len()).filter(|&i| label[i] > 0.05).collect();
+        let missed =
+            clear.iter().filter(|&&i| pred[i] < 0.1 * label[i]).count() as f32 / clear.len() as f32;
+        (ratio, missed, clear.len())
+    };
+    let authors = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/reference/mrpnn-official.safetensors");
+    if authors.exists() {
+        let (ratio, missed, _) = summary(&predict(&Weights::load(&authors).unwrap()));
+        eprintln!("authors' weights: mean prediction / label {ratio:.3}, missed {missed:.3}");
+    }
+    let shipped = mrpnn_nn::resolve_weights_path(None).unwrap();
+    let (ratio, missed, clear) = summary(&predict(&Weights::load(&shipped).unwrap()));
+    eprintln!(
+        "shipped weights, {} points (mean label {mean_label:.4}, {clear} above 0.05): mean \
+         prediction / label {ratio:.3}, missed {missed:.3}",
+        points.len()
+    );
+    assert!(
+        (0.8..=1.25).contains(&ratio),
+        "mean prediction / mean label = {ratio}"
+    );
+    assert!(
+        missed <= 0.1,
+        "{missed} of the clearly lit points predicted ~0"
+    );
+}
