@@ -652,6 +652,13 @@ fn read_grid(
     densify(path, &entry.name, &tree, voxel_size)
 }
 
+/// Dense voxels always accepted (256^3, 64 MiB of f32), whatever the active count.
+const DENSE_FLOOR: u64 = 1 << 24;
+/// Above the floor, the most dense voxels accepted per active voxel. Real sparse clouds fill
+/// 5-50% of their bounding box; a bounding box 64 times the active count means stray voxels
+/// far from the medium, whose dense grid would cost memory the file does not justify.
+const MAX_EMPTY_RATIO: u64 = 64;
+
 fn densify(
     path: &Path,
     name: &str,
@@ -695,6 +702,21 @@ fn densify(
     }
     let dims = [0, 1, 2].map(|a| (hi[a] - lo[a] + 1) as usize);
     crate::grid::check_dims(dims).map_err(|e| e.in_file(path))?;
+    let dense = (dims[0] * dims[1] * dims[2]) as u64;
+    if dense > DENSE_FLOOR.max(MAX_EMPTY_RATIO * active) {
+        return Err(VolumeError::format(
+            path,
+            format!(
+                "grid {name:?}: its {active} active voxels span a bounding box of {} x {} x {} \
+                 ({:.1} GiB dense), over {MAX_EMPTY_RATIO} times their count: a few voxels far \
+                 from the rest (crop the grid, e.g. with `vdb_tool`, before loading)",
+                dims[0],
+                dims[1],
+                dims[2],
+                dense as f64 * 4.0 / (1u64 << 30) as f64
+            ),
+        ));
+    }
     let mut data = vec![0f32; dims[0] * dims[1] * dims[2]];
     let fill = |origin: [i32; 3], size: i32, value: f32, data: &mut Vec<f32>| {
         let mut range = [(0usize, 0usize); 3];
