@@ -654,9 +654,10 @@ fn read_grid(
 
 /// Dense voxels always accepted (256^3, 64 MiB of f32), whatever the active count.
 const DENSE_FLOOR: u64 = 1 << 24;
-/// Above the floor, the most dense voxels accepted per active voxel. Real sparse clouds fill
-/// 5-50% of their bounding box; a bounding box 64 times the active count means stray voxels
-/// far from the medium, whose dense grid would cost memory the file does not justify.
+/// Above the floor, the most dense voxels accepted per non-empty voxel. Real sparse clouds
+/// fill 5-50% of their bounding box; a bounding box 64 times the non-empty count means stray
+/// voxels or empty active tiles far from the medium, whose dense grid would cost memory the
+/// file does not justify.
 const MAX_EMPTY_RATIO: u64 = 64;
 
 fn densify(
@@ -702,14 +703,39 @@ fn densify(
     }
     let dims = [0, 1, 2].map(|a| (hi[a] - lo[a] + 1) as usize);
     crate::grid::check_dims(dims).map_err(|e| e.in_file(path))?;
+    // What the file carries: voxels with a nonzero value (active tiles of value 0 are empty
+    // space, however large; a fuzzed file declared 435M such voxels around 1,669 real ones).
+    // Tiles count only the part inside the box (the rest is never stored).
+    let inside = |origin: [i32; 3], size: i64| -> u64 {
+        (0..3)
+            .map(|a| {
+                let s = (origin[a] as i64).max(lo[a]);
+                let e = (origin[a] as i64 + size - 1).min(hi[a]);
+                (e - s + 1).max(0) as u64
+            })
+            .product()
+    };
+    let occupied: u64 = tree
+        .tiles
+        .iter()
+        .filter(|t| t.value != 0.0)
+        .map(|t| inside(t.origin, t.size as i64))
+        .sum::<u64>()
+        + tree
+            .leaves
+            .iter()
+            .filter(|l| inside(l.origin, 8) > 0)
+            .map(|l| l.values.iter().filter(|v| **v != 0.0).count() as u64)
+            .sum::<u64>();
     let dense = (dims[0] * dims[1] * dims[2]) as u64;
-    if dense > DENSE_FLOOR.max(MAX_EMPTY_RATIO * active) {
+    if dense > DENSE_FLOOR.max(MAX_EMPTY_RATIO.saturating_mul(occupied)) {
         return Err(VolumeError::format(
             path,
             format!(
-                "grid {name:?}: its {active} active voxels span a bounding box of {} x {} x {} \
-                 ({:.1} GiB dense), over {MAX_EMPTY_RATIO} times their count: a few voxels far \
-                 from the rest (crop the grid, e.g. with `vdb_tool`, before loading)",
+                "grid {name:?}: its {occupied} non-empty voxels span an active bounding box of \
+                 {} x {} x {} ({:.1} GiB dense), over {MAX_EMPTY_RATIO} times their count: \
+                 voxels or empty tiles far from the medium (crop the grid, e.g. with \
+                 `vdb_tool`, before loading)",
                 dims[0],
                 dims[1],
                 dims[2],

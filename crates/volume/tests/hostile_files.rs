@@ -81,17 +81,26 @@ fn truncated_and_bit_flipped_fixtures_never_panic() {
     assert!(cases > 5000);
 }
 
-/// Regression (fuzz target `openvdb`, 2026-12-16): a 183 KB file whose few active voxels lie
-/// far apart asked for a 2.4 GB dense grid. Now refused before allocating, naming the problem.
+/// Regressions (fuzz target `openvdb`, 2026-12-16): 183 KB files whose few non-empty voxels lie
+/// far apart asked for 2.2 and 1.7 GB dense grids. Now refused before allocating, naming the
+/// problem.
 #[test]
 fn sparse_vdb_with_a_huge_bounding_box_is_refused_before_allocating() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../tests/fixtures/hostile/openvdb-sparse-far-apart.vdb");
-    let bytes = std::fs::read(&path).unwrap();
-    let e = match openvdb::parse(&path, &bytes) {
-        Ok(g) => panic!("accepted: {:?} voxels", g.dims()),
-        Err(e) => e.to_string(),
-    };
-    eprintln!("{e}");
-    assert!(e.contains("bounding box"), "{e}");
+    // The second file: 1,669 non-empty voxels amid active tiles of value 0 spanning
+    // 128 x 1663 x 2047 (1.7 GB dense).
+    for name in [
+        "openvdb-sparse-far-apart.vdb",
+        "openvdb-empty-active-tiles.vdb",
+    ] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../tests/fixtures/hostile")
+            .join(name);
+        let bytes = std::fs::read(&path).unwrap();
+        let e = match openvdb::parse(&path, &bytes) {
+            Ok(g) => panic!("{name} accepted: {:?} voxels", g.dims()),
+            Err(e) => e.to_string(),
+        };
+        eprintln!("{e}");
+        assert!(e.contains("bounding box"), "{e}");
+    }
 }
