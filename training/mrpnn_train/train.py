@@ -3,8 +3,8 @@
     training/.venv/bin/python -m mrpnn_train.train --data DATA_DIR --out weights.safetensors
 
 Training shards are the manifest's 'train' split, validation the 'validation' split (split by
-volume). Loss: MSE on ln(S / albedo^4 + 1) (spec section 7), taken before the output ReLU; AdaBound, lr 1e-3, final lr 0.1,
-batch 64 (the paper's settings). The weights with the best validation loss are exported.
+volume). Loss: MSE on ln(S / albedo^4 + 1) (spec section 7), taken before the output ReLU;
+AdaBound, lr 1e-3, final lr 0.1, batch 64 (the paper's settings). The weights with the best validation loss are exported.
 """
 
 import argparse
@@ -40,8 +40,8 @@ def parse_args(argv):
     p.add_argument("--albedos-per-point", type=int, default=4,
                    help="albedo draws per labelled point per pass over the data")
     p.add_argument("--high-g-draws", type=int, default=0,
-                   help="extra albedo draws per pass for points with g >= 0.6 (the clouds' "
-                        "regime, where the network fits worst)")
+                   help=f"extra albedo draws per pass for points with g >= {data.HIGH_G} (the "
+                        "clouds' regime, where the network fits worst)")
     p.add_argument("--albedo-one", type=float, default=0.25,
                    help="fraction of training samples drawn at albedo exactly 1 (the rest: "
                         "a = 1 - 0.95 u^2); validation always uses the plain law")
@@ -174,8 +174,8 @@ def main(argv=None):
         history.append(dict(step=steps, val_loss=v, seconds=time.time() - started))
     val_loss, best_step, params = best
     seconds = time.time() - started
-    meta = dict(format="mrpnn weights, layout of spec section 5", steps=steps, init=a.init or "random",
-                best_step=best_step, validation_loss=f"{val_loss:.6f}",
+    meta = dict(format="mrpnn weights, layout of spec section 5", steps=steps,
+                init=a.init or "random", best_step=best_step, validation_loss=f"{val_loss:.6f}",
                 train_points=n_train, batch=a.batch, seed=a.seed)
     export(params, a.out, meta)
     print(f"exported {a.out}: step {best_step} of {steps}, validation loss {val_loss:.5f}, "

@@ -3,6 +3,7 @@
 //! the fused render kernel, and its multiply-add rate as a fraction of the adapter's measured
 //! FMA peak. Every figure is the median of `--runs` timed runs after a warm-up.
 
+use crate::bench_util::median;
 use mrpnn_render::{FeatureInputs, GpuContext, Majorant, PrecomputedFeatures, Renderer, VolumeGpu};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -27,8 +28,6 @@ pub struct BenchReportArgs {
     #[arg(long)]
     pub force: bool,
 }
-
-use crate::bench_util::median;
 
 /// Multiply-adds of one network evaluation with one distinct albedo channel: every weight
 /// matrix entry is one multiply-add (biases and activations are not counted).

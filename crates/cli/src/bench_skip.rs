@@ -5,6 +5,7 @@
 //! feature caches (a camera change rebuilds nothing, g only the LUT, the light only the
 //! transmittance fields).
 
+use crate::bench_util::median;
 use mrpnn_render::{
     FeatureInputs, GpuContext, Majorant, NetworkMode, NeuralRenderer, PathTracer,
     PrecomputedFeatures, RenderSettings, Sampling, VolumeGpu,
@@ -32,8 +33,6 @@ pub struct BenchSkipArgs {
     #[arg(long)]
     pub force: bool,
 }
-
-use crate::bench_util::median;
 
 fn timed(
     runs: u32,

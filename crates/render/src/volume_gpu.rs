@@ -139,7 +139,6 @@ impl VolumeGpu {
         })
     }
 
-    /// The medium uniforms for a density scale.
     /// Bind-group entries 0-3 of `medium.wgsl` (density, sampler, majorant grid, `medium`
     /// uniform), shared by every pass that tracks through the medium.
     pub fn medium_entries<'a>(&'a self, medium: &'a wgpu::Buffer) -> [wgpu::BindGroupEntry<'a>; 4] {
@@ -163,6 +162,7 @@ impl VolumeGpu {
         ]
     }
 
+    /// The medium uniforms for a density scale.
     pub fn medium_params(&self, density_scale: f32) -> MediumParams {
         MediumParams {
             density_scale,

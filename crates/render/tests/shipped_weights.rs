@@ -8,7 +8,7 @@
 //! relative standard error ~30%, so the mean over the ~60-80 lit points is known to ~4%). The
 //! network runs in point mode (the render kernel's own descriptor and network code).
 //! Tolerances are the network's, not the noise's: its mean prediction within [0.8, 1.25] of
-//! the mean label (the authors' network gives 1.17 here), and at most 10% of the points with a
+//! the mean label (the authors' network gives 1.08 here), and at most 10% of the points with a
 //! clear label (> 0.05) predicted at under a tenth of it. The weights shipped on 2026-12-14
 //! failed both (0.40 over 111 points; exact zeros at most shadowed points, a dead output
 //! ReLU); those of 2026-12-16 have no dead points but still predict about half the labels at
@@ -19,6 +19,7 @@
 mod common;
 
 use common::gpu_or_skip;
+use glam::Vec3;
 use mrpnn_nn::Weights;
 use mrpnn_render::{
     CollisionRay, FeatureInputs, LabelWalker, Majorant, NeuralRenderer, PointQuery,
@@ -72,14 +73,10 @@ fn shipped_weights_predict_the_labels_at_the_default_scenes_collisions() {
         let w = r.direction;
         // Any unit vector orthogonal to omega will do as the stencil roll; vary it per ray.
         let phi = r.id as f32 * 2.4;
-        let a = [phi.cos(), phi.sin(), 0.5];
-        let c = [
-            w[1] * a[2] - w[2] * a[1],
-            w[2] * a[0] - w[0] * a[2],
-            w[0] * a[1] - w[1] * a[0],
-        ];
-        let l = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
-        points.push(PointQuery::new(u, w, c.map(|v| v / l)));
+        let y_axis = Vec3::from(w)
+            .cross(Vec3::new(phi.cos(), phi.sin(), 0.5))
+            .normalize();
+        points.push(PointQuery::new(u, w, y_axis.to_array()));
         queries.push(WalkQuery {
             u,
             g: s.g,

@@ -660,6 +660,26 @@ const DENSE_FLOOR: u64 = 1 << 24;
 /// file does not justify.
 const MAX_EMPTY_RATIO: u64 = 64;
 
+/// The cube of `size` voxels at `origin`, clipped to the box `lo..=hi`, as inclusive index
+/// ranges per axis relative to `lo`; `None` if they do not overlap.
+fn clip_to_box(
+    origin: [i32; 3],
+    size: i32,
+    lo: [i64; 3],
+    hi: [i64; 3],
+) -> Option<[(usize, usize); 3]> {
+    let mut range = [(0usize, 0usize); 3];
+    for a in 0..3 {
+        let s = (origin[a] as i64).max(lo[a]);
+        let e = (origin[a] as i64 + size as i64 - 1).min(hi[a]);
+        if s > e {
+            return None;
+        }
+        range[a] = ((s - lo[a]) as usize, (e - lo[a]) as usize);
+    }
+    Some(range)
+}
+
 fn densify(
     path: &Path,
     name: &str,
@@ -706,20 +726,15 @@ fn densify(
     // What the file carries: voxels with a nonzero value (active tiles of value 0 are empty
     // space, however large; a fuzzed file declared 435M such voxels around 1,669 real ones).
     // Tiles count only the part inside the box (the rest is never stored).
-    let inside = |origin: [i32; 3], size: i64| -> u64 {
-        (0..3)
-            .map(|a| {
-                let s = (origin[a] as i64).max(lo[a]);
-                let e = (origin[a] as i64 + size - 1).min(hi[a]);
-                (e - s + 1).max(0) as u64
-            })
-            .product()
+    let inside = |origin: [i32; 3], size: i32| -> u64 {
+        clip_to_box(origin, size, lo, hi)
+            .map_or(0, |r| r.iter().map(|(s, e)| (e - s + 1) as u64).product())
     };
     let occupied: u64 = tree
         .tiles
         .iter()
         .filter(|t| t.value != 0.0)
-        .map(|t| inside(t.origin, t.size as i64))
+        .map(|t| inside(t.origin, t.size))
         .sum::<u64>()
         + tree
             .leaves
@@ -745,15 +760,9 @@ fn densify(
     }
     let mut data = vec![0f32; dims[0] * dims[1] * dims[2]];
     let fill = |origin: [i32; 3], size: i32, value: f32, data: &mut Vec<f32>| {
-        let mut range = [(0usize, 0usize); 3];
-        for a in 0..3 {
-            let s = (origin[a] as i64).max(lo[a]);
-            let e = (origin[a] as i64 + size as i64 - 1).min(hi[a]);
-            if s > e {
-                return;
-            }
-            range[a] = ((s - lo[a]) as usize, (e - lo[a]) as usize);
-        }
+        let Some(range) = clip_to_box(origin, size, lo, hi) else {
+            return;
+        };
         for z in range[2].0..=range[2].1 {
             for y in range[1].0..=range[1].1 {
                 let row = dims[0] * (y + dims[1] * z);
