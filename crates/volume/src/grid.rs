@@ -99,21 +99,12 @@ impl DenseGrid {
             .enumerate()
             .find(|(_, v)| !v.is_finite() || **v < 0.0)
         {
-            let (x, y, z) = (
+            let at = [
                 i % dims[0],
                 (i / dims[0]) % dims[1],
                 i / (dims[0] * dims[1]),
-            );
-            let what = if v.is_nan() {
-                "NaN"
-            } else if v.is_infinite() {
-                "infinite"
-            } else {
-                "negative"
-            };
-            return Err(invalid(format!(
-                "voxel ({x}, {y}, {z}) is {what} ({v}); densities must be finite and >= 0"
-            )));
+            ];
+            return Err(bad_density(at, *v));
         }
         let active_voxels = data.iter().filter(|v| **v > 0.0).count() as u64;
         Ok(DenseGrid {
@@ -216,6 +207,28 @@ pub(crate) fn check_dims(dims: [usize; 3]) -> Result<(), VolumeError> {
         )));
     }
     Ok(())
+}
+
+/// `Ok` if `v` is a valid density (finite, >= 0); else the error naming voxel `at` (x, y, z).
+pub(crate) fn check_density(at: [usize; 3], v: f32) -> Result<(), VolumeError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(bad_density(at, v))
+    }
+}
+
+fn bad_density([x, y, z]: [usize; 3], v: f32) -> VolumeError {
+    let what = if v.is_nan() {
+        "NaN"
+    } else if v.is_infinite() {
+        "infinite"
+    } else {
+        "negative"
+    };
+    invalid(format!(
+        "voxel ({x}, {y}, {z}) is {what} ({v}); densities must be finite and >= 0"
+    ))
 }
 
 fn invalid(problem: String) -> VolumeError {

@@ -11,7 +11,8 @@
 //! naming the problem.
 
 use crate::bytes::ByteReader;
-use crate::{DenseGrid, VolumeError};
+use crate::grid::check_density;
+use crate::{DenseGrid, MAX_VOXELS, VolumeError};
 use std::path::Path;
 
 const MAGIC: i64 = 0x5644_4220;
@@ -61,9 +62,21 @@ pub struct VdbFile {
 /// Parses a `.vdb` file's bytes and returns its density grid: the grid named `density`, or else
 /// the only scalar grid.
 pub fn parse(path: &Path, bytes: &[u8]) -> Result<DenseGrid, VolumeError> {
+    parse_within(path, bytes, MAX_VOXELS)
+}
+
+/// [`parse`] for callers with a memory budget: refuses, before allocating, a grid whose dense
+/// form would exceed `max_voxels` (4 bytes each). Tiles let a small file describe a huge dense
+/// grid (a 183 KB file can declare 600M non-empty voxels), so this is the reader's only
+/// allocation not bounded by the file size; the fuzz target runs with 2^26.
+pub fn parse_within(
+    path: &Path,
+    bytes: &[u8],
+    max_voxels: usize,
+) -> Result<DenseGrid, VolumeError> {
     let file = read_header(path, bytes)?;
     let entry = choose_grid(path, &file)?;
-    read_grid(path, bytes, &file, entry)
+    read_grid(path, bytes, &file, entry, max_voxels)
 }
 
 /// Parses a `.vdb` file's bytes and returns the named grid.
@@ -72,7 +85,7 @@ pub fn parse_named(path: &Path, bytes: &[u8], name: &str) -> Result<DenseGrid, V
     let entry = file.grids.iter().find(|g| g.name == name).ok_or_else(|| {
         VolumeError::format(path, format!("no grid named {name:?}; {}", list(&file)))
     })?;
-    read_grid(path, bytes, &file, entry)
+    read_grid(path, bytes, &file, entry, MAX_VOXELS)
 }
 
 fn list(file: &VdbFile) -> String {
@@ -611,6 +624,7 @@ fn read_grid(
     bytes: &[u8],
     file: &VdbFile,
     entry: &GridEntry,
+    max_voxels: usize,
 ) -> Result<DenseGrid, VolumeError> {
     let mut r = ByteReader::new(path, bytes);
     r.seek(entry.grid_pos, "the grid offset")?;
@@ -649,7 +663,7 @@ fn read_grid(
             })?
     };
     let tree = read_tree(path, bytes, tree_entry, compression)?;
-    densify(path, &entry.name, &tree, voxel_size)
+    densify(path, &entry.name, &tree, voxel_size, max_voxels)
 }
 
 /// Dense voxels always accepted (256^3, 64 MiB of f32), whatever the active count.
@@ -680,11 +694,21 @@ fn clip_to_box(
     Some(range)
 }
 
+/// Index-space position of voxel `i` (x-major: x = i >> 6, as OpenVDB) of the leaf at `origin`.
+fn leaf_voxel(origin: [i32; 3], i: usize) -> [i64; 3] {
+    [
+        origin[0] as i64 + (i >> 6) as i64,
+        origin[1] as i64 + ((i >> 3) & 7) as i64,
+        origin[2] as i64 + (i & 7) as i64,
+    ]
+}
+
 fn densify(
     path: &Path,
     name: &str,
     tree: &Tree,
     voxel_size: [f64; 3],
+    max_voxels: usize,
 ) -> Result<DenseGrid, VolumeError> {
     let mut lo = [i64::MAX; 3];
     let mut hi = [i64::MIN; 3];
@@ -702,15 +726,7 @@ fn densify(
     for leaf in &tree.leaves {
         for i in 0..512 {
             if bit(&leaf.mask, i) {
-                let (x, y, z) = (i >> 6, (i >> 3) & 7, i & 7);
-                grow(
-                    [
-                        leaf.origin[0] as i64 + x as i64,
-                        leaf.origin[1] as i64 + y as i64,
-                        leaf.origin[2] as i64 + z as i64,
-                    ],
-                    1,
-                );
+                grow(leaf_voxel(leaf.origin, i), 1);
                 active += 1;
             }
         }
@@ -723,6 +739,28 @@ fn densify(
     }
     let dims = [0, 1, 2].map(|a| (hi[a] - lo[a] + 1) as usize);
     crate::grid::check_dims(dims).map_err(|e| e.in_file(path))?;
+    let in_grid = |e: VolumeError| match e {
+        VolumeError::InvalidGrid { problem, .. } => VolumeError::InvalidGrid {
+            path: Some(path.to_path_buf()),
+            problem: format!("grid {name:?} (active bounding box from {lo:?}): {problem}"),
+        },
+        e => e,
+    };
+    // Bad values are refused before the dense grid exists: a fuzzed 183 KB file had one
+    // negative tile spanning 2.2 GiB.
+    for t in &tree.tiles {
+        if let Some(r) = clip_to_box(t.origin, t.size, lo, hi) {
+            check_density([r[0].0, r[1].0, r[2].0], t.value).map_err(in_grid)?;
+        }
+    }
+    for leaf in &tree.leaves {
+        for (i, &v) in leaf.values.iter().enumerate() {
+            let p = leaf_voxel(leaf.origin, i);
+            if (0..3).all(|a| p[a] >= lo[a] && p[a] <= hi[a]) {
+                check_density([0, 1, 2].map(|a| (p[a] - lo[a]) as usize), v).map_err(in_grid)?;
+            }
+        }
+    }
     // What the file carries: voxels with a nonzero value (active tiles of value 0 are empty
     // space, however large; a fuzzed file declared 435M such voxels around 1,669 real ones).
     // Tiles count only the part inside the box (the rest is never stored).
@@ -743,6 +781,19 @@ fn densify(
             .map(|l| l.values.iter().filter(|v| **v != 0.0).count() as u64)
             .sum::<u64>();
     let dense = (dims[0] * dims[1] * dims[2]) as u64;
+    if dense > max_voxels as u64 {
+        return Err(VolumeError::format(
+            path,
+            format!(
+                "grid {name:?}: its active bounding box of {} x {} x {} voxels ({:.1} GiB dense) \
+                 exceeds the limit of {max_voxels} voxels",
+                dims[0],
+                dims[1],
+                dims[2],
+                dense as f64 * 4.0 / (1u64 << 30) as f64
+            ),
+        ));
+    }
     if dense > DENSE_FLOOR.max(MAX_EMPTY_RATIO.saturating_mul(occupied)) {
         return Err(VolumeError::format(
             path,
@@ -775,11 +826,7 @@ fn densify(
     }
     for leaf in &tree.leaves {
         for i in 0..512 {
-            let p = [
-                leaf.origin[0] as i64 + (i >> 6) as i64,
-                leaf.origin[1] as i64 + ((i >> 3) & 7) as i64,
-                leaf.origin[2] as i64 + (i & 7) as i64,
-            ];
+            let p = leaf_voxel(leaf.origin, i);
             if (0..3).all(|a| p[a] >= lo[a] && p[a] <= hi[a]) {
                 let idx = (p[0] - lo[0]) as usize
                     + dims[0] * ((p[1] - lo[1]) as usize + dims[1] * (p[2] - lo[2]) as usize);
@@ -787,13 +834,7 @@ fn densify(
             }
         }
     }
-    let mut grid = DenseGrid::with_voxel_size(dims, voxel_size, data).map_err(|e| match e {
-        VolumeError::InvalidGrid { problem, .. } => VolumeError::InvalidGrid {
-            path: Some(path.to_path_buf()),
-            problem: format!("grid {name:?} (active bounding box from {lo:?}): {problem}"),
-        },
-        e => e,
-    })?;
+    let mut grid = DenseGrid::with_voxel_size(dims, voxel_size, data).map_err(in_grid)?;
     grid.set_active_voxels(active);
     Ok(grid)
 }
