@@ -6,6 +6,11 @@ view-to-light angle and albedo, on the shards of gen-data directories.
 A subgroup the network could tell apart (g, gamma and albedo are its inputs) but whose ratio
 stays far from 1 after training is underfit, not noise: this is how the shipped weights'
 deficit at high g near albedo 1 was found (model card, "Where it stands").
+
+A second table compares, at albedo 1, the loss (MSE of ln(S + 1)) with the part of it that label
+noise alone explains, (standard error / (1 + S))^2 per point: a network far above that floor on
+its own training points underfits; near it, the labels' noise is the limit. A third table splits
+the loss by albedo under the trainer's plain albedo law: which samples the optimizer works for.
 """
 
 import argparse
@@ -18,6 +23,9 @@ from safetensors.numpy import load_file
 from . import data, model
 
 
+GROUPS = [(-1, 0), (0, 0.3), (0.3, 0.6), (0.6, 0.8), (0.8, 0.9), (0.9, 1)]
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(prog="mrpnn_train.diagnose", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -27,22 +35,23 @@ def main(argv=None):
     a = p.parse_args(argv)
     shards, _ = data.load_manifests(a.data)
     shards = [s for s in shards if s["split"] == a.split]
-    ds, os_ = [], []
+    ds, os_, ses = [], [], []
     for s in shards:
         d, o = data.read_shard(s["path"])
         ds.append(d)
         os_.append(o)
+        ses.append(load_file(s["path"])["label_std_error"])
     k = max(o.shape[1] for o in os_)
     d = np.concatenate(ds)
     o = np.concatenate([np.pad(o, ((0, 0), (0, k - o.shape[1]))) for o in os_])
     g, gamma = d[:, 576], d[:, 577]
-    predict = jax.jit(model.predict)
+    predict = jax.jit(model.predict, static_argnames="output_relu")
     print(f"{a.split}: {len(shards)} shards, {d.shape[0]} points")
     for w in a.weights:
         params = {n: jnp.asarray(v) for n, v in load_file(w).items()}
         print(f"\n{w}: mean prediction / mean label (linear S_ms)")
         print("g range      | gamma [0,1) [1,2) [2,pi] | albedo 0.8  0.95  0.99  1.0")
-        for lo, hi in [(-1, 0), (0, 0.3), (0.3, 0.6), (0.6, 0.8), (0.8, 0.9), (0.9, 1)]:
+        for lo, hi in GROUPS:
             row = []
             sel = (g >= lo) & (g < hi)
             for glo, ghi in [(0, 1), (1, 2), (2, 4)]:
@@ -54,6 +63,29 @@ def main(argv=None):
             text = " ".join("  |  " if r is None else ("  -  " if np.isnan(r) else f"{r:5.2f}")
                             for r in row)
             print(f"[{lo:4.1f}, {hi:3.1f})  | {text}")
+        se = np.concatenate(ses)
+        ones = np.ones(d.shape[0], np.float32)
+        s1 = data.s_ms_at(o, ones)
+        y = np.concatenate([np.asarray(predict(params, jnp.asarray(d[i:i + 4096]),
+                                               jnp.asarray(ones[i:i + 4096])))
+                            for i in range(0, d.shape[0], 4096)])
+        sq = (np.maximum(y, 0.0) - np.log1p(s1)) ** 2
+        floor = (se / (1.0 + s1)) ** 2
+        print("g range      | albedo 1: MSE of ln(S+1)  label-noise floor")
+        for lo, hi in GROUPS:
+            m = (g >= lo) & (g < hi)
+            if m.sum() >= 20:
+                print(f"[{lo:4.1f}, {hi:3.1f})  | {sq[m].mean():10.5f} {floor[m].mean():17.5f}")
+        al = data.draw_albedo(np.random.default_rng(0), d.shape[0])
+        y = np.concatenate([np.asarray(predict(params, jnp.asarray(d[i:i + 4096]),
+                                               jnp.asarray(al[i:i + 4096]), output_relu=False))
+                            for i in range(0, d.shape[0], 4096)])
+        sq = (y - np.asarray(model.target(data.s_ms_at(o, al), al))) ** 2
+        print("albedo       | share of samples  share of the loss  MSE")
+        for lo, hi in [(0, 0.3), (0.3, 0.5), (0.5, 0.8), (0.8, 0.95), (0.95, 1.01)]:
+            m = (al >= lo) & (al < hi)
+            print(f"[{lo:4.2f}, {min(hi, 1):4.2f}) | {m.mean():16.2f} {sq[m].sum() / sq.sum():18.2f}"
+                  f" {sq[m].mean():8.5f}")
 
 
 def _ratio(predict, params, d, o, albedo):
