@@ -66,10 +66,7 @@ def main(argv=None):
         se = np.concatenate(ses)
         ones = np.ones(d.shape[0], np.float32)
         s1 = data.s_ms_at(o, ones)
-        y = np.concatenate([np.asarray(predict(params, jnp.asarray(d[i:i + 4096]),
-                                               jnp.asarray(ones[i:i + 4096])))
-                            for i in range(0, d.shape[0], 4096)])
-        sq = (np.maximum(y, 0.0) - np.log1p(s1)) ** 2
+        sq = (_predict(predict, params, d, ones) - np.log1p(s1)) ** 2
         floor = (se / (1.0 + s1)) ** 2
         print("g range      | albedo 1: MSE of ln(S+1)  label-noise floor")
         for lo, hi in GROUPS:
@@ -77,9 +74,7 @@ def main(argv=None):
             if m.sum() >= 20:
                 print(f"[{lo:4.1f}, {hi:3.1f})  | {sq[m].mean():10.5f} {floor[m].mean():17.5f}")
         al = data.draw_albedo(np.random.default_rng(0), d.shape[0])
-        y = np.concatenate([np.asarray(predict(params, jnp.asarray(d[i:i + 4096]),
-                                               jnp.asarray(al[i:i + 4096]), output_relu=False))
-                            for i in range(0, d.shape[0], 4096)])
+        y = _predict(predict, params, d, al, output_relu=False)
         sq = (y - np.asarray(model.target(data.s_ms_at(o, al), al))) ** 2
         print("albedo       | share of samples  share of the loss  MSE")
         for lo, hi in [(0, 0.3), (0.3, 0.5), (0.5, 0.8), (0.8, 0.95), (0.95, 1.01)]:
@@ -88,14 +83,20 @@ def main(argv=None):
                   f" {sq[m].mean():8.5f}")
 
 
+def _predict(predict, params, d, albedo, output_relu=True):
+    """yhat for all rows, in batches of 4096."""
+    return np.concatenate([np.asarray(predict(params, jnp.asarray(d[i:i + 4096]),
+                                              jnp.asarray(albedo[i:i + 4096]),
+                                              output_relu=output_relu))
+                           for i in range(0, d.shape[0], 4096)])
+
+
 def _ratio(predict, params, d, o, albedo):
     if d.shape[0] < 20:
         return float("nan")
     a = np.full(d.shape[0], albedo, np.float32)
     s = data.s_ms_at(o, a)
-    y = np.concatenate([np.asarray(predict(params, jnp.asarray(d[i:i + 4096]),
-                                           jnp.asarray(a[i:i + 4096])))
-                        for i in range(0, d.shape[0], 4096)])
+    y = _predict(predict, params, d, a)
     return float(np.asarray(model.decode(y, a)).mean() / max(s.mean(), 1e-12))
 
 

@@ -94,11 +94,7 @@ impl DenseGrid {
                 expected
             )));
         }
-        if let Some((i, v)) = data
-            .iter()
-            .enumerate()
-            .find(|(_, v)| !v.is_finite() || **v < 0.0)
-        {
+        if let Some((i, v)) = data.iter().enumerate().find(|(_, v)| !is_density(**v)) {
             let at = [
                 i % dims[0],
                 (i / dims[0]) % dims[1],
@@ -211,11 +207,15 @@ pub(crate) fn check_dims(dims: [usize; 3]) -> Result<(), VolumeError> {
 
 /// `Ok` if `v` is a valid density (finite, >= 0); else the error naming voxel `at` (x, y, z).
 pub(crate) fn check_density(at: [usize; 3], v: f32) -> Result<(), VolumeError> {
-    if v.is_finite() && v >= 0.0 {
+    if is_density(v) {
         Ok(())
     } else {
         Err(bad_density(at, v))
     }
+}
+
+fn is_density(v: f32) -> bool {
+    v.is_finite() && v >= 0.0
 }
 
 fn bad_density([x, y, z]: [usize; 3], v: f32) -> VolumeError {

@@ -703,6 +703,20 @@ fn leaf_voxel(origin: [i32; 3], i: usize) -> [i64; 3] {
     ]
 }
 
+/// The leaf's values inside the box `lo..=hi`, each with its position relative to `lo`.
+fn leaf_values_in_box(
+    leaf: &Leaf,
+    lo: [i64; 3],
+    hi: [i64; 3],
+) -> impl Iterator<Item = ([usize; 3], f32)> + '_ {
+    leaf.values.iter().enumerate().filter_map(move |(i, &v)| {
+        let p = leaf_voxel(leaf.origin, i);
+        (0..3)
+            .all(|a| p[a] >= lo[a] && p[a] <= hi[a])
+            .then(|| ([0, 1, 2].map(|a| (p[a] - lo[a]) as usize), v))
+    })
+}
+
 fn densify(
     path: &Path,
     name: &str,
@@ -754,11 +768,8 @@ fn densify(
         }
     }
     for leaf in &tree.leaves {
-        for (i, &v) in leaf.values.iter().enumerate() {
-            let p = leaf_voxel(leaf.origin, i);
-            if (0..3).all(|a| p[a] >= lo[a] && p[a] <= hi[a]) {
-                check_density([0, 1, 2].map(|a| (p[a] - lo[a]) as usize), v).map_err(in_grid)?;
-            }
+        for (at, v) in leaf_values_in_box(leaf, lo, hi) {
+            check_density(at, v).map_err(in_grid)?;
         }
     }
     // What the file carries: voxels with a nonzero value (active tiles of value 0 are empty
@@ -781,16 +792,19 @@ fn densify(
             .map(|l| l.values.iter().filter(|v| **v != 0.0).count() as u64)
             .sum::<u64>();
     let dense = (dims[0] * dims[1] * dims[2]) as u64;
+    let box_size = format!(
+        "{} x {} x {} voxels ({:.1} GiB dense)",
+        dims[0],
+        dims[1],
+        dims[2],
+        dense as f64 * 4.0 / (1u64 << 30) as f64
+    );
     if dense > max_voxels as u64 {
         return Err(VolumeError::format(
             path,
             format!(
-                "grid {name:?}: its active bounding box of {} x {} x {} voxels ({:.1} GiB dense) \
-                 exceeds the limit of {max_voxels} voxels",
-                dims[0],
-                dims[1],
-                dims[2],
-                dense as f64 * 4.0 / (1u64 << 30) as f64
+                "grid {name:?}: its active bounding box of {box_size} exceeds the limit of \
+                 {max_voxels} voxels"
             ),
         ));
     }
@@ -799,13 +813,8 @@ fn densify(
             path,
             format!(
                 "grid {name:?}: its {occupied} non-empty voxels span an active bounding box of \
-                 {} x {} x {} ({:.1} GiB dense), over {MAX_EMPTY_RATIO} times their count: \
-                 voxels or empty tiles far from the medium (crop the grid, e.g. with \
-                 `vdb_tool`, before loading)",
-                dims[0],
-                dims[1],
-                dims[2],
-                dense as f64 * 4.0 / (1u64 << 30) as f64
+                 {box_size}, over {MAX_EMPTY_RATIO} times their count: voxels or empty tiles \
+                 far from the medium (crop the grid, e.g. with `vdb_tool`, before loading)"
             ),
         ));
     }
@@ -825,13 +834,8 @@ fn densify(
         fill(t.origin, t.size, t.value, &mut data);
     }
     for leaf in &tree.leaves {
-        for i in 0..512 {
-            let p = leaf_voxel(leaf.origin, i);
-            if (0..3).all(|a| p[a] >= lo[a] && p[a] <= hi[a]) {
-                let idx = (p[0] - lo[0]) as usize
-                    + dims[0] * ((p[1] - lo[1]) as usize + dims[1] * (p[2] - lo[2]) as usize);
-                data[idx] = leaf.values[i];
-            }
+        for ([x, y, z], v) in leaf_values_in_box(leaf, lo, hi) {
+            data[x + dims[0] * (y + dims[1] * z)] = v;
         }
     }
     let mut grid = DenseGrid::with_voxel_size(dims, voxel_size, data).map_err(in_grid)?;
