@@ -193,6 +193,13 @@ pub fn read_header(path: &Path, bytes: &[u8]) -> Result<VdbFile, VolumeError> {
         let grid_pos = r.i64("a grid offset")?;
         let block_pos = r.i64("a grid offset")?;
         let end_pos = r.i64("a grid offset")?;
+        // An instance stores no tree (it reads its parent's), and the library writes its block
+        // offset as 0.
+        let block_pos = if instance_parent.is_empty() {
+            block_pos
+        } else {
+            grid_pos
+        };
         if grid_pos < 0 || block_pos < grid_pos || end_pos < block_pos {
             return Err(r.error(format!(
                 "grid {name:?} has inconsistent offsets ({grid_pos}, {block_pos}, {end_pos})"

@@ -1,5 +1,6 @@
 //! The OpenVDB reader against files written by the real OpenVDB library
-//! (`tests/fixtures/vdb/make_fixtures.py`), compared with what that library reads back.
+//! (`tests/fixtures/vdb/make_fixtures.py` and the two C++ writers there), compared with what
+//! that library reads back.
 
 use mrpnn_volume::{DenseGrid, load, openvdb};
 use serde_json::Value;
@@ -70,6 +71,52 @@ fn reads_zlib_uncompressed_and_mask_only_files() {
     for name in ["fog_zip.vdb", "fog_uncompressed.vdb", "fog_mask_only.vdb"] {
         check(name, &load(&fixture(name)).unwrap());
     }
+}
+
+/// Files of `write_coverage_fixtures.cpp`: reader paths that the fuzz corpus never reached.
+#[test]
+fn reads_blocks_that_zlib_compressed() {
+    let path = fixture("zip_compressible.vdb");
+    let bytes = std::fs::read(&path).unwrap();
+    // Six full leaves, each a zlib stream (header 78 9c): the file is smaller than its values.
+    let zlib_streams = bytes.windows(2).filter(|w| *w == [0x78, 0x9c]).count();
+    assert!(zlib_streams >= 6, "{zlib_streams} zlib streams");
+    assert!(bytes.len() < 24 * 16 * 8 * 4);
+    let g = load(&path).unwrap();
+    assert_eq!(g.dims(), [24, 16, 8]);
+    for (i, j, k) in (0..24).flat_map(|i| (0..16).flat_map(move |j| (0..8).map(move |k| (i, j, k))))
+    {
+        let want = 0.25 * (1 + (i + 2 * j + 3 * k) % 4) as f32;
+        assert_eq!(g.get(i, j, k), want, "voxel ({i}, {j}, {k})");
+    }
+}
+
+#[test]
+fn double_instanced_and_translated_grids_read_as_the_float_original() {
+    let original = load(&fixture("fog_uncompressed.vdb")).unwrap();
+    for name in [
+        "double_precision.vdb",
+        "instanced.vdb",
+        "translation_map.vdb",
+    ] {
+        let g = load(&fixture(name)).unwrap();
+        assert_eq!(g.dims(), original.dims(), "{name}: dims");
+        assert_eq!(g.voxel_size(), original.voxel_size(), "{name}: voxel size");
+        // f64 -> f32 rounds to nearest as the library's float(x) did: bit-identical.
+        assert!(g.data() == original.data(), "{name}: values differ");
+    }
+    let path = fixture("double_precision.vdb");
+    let header = openvdb::read_header(&path, &std::fs::read(&path).unwrap()).unwrap();
+    assert_eq!(header.grids[0].tree_type, "Tree_double_5_4_3");
+    // The instance holds no tree of its own: one tree's worth of bytes for two grids.
+    let path = fixture("instanced.vdb");
+    let header = openvdb::read_header(&path, &std::fs::read(&path).unwrap()).unwrap();
+    let names: Vec<&str> = header.grids.iter().map(|g| g.name.as_str()).collect();
+    assert_eq!(names, ["source", "density"]);
+    let single = std::fs::metadata(fixture("translation_map.vdb"))
+        .unwrap()
+        .len();
+    assert!(std::fs::metadata(&path).unwrap().len() < single + single / 4);
 }
 
 #[test]
