@@ -86,13 +86,13 @@ def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.
         yield d[perm], a[perm], s[perm]
 
 
-def fixed_set(shards, seed, limit=None):
-    """All points of `shards` with seeded albedos: a fixed validation set."""
+def fixed_set(shards, seed, limit=None, albedo=None):
+    """All points of `shards` with seeded albedos (or all at `albedo`): a fixed validation set."""
     rng = np.random.default_rng(seed)
     ds, ars, ss = [], [], []
     for s in shards:
         d, o = read_shard(s["path"])
-        a = draw_albedo(rng, d.shape[0])
+        a = draw_albedo(rng, d.shape[0]) if albedo is None else np.full(d.shape[0], albedo, np.float32)
         ds.append(d)
         ars.append(a)
         ss.append(s_ms_at(o, a))

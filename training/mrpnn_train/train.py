@@ -34,6 +34,10 @@ def parse_args(argv):
     p.add_argument("--batch", type=int, default=64)
     p.add_argument("--lr", type=float, default=1e-3)
     p.add_argument("--final-lr", type=float, default=0.1)
+    p.add_argument("--decay-start", type=float, default=1.0,
+                   help="fraction of the run (steps or minutes, whichever ends it first) after "
+                        "which both learning rates follow a cosine down to 1%% at its end; "
+                        "1 = constant")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--val-every", type=int, default=2000, help="steps between validations")
     p.add_argument("--val-limit", type=int, default=20_000, help="validation points used")
@@ -74,6 +78,8 @@ def main(argv=None):
     refuse_overwrite(a.parity, a.force)
     if a.batch < 1 or a.steps < 1:
         sys.exit("error: --batch and --steps must be >= 1")
+    if not 0.0 <= a.decay_start <= 1.0:
+        sys.exit(f"error: --decay-start must be in [0, 1], got {a.decay_start}")
     try:
         shards, _ = data.load_manifests(a.data)
     except ValueError as e:
@@ -87,6 +93,9 @@ def main(argv=None):
     n_train = sum(s["points"] for s in train)
     val_d, val_a, val_s = data.fixed_set(val, a.seed + 1000, a.val_limit)
     val_t = np.asarray(model.target(val_s, val_a))
+    # The spec's loss is dominated by albedos below 0.3; the clouds live at albedo ~1, so the
+    # log prints that fit too (it does not choose the exported weights).
+    one_d, one_a, one_s = data.fixed_set(val, a.seed + 1000, a.val_limit, albedo=1.0)
     params = model.init_params(a.seed, output_bias=float(np.mean(val_t)))
     if a.init:
         loaded = load_file(a.init)
@@ -114,20 +123,28 @@ def main(argv=None):
         return jnp.mean((y - model.target(s, alb)) ** 2)
 
     @jax.jit
-    def step(p, st, d, alb, s):
+    def step(p, st, d, alb, s, lr_scale):
         loss, g = jax.value_and_grad(loss_fn)(p, d, alb, s)
         upd, st = opt.update(g, st, p)
+        # Scaling AdaBound's update scales lr and final lr (and so its bounds) together.
+        upd = jax.tree_util.tree_map(lambda u: u * lr_scale, upd)
         return optax.apply_updates(p, upd), st, loss
+
+    def lr_scale(progress):
+        if progress <= a.decay_start:
+            return 1.0
+        x = (progress - a.decay_start) / max(1.0 - a.decay_start, 1e-9)
+        return 0.01 + 0.99 * 0.5 * (1.0 + np.cos(np.pi * min(x, 1.0)))
 
     @jax.jit
     def val_loss_batch(p, d, alb, s):
         return jnp.sum((model.predict(p, d, alb) - model.target(s, alb)) ** 2)
 
-    def validate(p):
+    def validate(p, d=val_d, alb=val_a, s=val_s):
         total, vb = 0.0, 4096
-        for i in range(0, val_d.shape[0], vb):
-            total += float(val_loss_batch(p, val_d[i:i + vb], val_a[i:i + vb], val_s[i:i + vb]))
-        return total / val_d.shape[0]
+        for i in range(0, d.shape[0], vb):
+            total += float(val_loss_batch(p, d[i:i + vb], alb[i:i + vb], s[i:i + vb]))
+        return total / d.shape[0]
 
     rng = np.random.default_rng(a.seed)
     best = (validate(params), 0, params)
@@ -141,12 +158,18 @@ def main(argv=None):
         for d, alb, s in data.stream(train, rng, a.window, a.albedos_per_point, a.high_g_draws,
                                       a.albedo_one):
             for i in range(0, d.shape[0] - a.batch + 1, a.batch):
+                progress = steps / a.steps
+                if deadline:
+                    progress = max(progress, (time.time() - started) / (deadline - started))
+                scale = lr_scale(progress)
                 params, opt_state, loss = step(params, opt_state, d[i:i + a.batch],
-                                               alb[i:i + a.batch], s[i:i + a.batch])
+                                               alb[i:i + a.batch], s[i:i + a.batch],
+                                               np.float32(scale))
                 running.append(loss)
                 steps += 1
                 if steps % a.val_every == 0 or steps == a.steps:
                     v = validate(params)
+                    v1 = validate(params, one_d, one_a, one_s)
                     tl = float(np.mean(np.asarray(running)))
                     running = []
                     el = time.time() - started
@@ -158,9 +181,11 @@ def main(argv=None):
                     if v < best[0]:
                         best = (v, steps, params)
                         mark = " (best)"
-                    history.append(dict(step=steps, train_loss=tl, val_loss=v, seconds=el))
+                    history.append(dict(step=steps, train_loss=tl, val_loss=v,
+                                        val_loss_albedo_one=v1, lr_scale=scale, seconds=el))
                     print(f"step {steps}/{a.steps} pass {passes}: train {tl:.5f} "
-                          f"validation {v:.5f}{mark}; {rate:,.0f} samples/s, "
+                          f"validation {v:.5f}{mark} (albedo 1: {v1:.5f}); lr x{scale:.3f}; "
+                          f"{rate:,.0f} samples/s, "
                           f"ETA {max(left, 0) / 60:.1f} min", flush=True)
                 if steps >= a.steps or (deadline and time.time() > deadline):
                     done = True
