@@ -11,9 +11,9 @@
 //! the mean label (the authors' network gives 1.08 here), and at most 10% of the points with a
 //! clear label (> 0.05) predicted at under a tenth of it. The weights shipped on 2026-12-14
 //! failed both (0.40 over 111 points; exact zeros at most shadowed points, a dead output
-//! ReLU); those of 2026-12-16 have no dead points but still predict about half the labels at
-//! this g (0.857) and albedo (1): at high g the network underfits its own training data near
-//! albedo 1 (the model card's "Where it stands"). Until the shipped weights pass, the test is
+//! ReLU); the stage-5 weights of 2026-12-16 gave 0.49 (an underfit near albedo 1 at high g);
+//! those of that evening (one long run with a decaying rate) give 0.77 with no missed point,
+//! still under 0.8. Until the shipped weights pass, the test is
 //! ignored: `cargo test --release -p mrpnn-render --test shipped_weights -- --ignored --nocapture`.
 
 mod common;
@@ -29,7 +29,7 @@ use mrpnn_scene::Scene;
 use std::path::PathBuf;
 
 #[test]
-#[ignore = "the shipped weights predict ~0.5x the labels here (issue #5 is open); run with --ignored"]
+#[ignore = "the shipped weights predict 0.77x the labels here, under the 0.8 asked (issue #5 is open); run with --ignored"]
 fn shipped_weights_predict_the_labels_at_the_default_scenes_collisions() {
     let test = "shipped_weights_predict_the_labels_at_the_default_scenes_collisions";
     let Some(ctx) = gpu_or_skip(test) else {
