@@ -154,12 +154,23 @@ fn gen_data_train_export_and_parity() {
         .arg("--parity")
         .arg(&parity)
         .args(["--steps", "24", "--val-every", "8", "--batch", "16"])
+        .args(["--decay-start", "0.5"])
         .output()
         .expect("run the trainer");
     let log =
         String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "trainer failed:\n{log}");
     assert!(log.contains("parameters: 49,673"), "{log}");
+    // The rates hold for the first half, then decay: at the last step (23 of 24) to ~0.03.
+    let scales: Vec<f32> = log
+        .split("lr x")
+        .skip(1)
+        .map(|t| t[..5].parse().unwrap())
+        .collect();
+    assert_eq!(scales.len(), 3, "{log}");
+    assert_eq!(scales[0], 1.0, "{log}");
+    assert!(scales[2] > 0.01 && scales[2] < 0.05, "{log}");
+    assert!(log.contains("(albedo 1: "), "{log}");
 
     // The Rust loader accepts the export unchanged.
     let w = Weights::load(&weights).unwrap();
