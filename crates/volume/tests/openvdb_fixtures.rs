@@ -1,5 +1,5 @@
 //! The OpenVDB reader against files written by the real OpenVDB library
-//! (`tests/fixtures/vdb/make_fixtures.py` and the two C++ writers there), compared with what
+//! (`tests/fixtures/vdb/make_fixtures.py` and `write_cpp_fixtures.cpp` there), compared with what
 //! that library reads back.
 
 use mrpnn_volume::{DenseGrid, load, openvdb};
@@ -73,7 +73,7 @@ fn reads_zlib_uncompressed_and_mask_only_files() {
     }
 }
 
-/// Files of `write_coverage_fixtures.cpp`: reader paths that the fuzz corpus never reached.
+/// Files of `write_cpp_fixtures.cpp` for reader paths that the fuzz corpus never reached.
 #[test]
 fn reads_blocks_that_zlib_compressed() {
     let path = fixture("zip_compressible.vdb");
