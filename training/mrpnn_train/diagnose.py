@@ -11,6 +11,10 @@ A second table compares, at albedo 1, the loss (MSE of ln(S + 1)) with the part 
 noise alone explains, (standard error / (1 + S))^2 per point: a network far above that floor on
 its own training points underfits; near it, the labels' noise is the limit. A third table splits
 the loss by albedo under the trainer's plain albedo law: which samples the optimizer works for.
+A fourth groups points by how steeply their label falls with albedo, S(0.9) / S(1) (small where
+high collision orders carry the light, as deep inside a back-lit cloud): a network whose
+predicted ratio is above the label's there has too flat an albedo response, which renders such
+regions too bright at albedo < 1 and too dark at albedo 1.
 """
 
 import argparse
@@ -31,7 +35,9 @@ def main(argv=None):
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--data", nargs="+", required=True, help="gen-data directories")
     p.add_argument("--weights", nargs="+", required=True, help="safetensors weights")
-    p.add_argument("--split", default="train", choices=["train", "validation"])
+    p.add_argument("--split", default="train", choices=["train", "validation", "test"],
+                   help="test: shards gen-data made on test volumes (--volumes cumulus-1), which "
+                        "the trainer never reads")
     a = p.parse_args(argv)
     shards, _ = data.load_manifests(a.data)
     shards = [s for s in shards if s["split"] == a.split]
@@ -81,6 +87,30 @@ def main(argv=None):
             m = (al >= lo) & (al < hi)
             print(f"[{lo:4.2f}, {min(hi, 1):4.2f}) | {m.mean():16.2f} {sq[m].sum() / sq.sum():18.2f}"
                   f" {sq[m].mean():8.5f}")
+        _steepness_table(predict, params, d, o)
+
+
+STEEPNESS = [(0, 0.3), (0.3, 0.45), (0.45, 0.6), (0.6, 0.75), (0.75, 1.01)]
+
+
+def _steepness_table(predict, params, d, o):
+    """Mean prediction / mean label at albedo 0.8, 0.9 and 1, by the label's S(0.9) / S(1)."""
+    n = d.shape[0]
+    alb = {a: np.full(n, a, np.float32) for a in (0.8, 0.9, 1.0)}
+    s = {a: data.s_ms_at(o, v) for a, v in alb.items()}
+    p = {a: np.asarray(model.decode(_predict(predict, params, d, v), v)) for a, v in alb.items()}
+    steep = s[0.9] / np.maximum(s[1.0], 1e-12)
+    order = (o * np.arange(1, o.shape[1] + 1)).sum(1) / np.maximum(o.sum(1), 1e-12)
+    print("S(0.9)/S(1) | points  mean order | pred/label at 0.8  0.9   1.0 | "
+          "predicted S(0.9)/S(1) over the label's (median)")
+    for lo, hi in STEEPNESS:
+        m = (steep >= lo) & (steep < hi) & (s[1.0] > 1e-6)
+        if m.sum() < 20:
+            continue
+        r = [p[a][m].sum() / s[a][m].sum() for a in (0.8, 0.9, 1.0)]
+        flat = np.median(p[0.9][m] / np.maximum(p[1.0][m], 1e-12) / steep[m])
+        print(f"[{lo:4.2f}, {min(hi, 1):4.2f}) | {m.sum():6d} {np.median(order[m]):11.1f} |"
+              f" {r[0]:17.2f} {r[1]:5.2f} {r[2]:5.2f} | {flat:6.2f}")
 
 
 def _predict(predict, params, d, albedo, output_relu=True):

@@ -172,6 +172,27 @@ fn gen_data_train_export_and_parity() {
     assert!(scales[2] > 0.01 && scales[2] < 0.05, "{log}");
     assert!(log.contains("(albedo 1: "), "{log}");
 
+    // The diagnosis tool reads the same shards and weights (cumulus-104 is a validation volume).
+    let out = std::process::Command::new(&python)
+        .current_dir(repo_root().join("training"))
+        .args([
+            "-m",
+            "mrpnn_train.diagnose",
+            "--split",
+            "validation",
+            "--data",
+        ])
+        .arg(&dir)
+        .arg("--weights")
+        .arg(&weights)
+        .output()
+        .expect("run the diagnosis");
+    let log =
+        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "diagnose failed:\n{log}");
+    assert!(log.contains("validation: 1 shards, 96 points"), "{log}");
+    assert!(log.contains("S(0.9)/S(1) | points"), "{log}");
+
     // The Rust loader accepts the export unchanged.
     let w = Weights::load(&weights).unwrap();
     let p = std::fs::read(&parity).unwrap();
