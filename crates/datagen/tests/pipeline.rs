@@ -36,6 +36,24 @@ fn python_or_skip() -> Option<PathBuf> {
     None
 }
 
+/// Runs `python -m module args` in `training/`; its stdout and stderr, after asserting success.
+fn run_module(python: &Path, module: &str, args: &[&str]) -> String {
+    let out = std::process::Command::new(python)
+        .current_dir(repo_root().join("training"))
+        .args(["-m", module])
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("run {module}: {e}"));
+    let log =
+        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{module} failed:\n{log}");
+    log
+}
+
+fn path(p: &Path) -> &str {
+    p.to_str().expect("a UTF-8 temporary path")
+}
+
 fn gpu_or_skip() -> Option<GpuContext> {
     match GpuContext::new() {
         Ok(ctx) => Some(ctx),
@@ -145,21 +163,26 @@ fn gen_data_train_export_and_parity() {
 
     let weights = dir.join("weights.safetensors");
     let parity = dir.join("parity.safetensors");
-    let out = std::process::Command::new(&python)
-        .current_dir(repo_root().join("training"))
-        .args(["-m", "mrpnn_train.train", "--data"])
-        .arg(&dir)
-        .arg("--out")
-        .arg(&weights)
-        .arg("--parity")
-        .arg(&parity)
-        .args(["--steps", "24", "--val-every", "8", "--batch", "16"])
-        .args(["--decay-start", "0.5"])
-        .output()
-        .expect("run the trainer");
-    let log =
-        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "trainer failed:\n{log}");
+    let log = run_module(
+        &python,
+        "mrpnn_train.train",
+        &[
+            "--data",
+            path(&dir),
+            "--out",
+            path(&weights),
+            "--parity",
+            path(&parity),
+            "--steps",
+            "24",
+            "--val-every",
+            "8",
+            "--batch",
+            "16",
+            "--decay-start",
+            "0.5",
+        ],
+    );
     assert!(log.contains("parameters: 49,673"), "{log}");
     // The rates hold for the first half, then decay: at the last step (23 of 24) to ~0.03.
     let scales: Vec<f32> = log
@@ -173,23 +196,18 @@ fn gen_data_train_export_and_parity() {
     assert!(log.contains("(albedo 1: "), "{log}");
 
     // The diagnosis tool reads the same shards and weights (cumulus-104 is a validation volume).
-    let out = std::process::Command::new(&python)
-        .current_dir(repo_root().join("training"))
-        .args([
-            "-m",
-            "mrpnn_train.diagnose",
+    let log = run_module(
+        &python,
+        "mrpnn_train.diagnose",
+        &[
             "--split",
             "validation",
             "--data",
-        ])
-        .arg(&dir)
-        .arg("--weights")
-        .arg(&weights)
-        .output()
-        .expect("run the diagnosis");
-    let log =
-        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "diagnose failed:\n{log}");
+            path(&dir),
+            "--weights",
+            path(&weights),
+        ],
+    );
     assert!(log.contains("validation: 1 shards, 96 points"), "{log}");
     assert!(log.contains("S(0.9)/S(1) | points"), "{log}");
 
