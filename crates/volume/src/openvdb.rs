@@ -16,7 +16,6 @@ use crate::{DenseGrid, MAX_VOXELS, VolumeError};
 use std::path::Path;
 
 const MAGIC: i64 = 0x5644_4220;
-const FILE_VERSION_GRID_INSTANCING: u32 = 216;
 const FILE_VERSION_NODE_MASK_COMPRESSION: u32 = 222;
 const COMPRESS_ZIP: u32 = 0x1;
 const COMPRESS_ACTIVE_MASK: u32 = 0x2;
@@ -185,11 +184,8 @@ pub fn read_header(path: &Path, bytes: &[u8]) -> Result<VdbFile, VolumeError> {
         if half_float {
             tree_type.truncate(tree_type.len() - HALF_SUFFIX.len());
         }
-        let instance_parent = if file_version >= FILE_VERSION_GRID_INSTANCING {
-            read_string(&mut r, "a grid's instance parent")?
-        } else {
-            String::new()
-        };
+        // Every supported version (>= 222) stores it; instancing came with 216.
+        let instance_parent = read_string(&mut r, "a grid's instance parent")?;
         let grid_pos = r.i64("a grid offset")?;
         let block_pos = r.i64("a grid offset")?;
         let end_pos = r.i64("a grid offset")?;
