@@ -2,7 +2,7 @@
 //! terminal (a log file, CI, a batch scheduler), where a bar would draw nothing, a plain line at
 //! most every [`LOG_INTERVAL`], so a redirected run still says how far it is.
 
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
@@ -13,7 +13,6 @@ pub const LOG_INTERVAL: Duration = Duration::from_secs(30);
 /// Progress over a known number of steps (the subset of `indicatif::ProgressBar` we use).
 pub struct Progress {
     bar: ProgressBar,
-    what: String,
     /// When the last line was printed (or the work began); `None` on a terminal.
     last_line: Option<Mutex<Instant>>,
 }
@@ -21,12 +20,12 @@ pub struct Progress {
 /// A bar over `total` steps of `what`, showing elapsed time and ETA.
 pub fn bar(total: u64, what: &str) -> Progress {
     let terminal = std::io::stderr().is_terminal();
-    let bar = if terminal {
-        ProgressBar::new(total)
+    let target = if terminal {
+        ProgressDrawTarget::stderr()
     } else {
-        ProgressBar::hidden()
+        ProgressDrawTarget::hidden()
     };
-    bar.set_length(total);
+    let bar = ProgressBar::with_draw_target(Some(total), target);
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} {msg} [{elapsed_precise}, ETA {eta}]")
             .expect("valid template"),
@@ -34,7 +33,6 @@ pub fn bar(total: u64, what: &str) -> Progress {
     bar.set_message(what.to_string());
     Progress {
         bar,
-        what: what.to_string(),
         last_line: (!terminal).then(|| Mutex::new(Instant::now())),
     }
 }
@@ -72,7 +70,7 @@ impl Progress {
         eprintln!(
             "{}",
             log_line(
-                &self.what,
+                &self.bar.message(),
                 self.bar.position(),
                 self.bar.length().unwrap_or(0),
                 self.bar.elapsed(),
