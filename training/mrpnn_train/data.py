@@ -61,24 +61,41 @@ def read_shard(path):
 
 
 HIGH_G = 0.6
+HIGH_ORDER = 0.3
 
 
-def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.0):
+def steepness(orders):
+    """S(0.9) / S(1) per point from its per-order sums: how steeply the label falls with
+    albedo. Small (below HIGH_ORDER) where high collision orders carry the light, as deep inside
+    a back-lit cloud; 1 where the label is 0."""
+    n = orders.shape[0]
+    s1 = s_ms_at(orders, np.ones(n, np.float32))
+    s09 = s_ms_at(orders, np.full(n, 0.9, np.float32))
+    return np.where(s1 > 0, s09 / np.maximum(s1, 1e-30), 1.0)
+
+
+def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.0,
+           high_order_draws=0):
     """Yields (descriptor, albedo, S_ms) arrays of shuffled samples, `window` shards in memory
     at a time; each point is used `albedos_per_point` times with independent albedos, points
-    with g >= HIGH_G `high_g_draws` times more (see `draw_albedo` for `at_one`)."""
+    with g >= HIGH_G `high_g_draws` times more, points whose `steepness` is below HIGH_ORDER
+    `high_order_draws` times more (see `draw_albedo` for `at_one`)."""
     order = rng.permutation(len(shards))
     for w in range(0, len(order), window):
         ds, ars, ss = [], [], []
         for i in order[w : w + window]:
             d_all, o_all = read_shard(shards[i]["path"])
-            high = d_all[:, 576] >= HIGH_G
-            for r in range(albedos_per_point + high_g_draws):
-                d, o = (d_all, o_all) if r < albedos_per_point else (d_all[high], o_all[high])
-                a = draw_albedo(rng, d.shape[0], at_one)
-                ds.append(d)
-                ars.append(a)
-                ss.append(s_ms_at(o, a))
+            everything = np.ones(d_all.shape[0], bool)
+            high_g = d_all[:, 576] >= HIGH_G
+            high_order = steepness(o_all) < HIGH_ORDER
+            for mask, draws in [(everything, albedos_per_point), (high_g, high_g_draws),
+                                (high_order, high_order_draws)]:
+                for _ in range(draws):
+                    d, o = d_all[mask], o_all[mask]
+                    a = draw_albedo(rng, d.shape[0], at_one)
+                    ds.append(d)
+                    ars.append(a)
+                    ss.append(s_ms_at(o, a))
         d = np.concatenate(ds)
         a = np.concatenate(ars)
         s = np.concatenate(ss)
@@ -86,16 +103,22 @@ def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.
         yield d[perm], a[perm], s[perm]
 
 
-def fixed_set(shards, seed, limit=None, albedo=None):
-    """All points of `shards` with seeded albedos (or all at `albedo`): a fixed validation set."""
+def fixed_set(shards, seed, limit=None, albedo=None, high_order_draws=0):
+    """All points of `shards` with seeded albedos (or all at `albedo`): a fixed validation set.
+    Points whose `steepness` is below HIGH_ORDER come `high_order_draws` more times, each with
+    its own albedo, so that the checkpoint chosen on this set weighs them as training does."""
     rng = np.random.default_rng(seed)
     ds, ars, ss = [], [], []
     for s in shards:
-        d, o = read_shard(s["path"])
-        a = draw_albedo(rng, d.shape[0]) if albedo is None else np.full(d.shape[0], albedo, np.float32)
-        ds.append(d)
-        ars.append(a)
-        ss.append(s_ms_at(o, a))
+        d_all, o_all = read_shard(s["path"])
+        high_order = steepness(o_all) < HIGH_ORDER
+        for r in range(1 + high_order_draws):
+            d, o = (d_all, o_all) if r == 0 else (d_all[high_order], o_all[high_order])
+            n = d.shape[0]
+            a = draw_albedo(rng, n) if albedo is None else np.full(n, albedo, np.float32)
+            ds.append(d)
+            ars.append(a)
+            ss.append(s_ms_at(o, a))
     d, a, s = np.concatenate(ds), np.concatenate(ars), np.concatenate(ss)
     if limit is not None and d.shape[0] > limit:
         idx = rng.choice(d.shape[0], limit, replace=False)

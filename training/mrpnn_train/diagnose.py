@@ -99,7 +99,7 @@ def _steepness_table(predict, params, d, o):
     alb = {a: np.full(n, a, np.float32) for a in (0.8, 0.9, 1.0)}
     s = {a: data.s_ms_at(o, v) for a, v in alb.items()}
     p = {a: np.asarray(model.decode(_predict(predict, params, d, v), v)) for a, v in alb.items()}
-    steep = s[0.9] / np.maximum(s[1.0], 1e-12)
+    steep = data.steepness(o)
     order = (o * np.arange(1, o.shape[1] + 1)).sum(1) / np.maximum(o.sum(1), 1e-12)
     print("S(0.9)/S(1) | points  mean order | pred/label at 0.8  0.9   1.0 | "
           "predicted S(0.9)/S(1) over the label's (median)")

@@ -46,12 +46,18 @@ def parse_args(argv):
     p.add_argument("--high-g-draws", type=int, default=0,
                    help=f"extra albedo draws per pass for points with g >= {data.HIGH_G} (the "
                         "clouds' regime, where the network fits worst)")
+    p.add_argument("--high-order-draws", type=int, default=0,
+                   help="extra albedo draws per pass for points whose label S(0.9) / S(1) is "
+                        f"below {data.HIGH_ORDER} (light carried by high collision orders: "
+                        "their targets are small, so the loss barely sees their relative error); "
+                        "the validation set draws them as often")
     p.add_argument("--albedo-one", type=float, default=0.25,
                    help="fraction of training samples drawn at albedo exactly 1 (the rest: "
                         "a = 1 - 0.95 u^2); validation always uses the plain law")
     p.add_argument("--window", type=int, default=16, help="shards held in memory at once")
     p.add_argument("--init", default=None,
-                   help="start from these weights (.safetensors) instead of a random init")
+                   help="start from these weights (.safetensors) instead of a random init; "
+                        "the export is then the best checkpoint after step 0")
     p.add_argument("--report", default=None, help="write a JSON training report here")
     p.add_argument("--parity", default=None,
                    help="write validation descriptors with the exported model's outputs here "
@@ -91,7 +97,8 @@ def main(argv=None):
                  f"{len(val)} validation (validation volumes are listed in "
                  "crates/datagen/src/volumes.rs)")
     n_train = sum(s["points"] for s in train)
-    val_d, val_a, val_s = data.fixed_set(val, a.seed + 1000, a.val_limit)
+    val_d, val_a, val_s = data.fixed_set(val, a.seed + 1000, a.val_limit,
+                                         high_order_draws=a.high_order_draws)
     val_t = np.asarray(model.target(val_s, val_a))
     # The spec's loss is dominated by albedos below 0.3; the clouds live at albedo ~1, so the
     # log prints that fit too (it does not choose the exported weights).
@@ -147,8 +154,12 @@ def main(argv=None):
         return total / d.shape[0]
 
     rng = np.random.default_rng(a.seed)
-    best = (validate(params), 0, params)
-    print(f"step 0: validation loss {best[0]:.5f}", flush=True)
+    v0 = validate(params)
+    # A fine-tune (--init) exports the best weights it made, never the init itself: with other
+    # draws than the init was trained on, the init can score best on validation for a long
+    # while and the run would export nothing new.
+    best = (float("inf") if a.init else v0, 0, params)
+    print(f"step 0: validation loss {v0:.5f}", flush=True)
     started = time.time()
     steps, passes, running, history = 0, 0, [], []
     deadline = started + 60 * a.minutes if a.minutes else None
@@ -156,7 +167,7 @@ def main(argv=None):
     while not done:
         passes += 1
         for d, alb, s in data.stream(train, rng, a.window, a.albedos_per_point, a.high_g_draws,
-                                      a.albedo_one):
+                                      a.albedo_one, a.high_order_draws):
             for i in range(0, d.shape[0] - a.batch + 1, a.batch):
                 progress = steps / a.steps
                 if deadline:

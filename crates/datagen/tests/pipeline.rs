@@ -181,6 +181,10 @@ fn gen_data_train_export_and_parity() {
             "16",
             "--decay-start",
             "0.5",
+            "--high-g-draws",
+            "1",
+            "--high-order-draws",
+            "1",
         ],
     );
     assert!(log.contains("parameters: 49,673"), "{log}");
