@@ -14,7 +14,7 @@ the loss by albedo under the trainer's plain albedo law: which samples the optim
 A fourth groups points by how steeply their label falls with albedo, S(0.9) / S(1) (small where
 high collision orders carry the light, as deep inside a back-lit cloud): a network whose
 predicted ratio is above the label's there has too flat an albedo response, which renders such
-regions too bright at albedo < 1 and too dark at albedo 1.
+regions too bright at albedo < 1 and too dark at albedo 1; its steepest row is split by g too.
 """
 
 import argparse
@@ -111,6 +111,15 @@ def _steepness_table(predict, params, d, o):
         flat = np.median(p[0.9][m] / np.maximum(p[1.0][m], 1e-12) / steep[m])
         print(f"[{lo:4.2f}, {min(hi, 1):4.2f}) | {m.sum():6d} {np.median(order[m]):11.1f} |"
               f" {r[0]:17.2f} {r[1]:5.2f} {r[2]:5.2f} | {flat:6.2f}")
+    # The steep points split by g: a flat albedo response can hide in one g band.
+    g = d[:, 576]
+    print(f"steepness < {data.HIGH_ORDER}, by g | points | pred/label at 0.8  0.9   1.0")
+    for lo, hi in GROUPS:
+        m = (steep < data.HIGH_ORDER) & (s[1.0] > 1e-6) & (g >= lo) & (g < hi)
+        if m.sum() < 20:
+            continue
+        r = [p[a][m].sum() / s[a][m].sum() for a in (0.8, 0.9, 1.0)]
+        print(f"[{lo:4.1f}, {hi:3.1f})          | {m.sum():6d} | {r[0]:17.2f} {r[1]:5.2f} {r[2]:5.2f}")
 
 
 def _predict(predict, params, d, albedo, output_relu=True):
