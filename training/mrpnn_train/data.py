@@ -74,6 +74,20 @@ def steepness(orders):
     return np.where(s1 > 0, s09 / np.maximum(s1, 1e-30), 1.0)
 
 
+def _draw_sets(d_all, o_all, albedos_per_point, high_g_draws=0, high_order_draws=0):
+    """The (descriptor, orders) arrays of one shard, one per albedo draw: all its points
+    `albedos_per_point` times, then those with g >= HIGH_G `high_g_draws` times, then those
+    whose `steepness` is below HIGH_ORDER `high_order_draws` times."""
+    sets = [(d_all, o_all)] * albedos_per_point
+    if high_g_draws:
+        m = d_all[:, 576] >= HIGH_G
+        sets += [(d_all[m], o_all[m])] * high_g_draws
+    if high_order_draws:
+        m = steepness(o_all) < HIGH_ORDER
+        sets += [(d_all[m], o_all[m])] * high_order_draws
+    return sets
+
+
 def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.0,
            high_order_draws=0):
     """Yields (descriptor, albedo, S_ms) arrays of shuffled samples, `window` shards in memory
@@ -85,17 +99,12 @@ def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.
         ds, ars, ss = [], [], []
         for i in order[w : w + window]:
             d_all, o_all = read_shard(shards[i]["path"])
-            everything = np.ones(d_all.shape[0], bool)
-            high_g = d_all[:, 576] >= HIGH_G
-            high_order = steepness(o_all) < HIGH_ORDER
-            for mask, draws in [(everything, albedos_per_point), (high_g, high_g_draws),
-                                (high_order, high_order_draws)]:
-                for _ in range(draws):
-                    d, o = d_all[mask], o_all[mask]
-                    a = draw_albedo(rng, d.shape[0], at_one)
-                    ds.append(d)
-                    ars.append(a)
-                    ss.append(s_ms_at(o, a))
+            for d, o in _draw_sets(d_all, o_all, albedos_per_point, high_g_draws,
+                                   high_order_draws):
+                a = draw_albedo(rng, d.shape[0], at_one)
+                ds.append(d)
+                ars.append(a)
+                ss.append(s_ms_at(o, a))
         d = np.concatenate(ds)
         a = np.concatenate(ars)
         s = np.concatenate(ss)
@@ -111,9 +120,7 @@ def fixed_set(shards, seed, limit=None, albedo=None, high_order_draws=0):
     ds, ars, ss = [], [], []
     for s in shards:
         d_all, o_all = read_shard(s["path"])
-        high_order = steepness(o_all) < HIGH_ORDER
-        for r in range(1 + high_order_draws):
-            d, o = (d_all, o_all) if r == 0 else (d_all[high_order], o_all[high_order])
+        for d, o in _draw_sets(d_all, o_all, 1, high_order_draws=high_order_draws):
             n = d.shape[0]
             a = draw_albedo(rng, n) if albedo is None else np.full(n, albedo, np.float32)
             ds.append(d)
