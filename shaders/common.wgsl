@@ -75,10 +75,9 @@ fn asin_accurate(x: f32) -> f32 {
 
 // One texel of `t` at `level`, 0 outside its extent.
 fn load_or_zero(t: texture_3d<f32>, level: i32, i: vec3<i32>, dims: vec3<i32>) -> f32 {
-    if (any(i < vec3<i32>(0i)) || any(i >= dims)) {
-        return 0.0f;
-    }
-    return textureLoad(t, i, level).x;
+    let outside = any(i < vec3<i32>(0i)) || any(i >= dims);
+    let texel = textureLoad(t, clamp(i, vec3<i32>(0i), dims - vec3<i32>(1i)), level).x;
+    return select(texel, 0.0f, outside);
 }
 
 // Interpolates the 8 corners of a cell (cXYZ) at fractions w, x first, then y, then z (the

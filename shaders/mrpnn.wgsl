@@ -183,22 +183,19 @@ fn layer_size(k: u32) -> u32 {
 // enters it, or 1 if it never does.
 fn transmittance_at(v: vec3<f32>, t: i32) -> f32 {
     let l = params.sun_dir;
-    var p = v;
-    if (any(abs(v) > vec3<f32>(0.5f))) {
-        let inv = vec3<f32>(1.0f) / l;
-        let a = (vec3<f32>(-0.5f) - v) * inv;
-        let b = (vec3<f32>(0.5f) - v) * inv;
-        let lo = min(a, b);
-        let hi = max(a, b);
-        let t_in = max(max(lo.x, lo.y), lo.z);
-        let t_out = min(min(hi.x, hi.y), hi.z);
-        if (t_out < max(t_in, 0.0f)) {
-            return 1.0f;
-        }
-        p = v + max(t_in, 0.0f) * l;
-    }
+    let inv = vec3<f32>(1.0f) / l;
+    let a = (vec3<f32>(-0.5f) - v) * inv;
+    let b = (vec3<f32>(0.5f) - v) * inv;
+    let lo = min(a, b);
+    let hi = max(a, b);
+    let t_in = max(max(lo.x, lo.y), lo.z);
+    let t_out = min(min(hi.x, hi.y), hi.z);
+    let outside = any(abs(v) > vec3<f32>(0.5f));
+    // Branch-free (see `render` on uniform control flow): always one texture read.
+    let p = select(v, v + max(t_in, 0.0f) * l, outside);
     let res = f32(textureDimensions(transmittance, t).x);
-    return trilinear_clamp(transmittance, t, (p + vec3<f32>(0.5f)) * res);
+    let tr = trilinear_clamp(transmittance, t, (p + vec3<f32>(0.5f)) * res);
+    return select(tr, 1.0f, outside && t_out < max(t_in, 0.0f));
 }
 
 // Bilinear phase LUT lookup, clamped: x = cosine, y = half-angle / 60 degrees.
@@ -493,33 +490,55 @@ fn camera_ray(px: u32, py: u32) -> vec3<f32> {
     return camera_direction(px, py, size, params.cam_forward, params.cam_right, params.cam_up, params.jitter == 1u);
 }
 
+// Whether any invocation of this workgroup evaluates the network this frame.
+var<workgroup> workgroup_needs_network: atomic<u32>;
+
+// The descriptor is gathered in workgroup-uniform control flow: on lavapipe (Mesa 22.3
+// llvmpipe) a textureLoad at a mip level > 0 inside a branch that some SIMD lanes skip (sky
+// pixels, pixels past the image edge) read zeros in the others, which made dim pixels next to
+// the sky up to 1000x too bright. A workgroup with no collision skips the descriptor and the
+// network together.
 @compute @workgroup_size(8, 8, 1)
 fn render(@builtin(global_invocation_id) id: vec3<u32>) {
     let py = id.y + params.row_offset;
-    if (id.x >= params.width || id.y >= params.row_count || py >= params.height) {
-        return;
-    }
+    let inside = id.x < params.width && id.y < params.row_count && py < params.height;
     let pixel = id.x + params.width * py;
     rng_seed(pixel, params.frame, params.seed);
-    let omega = camera_ray(id.x, py);
-    let hit = track(params.cam_origin, omega, 1e30f, 0u);
-    var sample = params.sky;
+    let omega = camera_ray(min(id.x, params.width - 1u), min(py, params.height - 1u));
+    var hit = Track(-1.0f, 1.0f, 0u, false);
+    if (inside) {
+        hit = track(params.cam_origin, omega, 1e30f, 0u);
+    }
     // Without sun light reaching the medium (no sun, or albedo 0) a collision contributes
     // nothing (sky in-scattering is not modelled): skip the network and the shadow ray.
     let lit = any(params.sun_intensity * params.albedo > vec3<f32>(0.0f));
-    if (hit.t >= 0.0f && !lit) {
-        sample = vec3<f32>(0.0f);
-    } else if (hit.t >= 0.0f) {
-        let u = params.cam_origin + hit.t * omega;
-        let l = params.sun_dir;
-        let cos_ol = dot(omega, l);
-        var s_ms = vec3<f32>(0.0f);
-        if (params.network_enabled == 1u) {
-            let frame = random_frame(omega);
-            gather_descriptor(u, omega, frame[0u], frame[1u]);
+    let collided = hit.t >= 0.0f;
+    let evaluate = collided && lit && params.network_enabled == 1u;
+    if (evaluate) {
+        atomicOr(&workgroup_needs_network, 1u);
+    }
+    workgroupBarrier();
+    let u = params.cam_origin + max(hit.t, 0.0f) * omega;
+    let l = params.sun_dir;
+    let cos_ol = dot(omega, l);
+    var s_ms = vec3<f32>(0.0f);
+    // Drawn whether or not it is used, so that renders with and without the network share
+    // every later random number (their difference is exactly the network's term).
+    let frame = random_frame(omega);
+    if (atomicLoad(&workgroup_needs_network) == 1u) {
+        gather_descriptor(u, omega, frame[0u], frame[1u]);
+        if (evaluate) {
             s_ms = network(params.g, acos_accurate(cos_ol), params.albedo);
             atomicAdd(&evaluations, 1u);
         }
+    }
+    if (!inside) {
+        return;
+    }
+    var sample = params.sky;
+    if (collided && !lit) {
+        sample = vec3<f32>(0.0f);
+    } else if (collided) {
         let t_hat = track(u, l, 1e30f, 2u).transmittance;
         sample = (s_ms + t_hat * hg_pi(cos_ol, params.g)) * params.sun_intensity * params.albedo;
     }
@@ -529,11 +548,12 @@ fn render(@builtin(global_invocation_id) id: vec3<u32>) {
 
 @compute @workgroup_size(64, 1, 1)
 fn evaluate_points(@builtin(global_invocation_id) id: vec3<u32>) {
+    // Past the last query, repeat it rather than return: see `render` on uniform control flow.
+    let q = queries[min(id.x, params.query_count - 1u)];
+    gather_descriptor(q.u, q.omega, q.y_axis, cross(q.omega, q.y_axis));
     if (id.x >= params.query_count) {
         return;
     }
-    let q = queries[id.x];
-    gather_descriptor(q.u, q.omega, q.y_axis, cross(q.omega, q.y_axis));
     let base = id.x * QUERY_STRIDE;
     for (var i = 0u; i < FEATURES; i = i + 1u) {
         query_out[base + i] = feat[i / 4u][i % 4u];

@@ -7,8 +7,8 @@ use common::gpu_or_skip;
 use mrpnn_nn::{Descriptor, Network, Stencil, Weights};
 use mrpnn_render::cpu::{self, DescriptorInputs};
 use mrpnn_render::{
-    FeatureInputs, Majorant, NeuralRenderer, PointQuery, PrecomputedFeatures, RenderSettings,
-    VolumeGpu,
+    CollisionRay, FeatureInputs, LabelWalker, Majorant, NetworkMode, NeuralRenderer, PointQuery,
+    PrecomputedFeatures, RenderSettings, Renderer, VolumeGpu,
 };
 use mrpnn_scene::Scene;
 use mrpnn_volume::procedural;
@@ -233,4 +233,131 @@ fn gpu_descriptor_and_output_match_the_cpu_twins() {
         .map(|r| r.descriptor.density.iter().sum::<f32>())
         .sum();
     assert!(dens > 1.0, "the points must see the cloud");
+}
+
+/// The render kernel's network term, at its own collisions, against point mode at collisions
+/// along the same pixels' rays, per 8 x 8 tile (one workgroup), on a back-lit cloud whose
+/// silhouette puts sky and cloud pixels in the same workgroups. Lavapipe once read zeros for
+/// the coarse-mip features there, making the term up to 1000x too large in dim pixels.
+#[test]
+fn render_kernel_network_term_matches_point_mode_next_to_the_sky() {
+    let test = "render_kernel_network_term_matches_point_mode_next_to_the_sky";
+    let Some(ctx) = gpu_or_skip(test) else {
+        return;
+    };
+    let grid = procedural::cumulus(48, 6);
+    let mut scene = Scene::default_scene();
+    scene.sun.direction = [0.3, 0.3, -0.9];
+    scene.medium.g = 0.857;
+    scene.medium.albedo = [1.0; 3];
+    scene.camera.width = 32;
+    scene.camera.height = 32;
+    let scene = Scene::from_toml(&scene.to_toml(), None).unwrap();
+    let s = RenderSettings::from_scene(&scene);
+    let weights = Weights::load(&mrpnn_nn::resolve_weights_path(None).unwrap()).unwrap();
+    let mut renderer = Renderer::new(&ctx, &weights).unwrap();
+    renderer.set_volume(&ctx, &grid).unwrap();
+    let n = s.width as usize;
+    let frames = 16u32;
+    // Renders with and without the network from the same seed share every random number, so
+    // their difference is exactly the network's term at that frame's collision.
+    let mut render_samples = vec![Vec::new(); n * n];
+    for seed in 0..frames {
+        let mut one = |mode| {
+            renderer
+                .render_mode(&ctx, &s, 1, 100 + seed, mode, |_, _| {})
+                .unwrap()
+                .pixels
+        };
+        let (on, off) = (
+            one(NetworkMode::Enabled),
+            one(NetworkMode::SingleScatterOnly),
+        );
+        for (i, (a, b)) in on.iter().zip(&off).enumerate() {
+            render_samples[i].push((a[0] - b[0]) / (s.sun_intensity[0] * s.albedo[0]));
+        }
+    }
+    // Point mode: as many jittered rays per pixel, their first collisions, a random roll.
+    let volume = VolumeGpu::upload(&ctx, &grid, Majorant::default()).unwrap();
+    let walker = LabelWalker::new(&ctx).unwrap();
+    let mut rng = Rng(5);
+    let mut rays = Vec::new();
+    for i in 0..n * n {
+        for k in 0..frames {
+            let (x, y) = (
+                (i % n) as f32 + rng.uniform(),
+                (i / n) as f32 + rng.uniform(),
+            );
+            rays.push(CollisionRay {
+                origin: s.camera.origin,
+                id: i as u32 * frames + k,
+                direction: s.camera.ray(s.width, s.height, x, y),
+                _pad: 0,
+            });
+        }
+    }
+    let hits = walker
+        .first_collisions(&ctx, &volume, s.density_scale, &rays, 3)
+        .unwrap();
+    let mut queries = Vec::new();
+    let mut query_ray = Vec::new();
+    for (r, t) in rays.iter().zip(&hits) {
+        if let Some(t) = t {
+            let u = [0, 1, 2].map(|a| r.origin[a] + t * r.direction[a]);
+            queries.push(PointQuery::new(
+                u,
+                r.direction,
+                orthogonal(r.direction, rng.unit()),
+            ));
+            query_ray.push(r.id as usize);
+        }
+    }
+    let mut point_samples = vec![vec![0.0f32; frames as usize]; n * n];
+    let results = renderer.evaluate_points(&ctx, &s, &queries).unwrap();
+    for (r, id) in results.iter().zip(&query_ray) {
+        point_samples[id / frames as usize][id % frames as usize] = r.s_ms[0];
+    }
+    let mean_se = |v: &[f32]| {
+        let m = v.iter().map(|&x| x as f64).sum::<f64>() / v.len() as f64;
+        let var = v.iter().map(|&x| (x as f64 - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64;
+        (m, (var / v.len() as f64).sqrt())
+    };
+    let (mut tiles, mut worst) = (0, 0.0f64);
+    for ty in 0..n / 8 {
+        for tx in 0..n / 8 {
+            let pixels: Vec<usize> = (0..64)
+                .map(|k| (ty * 8 + k / 8) * n + tx * 8 + k % 8)
+                .collect();
+            let hit_pixels = pixels
+                .iter()
+                .filter(|&&p| point_samples[p].iter().any(|&x| x > 0.0))
+                .count();
+            if hit_pixels == 0 || hit_pixels == 64 {
+                continue; // all sky or all cloud: not what this test is about
+            }
+            let gather = |samples: &[Vec<f32>]| -> Vec<f32> {
+                pixels
+                    .iter()
+                    .flat_map(|&p| samples[p].iter().copied())
+                    .collect()
+            };
+            let (mr, sr) = mean_se(&gather(&render_samples));
+            let (mp, sp) = mean_se(&gather(&point_samples));
+            // 4 standard errors of the difference (1024 samples a side: the CLT holds, and a
+            // false failure over the tiles is below 1e-3), plus 2% for the pixel-footprint
+            // jitter being drawn differently on the two sides.
+            let z = (mr - mp).abs() / (4.0 * (sr * sr + sp * sp).sqrt() + 0.02 * mr.max(mp));
+            eprintln!(
+                "tile ({tx}, {ty}): {hit_pixels} cloud pixels, render {mr:.3e} +- {sr:.1e}, point mode {mp:.3e} +- {sp:.1e}"
+            );
+            tiles += 1;
+            worst = worst.max(z);
+        }
+    }
+    eprintln!("{tiles} mixed sky/cloud tiles; worst |render - point| / tolerance = {worst:.2}");
+    assert!(tiles >= 4, "only {tiles} tiles mix sky and cloud");
+    assert!(
+        worst <= 1.0,
+        "the render kernel's network term disagrees with point mode: {worst:.2}"
+    );
 }
