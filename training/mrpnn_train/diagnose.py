@@ -90,7 +90,9 @@ def main(argv=None):
         _steepness_table(predict, params, d, o)
 
 
-STEEPNESS = [(0, 0.3), (0.3, 0.45), (0.45, 0.6), (0.6, 0.75), (0.75, 1.01)]
+# The lowest bins split the steep row: deep-shadow pixels see points far steeper than 0.3.
+STEEPNESS = [(0, 0.05), (0.05, 0.15), (0.15, 0.3), (0.3, 0.45), (0.45, 0.6), (0.6, 0.75),
+             (0.75, 1.01)]
 
 
 def _steepness_table(predict, params, d, o):

@@ -12,9 +12,8 @@
 //! clear label (> 0.05) predicted at under a tenth of it. The weights shipped on 2026-12-14
 //! failed both (0.40 over 111 points; exact zeros at most shadowed points, a dead output
 //! ReLU); the stage-5 weights of 2026-12-16 gave 0.49 (an underfit near albedo 1 at high g);
-//! those of that evening (one long run with a decaying rate) give 0.77 with no missed point,
-//! still under 0.8. Until the shipped weights pass, the test is
-//! ignored: `cargo test --release -p mrpnn-render --test shipped_weights -- --ignored --nocapture`.
+//! those of that evening (one long run with a decaying rate) gave 0.77; the fine-tune of
+//! 2026-12-17 (high-order points drawn 48 more times per pass) gives 0.84, 1 of 72 missed.
 
 mod common;
 
@@ -29,7 +28,6 @@ use mrpnn_scene::Scene;
 use std::path::PathBuf;
 
 #[test]
-#[ignore = "the shipped weights predict 0.77x the labels here, under the 0.8 asked (issue #5 is open); run with --ignored"]
 fn shipped_weights_predict_the_labels_at_the_default_scenes_collisions() {
     let test = "shipped_weights_predict_the_labels_at_the_default_scenes_collisions";
     let Some(ctx) = gpu_or_skip(test) else {
