@@ -14,7 +14,8 @@ the loss by albedo under the trainer's plain albedo law: which samples the optim
 A fourth groups points by how steeply their label falls with albedo, S(0.9) / S(1) (small where
 high collision orders carry the light, as deep inside a back-lit cloud): a network whose
 predicted ratio is above the label's there has too flat an albedo response, which renders such
-regions too bright at albedo < 1 and too dark at albedo 1; its steepest row is split by g too.
+regions too bright at albedo < 1 and too dark at albedo 1; the points below
+data.HIGH_ORDER (the ones --high-order-draws repeats) are split by g too.
 """
 
 import argparse
