@@ -51,6 +51,11 @@ def parse_args(argv):
                         f"below {data.HIGH_ORDER} (light carried by high collision orders: "
                         "their targets are small, so the loss barely sees their relative error); "
                         "the validation set draws them as often")
+    p.add_argument("--steepest-draws", type=int, default=0,
+                   help="extra albedo draws per pass, on top of --high-order-draws, for points "
+                        f"whose S(0.9) / S(1) is below {data.STEEPEST} (mean collision order "
+                        "~100-160: what deep-shadow pixels see); the validation set draws them "
+                        "as often")
     p.add_argument("--albedo-one", type=float, default=0.25,
                    help="fraction of training samples drawn at albedo exactly 1 (the rest: "
                         "a = 1 - 0.95 u^2); validation always uses the plain law")
@@ -98,7 +103,8 @@ def main(argv=None):
                  "crates/datagen/src/volumes.rs)")
     n_train = sum(s["points"] for s in train)
     val_d, val_a, val_s = data.fixed_set(val, a.seed + 1000, a.val_limit,
-                                         high_order_draws=a.high_order_draws)
+                                         high_order_draws=a.high_order_draws,
+                                         steepest_draws=a.steepest_draws)
     val_t = np.asarray(model.target(val_s, val_a))
     # The spec's loss is dominated by albedos below 0.3; the clouds live at albedo ~1, so the
     # log prints that fit too (it does not choose the exported weights).
@@ -167,7 +173,7 @@ def main(argv=None):
     while not done:
         passes += 1
         for d, alb, s in data.stream(train, rng, a.window, a.albedos_per_point, a.high_g_draws,
-                                      a.albedo_one, a.high_order_draws):
+                                      a.albedo_one, a.high_order_draws, a.steepest_draws):
             for i in range(0, d.shape[0] - a.batch + 1, a.batch):
                 progress = steps / a.steps
                 if deadline:

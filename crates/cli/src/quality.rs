@@ -43,6 +43,11 @@ pub struct QualityArgs {
     /// Volume resolution.
     #[arg(long, default_value_t = 128)]
     pub resolution: usize,
+    /// Also render each reference a second time with another seed and print its noise: the
+    /// tone-mapped RMSE between the two over sqrt(2), the floor under every other column (a
+    /// noisy reference adds its noise, in quadrature, to each error measured against it).
+    #[arg(long)]
+    pub reference_noise: bool,
     /// Write the markdown table here (refuses to overwrite without --force).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -125,11 +130,16 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
             .unwrap_or_else(|| "none".into()),
         ours_path.display()
     )?;
+    let (noise_head, noise_rule) = if a.reference_noise {
+        (" reference noise |", "---|")
+    } else {
+        ("", "")
+    };
     writeln!(
         md,
-        "| volume | light | g | albedo | (a) single | (b) baseline | (c) ours | (c)/(b) |"
+        "| volume | light | g | albedo | (a) single | (b) baseline | (c) ours | (c)/(b) |{noise_head}"
     )?;
-    writeln!(md, "|---|---|---|---|---|---|---|---|")?;
+    writeln!(md, "|---|---|---|---|---|---|---|---|{noise_rule}")?;
     let mut rows = Vec::new();
     for spec in &specs {
         let grid = spec.build(a.resolution);
@@ -154,17 +164,27 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
                 )?;
                 for albedo in ALBEDOS {
                     settings.albedo = albedo;
-                    let reference = tracer.render(
-                        &ctx,
-                        &volume,
-                        &settings,
-                        Sampling {
-                            spp: a.spp,
-                            seed: 17,
-                            jitter: true,
-                        },
-                        |_, _| {},
-                    )?;
+                    let trace = |seed| {
+                        tracer.render(
+                            &ctx,
+                            &volume,
+                            &settings,
+                            Sampling {
+                                spp: a.spp,
+                                seed,
+                                jitter: true,
+                            },
+                            |_, _| {},
+                        )
+                    };
+                    let reference = trace(17)?;
+                    let noise = if a.reference_noise {
+                        let other = trace(18)?;
+                        let m = compare(&other.image, &reference.image)?;
+                        Some(m.tonemapped_rmse_x100 / std::f64::consts::SQRT_2)
+                    } else {
+                        None
+                    };
                     let render = |net: &NeuralRenderer, mode| {
                         net.render(
                             &ctx,
@@ -187,9 +207,10 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
                         None => None,
                     };
                     let fmt = |v: Option<f64>| v.map(|v| format!("{v:.2}")).unwrap_or("-".into());
+                    let noise_cell = noise.map(|v| format!(" {v:.2} |")).unwrap_or_default();
                     writeln!(
                         md,
-                        "| {} | {lname} | {g} | {:?} | {single:.2} | {} | {ours:.2} | {} |",
+                        "| {} | {lname} | {g} | {:?} | {single:.2} | {} | {ours:.2} | {} |{noise_cell}",
                         spec.name,
                         albedo,
                         fmt(base),

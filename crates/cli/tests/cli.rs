@@ -138,3 +138,48 @@ fn gen_data_and_quality_reject_bad_settings_before_any_work() {
     // Nothing was written for the refused runs.
     assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
 }
+
+/// Mean of the reference-noise column (the last) of `mrpnn quality --reference-noise`'s table.
+fn mean_reference_noise(table: &str) -> f64 {
+    let noise: Vec<f64> = table
+        .lines()
+        .filter(|l| l.starts_with("| cumulus-1 |"))
+        .map(|l| {
+            let cells: Vec<&str> = l.split('|').map(str::trim).collect();
+            assert_eq!(cells.len(), 11, "{l}");
+            cells[9].parse().unwrap()
+        })
+        .collect();
+    assert_eq!(noise.len(), 18, "{table}");
+    assert!(noise.iter().all(|v| v.is_finite() && *v > 0.0), "{table}");
+    noise.iter().sum::<f64>() / noise.len() as f64
+}
+
+#[test]
+fn quality_reference_noise_falls_with_samples() {
+    let run = |spp: &str| {
+        let (ok, out, err) = mrpnn(&[
+            "quality",
+            "--volumes",
+            "cumulus-1",
+            "--size",
+            "8",
+            "--resolution",
+            "32",
+            "--frames",
+            "1",
+            "--spp",
+            spp,
+            "--reference-noise",
+        ]);
+        assert!(ok, "{err}");
+        assert!(out.contains("| reference noise |"), "{out}");
+        mean_reference_noise(&out)
+    };
+    // Monte Carlo noise falls as 1/sqrt(spp): 64x the samples would give 1/8 of it. Measured
+    // here ~0.28 (the bounded tone map caps the error at a few spp, and the phase function's
+    // peak at g 0.857 makes a heavy tail that converges late), so the bound is 1/2; a second
+    // reference drawn with the same seed would give 0 and fail the positivity check above.
+    let (few, many) = (run("4"), run("256"));
+    assert!(many < 0.5 * few, "noise {few} at 4 spp, {many} at 256 spp");
+}

@@ -185,6 +185,8 @@ fn gen_data_train_export_and_parity() {
             "1",
             "--high-order-draws",
             "1",
+            "--steepest-draws",
+            "1",
         ],
     );
     assert!(log.contains("parameters: 49,673"), "{log}");
