@@ -85,12 +85,11 @@ def _draw_sets(d_all, o_all, albedos_per_point, high_g_draws=0, high_order_draws
     if high_g_draws:
         m = d_all[:, 576] >= HIGH_G
         sets += [(d_all[m], o_all[m])] * high_g_draws
-    if high_order_draws:
-        m = steepness(o_all) < HIGH_ORDER
-        sets += [(d_all[m], o_all[m])] * high_order_draws
-    if steepest_draws:
-        m = steepness(o_all) < STEEPEST
-        sets += [(d_all[m], o_all[m])] * steepest_draws
+    if high_order_draws or steepest_draws:
+        st = steepness(o_all)
+        for edge, draws in ((HIGH_ORDER, high_order_draws), (STEEPEST, steepest_draws)):
+            m = st < edge
+            sets += [(d_all[m], o_all[m])] * draws
     return sets
 
 
