@@ -31,8 +31,11 @@ pub struct QualityArgs {
     /// Image side, pixels.
     #[arg(long, default_value_t = 40, value_parser = clap::value_parser!(u32).range(8..=1024))]
     pub size: u32,
-    /// MRPNN frames per image.
-    #[arg(long, default_value_t = 32, value_parser = clap::value_parser!(u32).range(1..))]
+    /// MRPNN frames per image (1 sample per pixel each). The default, 256, measures the
+    /// network's bias more than the render's delta-tracking noise, which accumulating frames
+    /// removes: in the dimmest cell (cumulus-1 back-lit, g 0, RGB albedo) 32 frames measured
+    /// 1.5x the error of 256 frames for a network and 1.17x for single scattering.
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..))]
     pub frames: u32,
     /// Path-tracer samples per pixel of the reference.
     #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(1..))]
