@@ -91,9 +91,10 @@ def main(argv=None):
         _steepness_table(predict, params, d, o)
 
 
-# The lowest bins split the steep row: deep-shadow pixels see points far steeper than 0.3.
-STEEPNESS = [(0, 0.05), (0.05, 0.15), (0.15, 0.3), (0.3, 0.45), (0.45, 0.6), (0.6, 0.75),
-             (0.75, 1.01)]
+# The lowest bins split the steep row: deep-shadow pixels see points far steeper than 0.3. The
+# trainer's draw edges are bin edges, so each row is either drawn more often or not.
+STEEPNESS = [(0, data.STEEPEST), (data.STEEPEST, 0.15), (0.15, data.HIGH_ORDER),
+             (data.HIGH_ORDER, 0.45), (0.45, 0.6), (0.6, 0.75), (0.75, 1.01)]
 
 
 def _steepness_table(predict, params, d, o):

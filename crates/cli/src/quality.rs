@@ -66,6 +66,8 @@ const LIGHTS: [(&str, [f32; 3]); 3] = [
 ];
 const GS: [f32; 3] = [0.0, 0.5, 0.857];
 const ALBEDOS: [[f32; 3]; 2] = [[1.0; 3], [0.8, 0.9, 1.0]];
+/// The reference's seed: fixed, so every run of the table renders the same references.
+const REFERENCE_SEED: u32 = 17;
 
 /// One configuration's errors.
 struct Row {
@@ -180,9 +182,9 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
                             |_, _| {},
                         )
                     };
-                    let reference = trace(17)?;
+                    let reference = trace(REFERENCE_SEED)?;
                     let noise = if a.reference_noise {
-                        let other = trace(18)?;
+                        let other = trace(REFERENCE_SEED + 1)?;
                         let m = compare(&other.image, &reference.image)?;
                         Some(m.tonemapped_rmse_x100 / std::f64::consts::SQRT_2)
                     } else {
