@@ -1,4 +1,5 @@
-// Shared helpers, prepended to every pass that needs them (see crates/render/src/shaders.rs).
+// Shared helpers (pi-scaled HG phase, accurate trigonometry, exact trilinear sampling, cube
+// exit). Files that use them say `#import common` (crates/render/src/shader.rs resolves it).
 // All literals are f32 (suffix f) or explicitly typed integers.
 
 const PI: f32 = 3.14159265358979f;

@@ -1,3 +1,5 @@
+#import common
+
 // Density mips (spec section 2): level 0 is the input grid resampled to 256^3 (each level-0
 // voxel averages supersample^3 point samples of the input, which equals resampling to a finer
 // power-of-two grid and box-reducing it by 2 repeatedly); level k is the 2x2x2 box average of
@@ -49,8 +51,9 @@ fn resample_level0(@builtin(global_invocation_id) id: vec3<u32>) {
     textureStore(level0, id, vec4<f32>(sum / f32(s * s * s), 0.0f, 0.0f, 0.0f));
 }
 
-@group(0) @binding(3) var finer: texture_3d<f32>;
-@group(0) @binding(4) var coarser: texture_storage_3d<r32float, write>;
+// The reduce entry point's bindings (group 1; resample_level0 uses group 0).
+@group(1) @binding(0) var finer: texture_3d<f32>;
+@group(1) @binding(1) var coarser: texture_storage_3d<r32float, write>;
 
 @compute @workgroup_size(4, 4, 4)
 fn reduce(@builtin(global_invocation_id) id: vec3<u32>) {

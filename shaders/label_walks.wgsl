@@ -1,7 +1,7 @@
-// Training labels (spec section 7) and the points they are computed at.
-//
-// `first_collisions`: one delta-tracking walk per given ray (the camera rays of gen-data); the
-// distance to its first real collision, or -1 if it leaves the medium.
+#import medium
+#import directions
+
+// Training labels (spec section 7).
 //
 // `walks`: for each query (point u, view direction omega, g), random walks that start at u with
 // a direction drawn from the normalized HG about omega, delta-track to the next collision x_k,
@@ -14,11 +14,10 @@
 // Each invocation runs `walks_per_thread` walks of one query and owns one slice of `orders`
 // (max_orders floats) and one entry of `moments`, so no atomics on floats are needed; the host
 // sums the slices of a query.
-// Prepended: common.wgsl, medium.wgsl (group 0, bindings 0-3).
 
 struct LabelParams {
     sun_dir: vec3<f32>,
-    // Queries (walks) or rays (first_collisions) in this dispatch.
+    // Queries in this dispatch.
     count: u32,
     // Invocations per query.
     threads_per_query: u32,
@@ -41,26 +40,17 @@ struct WalkQuery {
     id: u32,
 }
 
-struct Ray {
-    origin: vec3<f32>,
-    id: u32,
-    direction: vec3<f32>,
-    _pad: u32,
-}
-
-@group(0) @binding(4) var<uniform> params: LabelParams;
-@group(0) @binding(5) var<storage, read> queries: array<WalkQuery>;
-@group(0) @binding(6) var<storage, read_write> orders: array<f32>;
+@group(1) @binding(0) var<uniform> params: LabelParams;
+@group(1) @binding(1) var<storage, read> queries: array<WalkQuery>;
+@group(1) @binding(2) var<storage, read_write> orders: array<f32>;
 // Per invocation: sum and sum of squares of its walks' totals (at walk_albedo).
-@group(0) @binding(7) var<storage, read_write> moments: array<vec2<f32>>;
+@group(1) @binding(3) var<storage, read_write> moments: array<vec2<f32>>;
 // 0: walks, 1: collisions, 2: density lookups, 3: walks stopped by the bounce cap,
 // 4: tracked rays stopped by the step cap.
-@group(0) @binding(8) var<storage, read_write> stats: array<atomic<u32>, 8u>;
-@group(0) @binding(9) var<storage, read> rays: array<Ray>;
-@group(0) @binding(10) var<storage, read_write> hits: array<f32>;
+@group(1) @binding(4) var<storage, read_write> stats: array<atomic<u32>, 8u>;
 
 @compute @workgroup_size(64, 1, 1)
-fn walks(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let slot = gid.x;
     if (slot >= params.count * params.threads_per_query) {
         return;
@@ -113,16 +103,4 @@ fn walks(@builtin(global_invocation_id) gid: vec3<u32>) {
     atomicAdd(&stats[2u], lookups);
     atomicAdd(&stats[3u], bounce_capped);
     atomicAdd(&stats[4u], step_capped);
-}
-
-@compute @workgroup_size(64, 1, 1)
-fn first_collisions(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
-    if (i >= params.count) {
-        return;
-    }
-    let r = rays[i];
-    rng_seed(r.id, 0u, params.seed);
-    let hit = track(r.origin, r.direction, 1e30f, 0u);
-    hits[i] = hit.t;
 }

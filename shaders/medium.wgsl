@@ -1,7 +1,10 @@
-// The medium for Monte Carlo passes: the full-resolution density, a majorant grid of coarse
-// maxima for empty-space skipping, and free-path sampling (delta tracking) and transmittance
-// estimation (ratio tracking) through it. Prepended after common.wgsl; the including pass binds
-// group 0 bindings 0-3 as declared here.
+#import common
+#import random
+
+// The medium of the Monte Carlo passes (group 0): the full-resolution density, a majorant grid
+// of coarse maxima for empty-space skipping, and free-path sampling (delta tracking) and
+// transmittance estimation (ratio tracking) through it. Host side:
+// crates/render/src/volume.rs (`MEDIUM_GROUP`, `MediumParams`).
 
 struct MediumParams {
     // The grid's box in the unit cube.
@@ -25,27 +28,6 @@ struct MediumParams {
 @group(0) @binding(2) var majorant_tex: texture_3d<f32>;
 @group(0) @binding(3) var<uniform> medium: MediumParams;
 
-// ---- Random numbers: PCG hash per stream (Jarzynski & Olano 2020). ----
-var<private> rng_state: u32;
-
-fn pcg_hash(v: u32) -> u32 {
-    let state = v * 747796405u + 2891336453u;
-    let word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
-    return (word >> 22u) ^ word;
-}
-
-fn rng_seed(pixel: u32, sample: u32, seed: u32) {
-    rng_state = pcg_hash(pixel ^ pcg_hash(sample ^ pcg_hash(seed)));
-}
-
-// Uniform in [0, 1).
-fn rand() -> f32 {
-    rng_state = rng_state * 747796405u + 2891336453u;
-    let word = ((rng_state >> ((rng_state >> 28u) + 4u)) ^ rng_state) * 277803737u;
-    return f32(((word >> 22u) ^ word) >> 8u) * (1.0f / 16777216.0f);
-}
-
-// ---- Density ----
 // rho at world point p: trilinear, clamped to the edge voxels inside the grid's box, zero outside.
 fn density_at(p: vec3<f32>) -> f32 {
     let uvw = (p - medium.box_min) / medium.box_size;
@@ -173,45 +155,4 @@ fn track(o: vec3<f32>, d: vec3<f32>, t_max: f32, mode: u32) -> Track {
         t_next[axis] = t_next[axis] + t_delta[axis];
     }
     return result;
-}
-
-// ---- Directions ----
-// An orthonormal basis around unit n (Duff et al. 2017).
-fn basis(n: vec3<f32>) -> mat3x3<f32> {
-    let s = select(-1.0f, 1.0f, n.z >= 0.0f);
-    let a = -1.0f / (s + n.z);
-    let b = n.x * n.y * a;
-    let t = vec3<f32>(1.0f + s * n.x * n.x * a, s * b, -s * n.x);
-    let bt = vec3<f32>(b, s + n.y * n.y * a, -n.y);
-    return mat3x3<f32>(t, bt, n);
-}
-
-// A direction drawn from the normalized Henyey-Greenstein phase about travel direction w.
-fn sample_hg(w: vec3<f32>, g: f32) -> vec3<f32> {
-    let u1 = rand();
-    let u2 = rand();
-    var cos_t = 1.0f - 2.0f * u1;
-    if (abs(g) > 1e-3f) {
-        let q = (1.0f - g * g) / (1.0f - g + 2.0f * g * u1);
-        cos_t = clamp((1.0f + g * g - q * q) / (2.0f * g), -1.0f, 1.0f);
-    }
-    let sin_t = sqrt(max(1.0f - cos_t * cos_t, 0.0f));
-    let phi = 2.0f * PI * u2;
-    let local = vec3<f32>(sin_t * cos(phi), sin_t * sin(phi), cos_t);
-    return normalize(basis(w) * local);
-}
-
-// Unit direction of a camera ray through pixel (px, py) of a width x height image (y down),
-// at a random position inside the pixel when `jitter`, else at its centre. `right` and `up`
-// are scaled to the image plane's half extents at unit distance.
-fn camera_direction(px: u32, py: u32, size: vec2<u32>, forward: vec3<f32>, right: vec3<f32>, up: vec3<f32>, jitter: bool) -> vec3<f32> {
-    var jx = 0.5f;
-    var jy = 0.5f;
-    if (jitter) {
-        jx = rand();
-        jy = rand();
-    }
-    let sx = 2.0f * (f32(px) + jx) / f32(size.x) - 1.0f;
-    let sy = 1.0f - 2.0f * (f32(py) + jy) / f32(size.y);
-    return normalize(forward + sx * right + sy * up);
 }

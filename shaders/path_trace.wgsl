@@ -1,3 +1,7 @@
+#import medium
+#import directions
+#import camera
+
 // The reference volumetric path tracer (ground truth). Per pixel and sample: a camera ray, delta
 // tracking through the majorant grid, at every scattering vertex next-event estimation toward
 // the sun with ratio tracking, then a new direction from the normalized HG phase; escaped rays
@@ -5,49 +9,31 @@
 // hg_pi * I). Russian roulette only on throughput below 1 (never with albedo 1), so the estimate
 // is unbiased up to the bounce cap. Each pixel keeps a running mean and M2 (Welford) of its
 // samples, for the image and its standard error.
-// Prepended: common.wgsl, medium.wgsl (group 0, bindings 0-3).
 
 struct Params {
-    cam_origin: vec3<f32>,
-    width: u32,
-    // Camera basis: forward, and right/up scaled by the image-plane half extents.
-    cam_forward: vec3<f32>,
-    height: u32,
-    cam_right: vec3<f32>,
+    view: View,
+    lighting: Lighting,
     // Index of the first sample of this dispatch (samples already accumulated).
     sample_index: u32,
-    cam_up: vec3<f32>,
     samples_per_dispatch: u32,
-    sun_dir: vec3<f32>,
-    g: f32,
-    sun_intensity: vec3<f32>,
     // Largest number of scattering vertices per path.
     max_bounces: u32,
-    sky: vec3<f32>,
-    seed: u32,
-    albedo: vec3<f32>,
-    // 1: jitter the sample position inside the pixel.
-    jitter: u32,
+    _pad: u32,
 }
 
-@group(0) @binding(4) var<uniform> params: Params;
-@group(0) @binding(5) var<storage, read_write> accum_mean: array<vec4<f32>>;
-@group(0) @binding(6) var<storage, read_write> accum_m2: array<vec4<f32>>;
+@group(1) @binding(0) var<uniform> params: Params;
+@group(1) @binding(1) var<storage, read_write> accum_mean: array<vec4<f32>>;
+@group(1) @binding(2) var<storage, read_write> accum_m2: array<vec4<f32>>;
 // 0: paths, 1: scattering vertices, 2: density lookups, 3: paths stopped by the bounce cap,
 // 4: walks stopped by the step cap.
-@group(0) @binding(7) var<storage, read_write> stats: array<atomic<u32>, 8u>;
-
-fn camera_ray(px: u32, py: u32) -> vec3<f32> {
-    let size = vec2<u32>(params.width, params.height);
-    return camera_direction(px, py, size, params.cam_forward, params.cam_right, params.cam_up, params.jitter == 1u);
-}
+@group(1) @binding(3) var<storage, read_write> stats: array<atomic<u32>, 8u>;
 
 fn trace_path(px: u32, py: u32) -> vec3<f32> {
-    var o = params.cam_origin;
-    var d = camera_ray(px, py);
+    var o = params.view.origin;
+    var d = camera_ray(params.view, px, py);
     var radiance = vec3<f32>(0.0f);
     var throughput = vec3<f32>(1.0f);
-    let sun_on = any(params.sun_intensity > vec3<f32>(0.0f));
+    let sun_on = any(params.lighting.sun_intensity > vec3<f32>(0.0f));
     var vertices = 0u;
     var lookups = 0u;
     var capped = 0u;
@@ -57,7 +43,7 @@ fn trace_path(px: u32, py: u32) -> vec3<f32> {
         lookups = lookups + hit.lookups;
         step_capped = step_capped + select(0u, 1u, hit.capped);
         if (hit.t < 0.0f) {
-            radiance = radiance + throughput * params.sky;
+            radiance = radiance + throughput * params.lighting.sky;
             break;
         }
         if (vertices >= params.max_bounces) {
@@ -66,12 +52,12 @@ fn trace_path(px: u32, py: u32) -> vec3<f32> {
         }
         vertices = vertices + 1u;
         let x = o + hit.t * d;
-        throughput = throughput * params.albedo;
+        throughput = throughput * params.lighting.albedo;
         if (sun_on) {
-            let tr = track(x, params.sun_dir, 1e30f, 1u);
+            let tr = track(x, params.lighting.sun_dir, 1e30f, 1u);
             lookups = lookups + tr.lookups;
             step_capped = step_capped + select(0u, 1u, tr.capped);
-            radiance = radiance + throughput * hg_pi(dot(d, params.sun_dir), params.g) * params.sun_intensity * tr.transmittance;
+            radiance = radiance + throughput * hg_pi(dot(d, params.lighting.sun_dir), params.lighting.g) * params.lighting.sun_intensity * tr.transmittance;
         }
         let survive = min(max(max(throughput.x, throughput.y), throughput.z), 1.0f);
         if (survive <= 0.0f) {
@@ -84,7 +70,7 @@ fn trace_path(px: u32, py: u32) -> vec3<f32> {
             throughput = throughput / survive;
         }
         o = x;
-        d = sample_hg(d, params.g);
+        d = sample_hg(d, params.lighting.g);
     }
     atomicAdd(&stats[1u], vertices);
     atomicAdd(&stats[2u], lookups);
@@ -95,15 +81,15 @@ fn trace_path(px: u32, py: u32) -> vec3<f32> {
 
 @compute @workgroup_size(8, 8, 1)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
-    if (id.x >= params.width || id.y >= params.height) {
+    if (id.x >= params.view.width || id.y >= params.view.height) {
         return;
     }
-    let pixel = id.x + params.width * id.y;
+    let pixel = id.x + params.view.width * id.y;
     var mean = accum_mean[pixel].xyz;
     var m2 = accum_m2[pixel].xyz;
     for (var s = 0u; s < params.samples_per_dispatch; s = s + 1u) {
         let n = params.sample_index + s;
-        rng_seed(pixel, n, params.seed);
+        rng_seed(pixel, n, params.view.seed);
         let x = trace_path(id.x, id.y);
         let delta = x - mean;
         mean = mean + delta / f32(n + 1u);

@@ -1,3 +1,5 @@
+#import common
+
 // Phase LUT (spec section 2): texel (i, j) holds the mean of hg_pi(cos(angle(e_x, p)), g) over
 // points p uniform in the ball of radius tan(a) centred at (c, sqrt(1 - c^2), 0), with
 // c = (i + 0.5) / 512 * 2 - 1 and half-angle a = (j + 0.5) / 512 * 60 degrees.
@@ -14,7 +16,7 @@
 // down to 0.06 degrees) keep full f32 precision. Gauss-Legendre nodes on [0, 1] come from
 // `nodes`. CPU twin: crates/render/src/cpu.rs, `phase_lut_texel`.
 
-struct Params {
+struct PhaseLutParams {
     g: f32,
     // Texels per side (512).
     resolution: u32,
@@ -29,7 +31,7 @@ struct Params {
 }
 
 @group(0) @binding(0) var lut: texture_storage_2d<r32float, write>;
-@group(0) @binding(1) var<uniform> params: Params;
+@group(0) @binding(1) var<uniform> params: PhaseLutParams;
 // (node in [0, 1], weight), Gauss-Legendre.
 @group(0) @binding(2) var<storage, read> nodes: array<vec2<f32>>;
 

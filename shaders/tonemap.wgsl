@@ -2,7 +2,7 @@
 // tone-mapped (0: ACES fitted, 1: clamp) and sRGB-encoded into an rgba8unorm texture. CPU twin:
 // crates/imaging/src/lib.rs, `Image::to_srgb8`.
 
-struct Params {
+struct TonemapParams {
     width: u32,
     height: u32,
     // 2^exposure.
@@ -17,7 +17,7 @@ struct Params {
 }
 
 @group(0) @binding(0) var<storage, read> radiance: array<vec4<f32>>;
-@group(0) @binding(1) var<uniform> params: Params;
+@group(0) @binding(1) var<uniform> params: TonemapParams;
 @group(0) @binding(2) var target_tex: texture_storage_2d<rgba8unorm, write>;
 // A second image of the same size (the last reference), for the split and difference views.
 @group(0) @binding(3) var<storage, read> other: array<vec4<f32>>;

@@ -1,9 +1,11 @@
+#import common
+
 // Transmittance fields (spec section 2): level t (resolution 128 >> t) holds, at each voxel
 // centre x, exp(-(density_scale / 1.73^(t+1)) * delta * sum_{k=1..steps} mip_{t+1}(x + k*delta*l))
 // with delta = (distance from x to the cube exit along l) / steps. CPU twin:
 // crates/render/src/cpu.rs, `transmittance_voxel`.
 
-struct Params {
+struct TransmittanceParams {
     // Unit vector toward the light.
     light: vec3<f32>,
     // Level t being written.
@@ -18,7 +20,7 @@ struct Params {
 
 @group(0) @binding(0) var mips: texture_3d<f32>;
 @group(0) @binding(1) var out_level: texture_storage_3d<r32float, write>;
-@group(0) @binding(2) var<uniform> params: Params;
+@group(0) @binding(2) var<uniform> params: TransmittanceParams;
 
 @compute @workgroup_size(4, 4, 4)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {

@@ -83,8 +83,7 @@ pub fn run(a: &GenDataArgs) -> Result<(), Box<dyn std::error::Error>> {
         config.volumes = v.clone();
     }
     config.validate()?;
-    std::fs::create_dir_all(&a.out)
-        .map_err(|e| format!("cannot create {}: {e}", a.out.display()))?;
+    crate::output::check_dir(&a.out)?;
     if a.index_only {
         let m = write_manifest(&a.out, &config)?;
         println!(

@@ -1,6 +1,6 @@
 //! `mrpnn info`: what a volume file holds and what it costs on the GPU.
 
-use mrpnn_render::spec;
+use mrpnn_render::sizes;
 use mrpnn_volume::{VolumeFormat, load_source, openvdb};
 use std::path::Path;
 
@@ -56,7 +56,7 @@ pub fn run(source: &str) -> Result<(), Box<dyn std::error::Error>> {
         p.min[0], p.min[1], p.min[2], p.max[0], p.max[1], p.max[2]
     );
     let full = (nx * ny * nz) as u64 * 4;
-    let total = spec::gpu_memory_bytes(grid.dims());
+    let total = sizes::gpu_memory_bytes(grid.dims());
     println!(
         "GPU memory: {} (density {} + mips, transmittance fields and phase LUT {})",
         mib(total),

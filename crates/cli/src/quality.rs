@@ -6,8 +6,8 @@
 use mrpnn_datagen::volumes;
 use mrpnn_imaging::compare;
 use mrpnn_render::{
-    FeatureInputs, GpuContext, Majorant, NetworkMode, NeuralRenderer, PathTracer,
-    PrecomputedFeatures, RenderSettings, Sampling, VolumeGpu,
+    FeatureInputs, GpuContext, GpuScene, NetworkMode, NetworkWeights, NeuralKernel, PathTracer,
+    RenderSettings, Sampling,
 };
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -85,7 +85,7 @@ fn unit(v: [f32; 3]) -> [f32; 3] {
 /// Runs the table.
 pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
     if let Some(out) = &a.out {
-        crate::scene_input::check_overwrite(out, a.force)?;
+        crate::output::check_file(out, a.force)?;
     }
     let specs: Vec<_> = a
         .volumes
@@ -110,13 +110,12 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
     let ctx = GpuContext::new()?;
     let adapter = ctx.describe();
     eprintln!("adapter: {adapter}");
-    let net_ours = NeuralRenderer::new(&ctx, &ours)?;
+    let kernel = NeuralKernel::new(&ctx)?;
+    let net_ours = NetworkWeights::upload(&ctx, &ours);
     let net_base = baseline
         .as_ref()
-        .map(|(_, w)| NeuralRenderer::new(&ctx, w))
-        .transpose()?;
+        .map(|(_, w)| NetworkWeights::upload(&ctx, w));
     let tracer = PathTracer::new(&ctx)?;
-    let mut features = PrecomputedFeatures::new(&ctx)?;
     let total = (specs.len() * LIGHTS.len() * GS.len() * ALBEDOS.len()) as u64;
     let bar = crate::progress::bar(total, "configurations");
     let mut md = String::new();
@@ -148,8 +147,7 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
     let mut rows = Vec::new();
     for spec in &specs {
         let grid = spec.build(a.resolution);
-        let volume = VolumeGpu::upload(&ctx, &grid, Majorant::default())?;
-        features.set_volume(&ctx, &volume)?;
+        let mut scene = GpuScene::new(&ctx, &grid)?;
         let mut settings = RenderSettings::from_scene(&mrpnn_scene::Scene::default_scene());
         settings.width = a.size;
         settings.height = a.size;
@@ -159,7 +157,7 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
             settings.sun_direction = unit(l);
             for g in GS {
                 settings.g = g;
-                features.update(
+                scene.update(
                     &ctx,
                     &FeatureInputs {
                         light: settings.sun_direction,
@@ -172,7 +170,7 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
                     let trace = |seed| {
                         tracer.render(
                             &ctx,
-                            &volume,
+                            &scene,
                             &settings,
                             Sampling {
                                 spp: a.spp,
@@ -190,17 +188,8 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
                     } else {
                         None
                     };
-                    let render = |net: &NeuralRenderer, mode| {
-                        net.render(
-                            &ctx,
-                            &volume,
-                            &features,
-                            &settings,
-                            a.frames,
-                            5,
-                            mode,
-                            |_, _| {},
-                        )
+                    let render = |net: &NetworkWeights, mode| {
+                        kernel.render(&ctx, &scene, net, &settings, a.frames, 5, mode, |_, _| {})
                     };
                     let err = |img: &mrpnn_imaging::Image| {
                         compare(img, &reference.image).map(|m| m.tonemapped_rmse_x100)
@@ -258,9 +247,6 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
             )?;
         }
     }
-    print!("{md}");
-    if let Some(out) = &a.out {
-        std::fs::write(out, &md).map_err(|e| format!("{}: {e}", out.display()))?;
-    }
+    crate::output::write_report(a.out.as_deref(), &md)?;
     Ok(())
 }

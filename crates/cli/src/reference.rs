@@ -1,15 +1,25 @@
 //! `mrpnn reference`: the ground-truth path tracer on a scene, to EXR (and PNG).
 
+use crate::output::OutputArgs;
 use crate::progress;
-use mrpnn_render::{GpuContext, Majorant, PathTracer, RenderSettings, Sampling, VolumeGpu};
+use mrpnn_render::{GpuContext, GpuScene, PathTracer, RenderSettings, Sampling};
 use std::path::{Path, PathBuf};
 
 /// Options of `mrpnn reference`.
+#[derive(clap::Args, Debug, Clone)]
 pub struct ReferenceArgs {
+    /// Scene file (TOML); default: the embedded default scene.
     pub scene: Option<PathBuf>,
+    /// Samples per pixel.
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..))]
     pub spp: u32,
-    pub output: crate::OutputArgs,
+    #[command(flatten)]
+    pub output: OutputArgs,
+    /// Most scattering events per path.
+    #[arg(long, default_value_t = mrpnn_render::settings::DEFAULT_MAX_BOUNCES)]
     pub bounces: u32,
+    /// Random seed.
+    #[arg(long, default_value_t = 1)]
     pub seed: u32,
 }
 
@@ -20,12 +30,12 @@ pub fn run(a: &ReferenceArgs) -> Result<(), Box<dyn std::error::Error>> {
     eprintln!("adapter: {}", ctx.describe());
     let mut settings = RenderSettings::from_scene(&scene);
     settings.max_bounces = a.bounces;
-    let volume = VolumeGpu::upload(&ctx, &grid, Majorant::default())?;
+    let scene_gpu = GpuScene::new(&ctx, &grid)?;
     let tracer = PathTracer::new(&ctx)?;
     let bar = progress::bar(a.spp as u64, "samples per pixel");
     let est = tracer.render(
         &ctx,
-        &volume,
+        &scene_gpu,
         &settings,
         Sampling {
             spp: a.spp,

@@ -1,17 +1,28 @@
 //! `mrpnn render`: the neural renderer on a scene, to EXR (and PNG).
 
+use crate::output::OutputArgs;
 use crate::progress;
-use mrpnn_render::mrpnn::NetworkMode;
-use mrpnn_render::{GpuContext, RenderSettings, Renderer};
+use mrpnn_render::{GpuContext, NetworkMode, RenderSettings, Renderer};
 use std::path::PathBuf;
 
 /// Options of `mrpnn render`.
+#[derive(clap::Args, Debug, Clone)]
 pub struct RenderArgs {
+    /// Scene file (TOML); default: the embedded default scene.
     pub scene: Option<PathBuf>,
+    /// Network weights (safetensors); default: the shipped weights.
+    #[arg(long)]
     pub weights: Option<PathBuf>,
+    /// Frames (samples per pixel) to accumulate.
+    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
     pub spp: u32,
-    pub output: crate::OutputArgs,
+    #[command(flatten)]
+    pub output: OutputArgs,
+    /// Random seed.
+    #[arg(long, default_value_t = 1)]
     pub seed: u32,
+    /// Leave the network out (single scattering only), for comparison.
+    #[arg(long)]
     pub single_scatter_only: bool,
 }
 

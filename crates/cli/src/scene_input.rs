@@ -13,11 +13,3 @@ pub fn load(path: Option<&Path>) -> Result<(Scene, DenseGrid), Box<dyn std::erro
     let grid = mrpnn_volume::load_source(&scene.volume.path)?;
     Ok((scene, grid))
 }
-
-/// Refuses to replace an existing file unless `force`.
-pub fn check_overwrite(path: &Path, force: bool) -> Result<(), Box<dyn std::error::Error>> {
-    if path.exists() && !force {
-        return Err(format!("{} exists; pass --force to overwrite it", path.display()).into());
-    }
-    Ok(())
-}

@@ -58,10 +58,8 @@ fn convert_writes_and_refuses_to_overwrite() {
 
 #[test]
 fn reference_renders_a_scene_file_and_compare_reads_it() {
-    if std::env::var("MRPNN_REQUIRE_GPU").as_deref() != Ok("1")
-        && mrpnn_render::GpuContext::new().is_err()
-    {
-        eprintln!("SKIPPED reference_renders_a_scene_file_and_compare_reads_it: no Vulkan adapter");
+    let test = "reference_renders_a_scene_file_and_compare_reads_it";
+    if mrpnn_testkit::gpu_or_skip(test, mrpnn_render::GpuContext::new()).is_none() {
         return;
     }
     let dir = temp_dir("reference");
@@ -157,6 +155,10 @@ fn mean_reference_noise(table: &str) -> f64 {
 
 #[test]
 fn quality_reference_noise_falls_with_samples() {
+    let test = "quality_reference_noise_falls_with_samples";
+    if mrpnn_testkit::gpu_or_skip(test, mrpnn_render::GpuContext::new()).is_none() {
+        return;
+    }
     let run = |spp: &str| {
         let (ok, out, err) = mrpnn(&[
             "quality",
@@ -182,4 +184,45 @@ fn quality_reference_noise_falls_with_samples() {
     // reference drawn with the same seed would give 0 and fail the positivity check above.
     let (few, many) = (run("4"), run("256"));
     assert!(many < 0.5 * few, "noise {few} at 4 spp, {many} at 256 spp");
+}
+
+/// Every command that writes checks where before it works: a missing folder, an existing file
+/// without --force, before loading weights or opening the GPU (so within a second or two).
+#[test]
+fn outputs_that_cannot_be_written_are_refused_before_any_work() {
+    let dir = temp_dir("outputs");
+    let missing = dir
+        .join("missing")
+        .join("x.exr")
+        .to_string_lossy()
+        .into_owned();
+    let existing = dir.join("there.md");
+    std::fs::write(&existing, "keep").unwrap();
+    let existing = existing.to_string_lossy().into_owned();
+    let cases: [&[&str]; 7] = [
+        &["render", "--out", &missing],
+        &["reference", "--out", &missing],
+        &["render", "--out", &existing],
+        &["bench-report", "--out", &missing],
+        &["bench-skip", "--out", &existing],
+        &["quality", "--out", &missing],
+        &["convert", "builtin:cloud", &missing],
+    ];
+    for args in cases {
+        let started = std::time::Instant::now();
+        let (ok, _, err) = mrpnn(args);
+        assert!(
+            !ok && (err.contains("does not exist") || err.contains("--force")),
+            "{args:?}: {err}"
+        );
+        assert!(
+            started.elapsed().as_secs_f64() < 10.0,
+            "{args:?} worked before refusing"
+        );
+    }
+    assert_eq!(
+        std::fs::read_to_string(dir.join("there.md")).unwrap(),
+        "keep"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -14,17 +14,14 @@
 
 pub mod volumes;
 
-use mrpnn_nn::Weights;
+use mrpnn_nn::DESCRIPTOR_WIDTH;
 use mrpnn_render::{
-    CollisionRay, FeatureInputs, GpuContext, LabelWalker, Majorant, NeuralRenderer, PointQuery,
-    PrecomputedFeatures, RenderSettings, VolumeGpu, WalkQuery, WalkSettings, WalkStats,
+    CollisionRay, DescriptorPass, FeatureInputs, GpuContext, GpuScene, LabelWalker, PointQuery,
+    WalkQuery, WalkSettings, WalkStats,
 };
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use volumes::VolumeSpec;
-
-/// Descriptor values stored per point: 192 density, 192 transmittance, 192 phase, g, gamma.
-pub const DESCRIPTOR_WIDTH: usize = 578;
 
 /// What can go wrong.
 #[derive(Debug, thiserror::Error)]
@@ -258,7 +255,7 @@ fn draw_g(rng: &mut Rng, r: &Ranges) -> f32 {
 fn sample_points(
     ctx: &GpuContext,
     walker: &LabelWalker,
-    volume: &VolumeGpu,
+    scene: &GpuScene,
     density_scale: f32,
     rng: &mut Rng,
     count: usize,
@@ -283,7 +280,7 @@ fn sample_points(
                 }
             })
             .collect();
-        let hits = walker.first_collisions(ctx, volume, density_scale, &rays, seed)?;
+        let hits = walker.first_collisions(ctx, scene, density_scale, &rays, seed)?;
         for (ray, t) in rays.iter().zip(hits) {
             let Some(t) = t else { continue };
             if points.len() == count {
@@ -308,9 +305,8 @@ fn sample_points(
 /// The GPU state gen-data keeps between units.
 pub struct Generator {
     walker: LabelWalker,
-    neural: NeuralRenderer,
-    features: PrecomputedFeatures,
-    current: Option<(String, VolumeGpu)>,
+    descriptors: DescriptorPass,
+    current: Option<(String, GpuScene)>,
     /// Label queries per dispatch (bounds a dispatch's run time and memory).
     pub batch: usize,
 }
@@ -327,13 +323,11 @@ pub struct UnitReport {
 }
 
 impl Generator {
-    /// Compiles the pipelines (the point mode's network weights are irrelevant: only its
-    /// descriptor is kept).
+    /// Compiles the kernels.
     pub fn new(ctx: &GpuContext) -> Result<Generator, DatagenError> {
         Ok(Generator {
             walker: LabelWalker::new(ctx)?,
-            neural: NeuralRenderer::new(ctx, &Weights::random(0, 0.1))?,
-            features: PrecomputedFeatures::new(ctx)?,
+            descriptors: DescriptorPass::new(ctx)?,
             current: None,
             batch: 64,
         })
@@ -353,16 +347,10 @@ impl Generator {
             .ok_or_else(|| DatagenError::Invalid(format!("unknown volume {name:?}")))?;
         if self.current.as_ref().map(|c| &c.0) != Some(name) {
             let grid = spec.build(config.resolution);
-            let gpu = VolumeGpu::upload(ctx, &grid, Majorant::default())?;
-            self.features.set_volume(ctx, &gpu)?;
-            self.current = Some((name.clone(), gpu));
+            self.current = Some((name.clone(), GpuScene::new(ctx, &grid)?));
         }
-        let volume = &self.current.as_ref().expect("set above").1;
+        let scene = &mut self.current.as_mut().expect("set above").1;
         let (light, density_scale) = group_parameters(config, unit);
-        let mut settings = RenderSettings::from_scene(&mrpnn_scene::Scene::default_scene());
-        settings.sun_direction = light;
-        settings.density_scale = density_scale;
-        settings.albedo = [1.0; 3];
         let walk = WalkSettings {
             sun_direction: light,
             density_scale,
@@ -383,30 +371,25 @@ impl Generator {
                 1 + gi as u64,
             );
             let g = draw_g(&mut rng, &config.ranges);
-            settings.g = g;
-            self.features.update(
-                ctx,
-                &FeatureInputs {
-                    light,
-                    density_scale,
-                    g,
-                },
-            )?;
+            let inputs = FeatureInputs {
+                light,
+                density_scale,
+                g,
+            };
+            scene.update(ctx, &inputs)?;
             let id_base =
                 ((unit.volume * config.groups_per_volume + unit.group) * config.g_per_group + gi)
                     .wrapping_mul(config.points_per_g);
             let points = sample_points(
                 ctx,
                 &self.walker,
-                volume,
+                scene,
                 density_scale,
                 &mut rng,
                 config.points_per_g as usize,
                 id_base ^ (config.seed as u32),
             )?;
-            let results =
-                self.neural
-                    .evaluate_points(ctx, volume, &self.features, &settings, &points)?;
+            let results = self.descriptors.gather(ctx, scene, &inputs, &points)?;
             let walk_queries: Vec<WalkQuery> = points
                 .iter()
                 .enumerate()
@@ -418,7 +401,7 @@ impl Generator {
                 })
                 .collect();
             for chunk in walk_queries.chunks(self.batch.max(1)) {
-                let (l, s) = self.walker.walk(ctx, volume, &walk, chunk)?;
+                let (l, s) = self.walker.walk(ctx, scene, &walk, chunk)?;
                 labels.extend(l);
                 report.stats.walks += s.walks;
                 report.stats.collisions += s.collisions;
@@ -428,8 +411,7 @@ impl Generator {
                 report.points += chunk.len();
                 progress(report.points);
             }
-            for (r, q) in results.iter().zip(&walk_queries) {
-                let d = &r.descriptor;
+            for (d, q) in results.iter().zip(&walk_queries) {
                 descriptors.extend_from_slice(&d.density);
                 descriptors.extend_from_slice(&d.transmittance);
                 descriptors.extend_from_slice(&d.phase);

@@ -9,15 +9,12 @@
 use mrpnn_datagen::{
     DatasetConfig, Generator, Unit, unit_done, units, write_manifest, write_shard,
 };
-use mrpnn_nn::{Descriptor, Network, Weights, decode};
-use mrpnn_render::{GpuContext, NeuralRenderer};
+use mrpnn_nn::{DESCRIPTOR_WIDTH, Descriptor, FEATURES, Network, POINTS, Weights, decode};
+use mrpnn_render::{GpuContext, NetworkEval, NetworkWeights};
+use mrpnn_testkit::repository as repo_root;
 use std::path::{Path, PathBuf};
 
-fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn python_or_skip() -> Option<PathBuf> {
+fn python_or_skip(test: &str) -> Option<PathBuf> {
     let p = std::env::var_os("MRPNN_PYTHON")
         .map(PathBuf::from)
         .unwrap_or_else(|| repo_root().join("training/.venv/bin/python"));
@@ -29,10 +26,7 @@ fn python_or_skip() -> Option<PathBuf> {
          install -r training/requirements.txt)",
         p.display()
     );
-    if std::env::var("MRPNN_REQUIRE_TRAINER").as_deref() == Ok("1") {
-        panic!("{why}");
-    }
-    eprintln!("SKIPPED pipeline: {why} (set MRPNN_REQUIRE_TRAINER=1 to make this a failure)");
+    mrpnn_testkit::skip(test, &why, "MRPNN_REQUIRE_TRAINER");
     None
 }
 
@@ -52,17 +46,6 @@ fn run_module(python: &Path, module: &str, args: &[&str]) -> String {
 
 fn path(p: &Path) -> &str {
     p.to_str().expect("a UTF-8 temporary path")
-}
-
-fn gpu_or_skip() -> Option<GpuContext> {
-    match GpuContext::new() {
-        Ok(ctx) => Some(ctx),
-        Err(e) if std::env::var("MRPNN_REQUIRE_GPU").as_deref() != Ok("1") => {
-            eprintln!("SKIPPED pipeline: {e} (set MRPNN_REQUIRE_GPU=1 to make this a failure)");
-            None
-        }
-        Err(e) => panic!("{e}"),
-    }
 }
 
 fn tiny_config() -> DatasetConfig {
@@ -90,13 +73,14 @@ fn tensor(bytes: &[u8], name: &str) -> (Vec<usize>, Vec<f32>) {
     (t.shape().to_vec(), v)
 }
 
+/// A stored descriptor: the stencil features, then g and gamma.
 fn descriptor(v: &[f32]) -> Descriptor {
     Descriptor {
-        density: v[..192].to_vec(),
-        transmittance: v[192..384].to_vec(),
-        phase: v[384..576].to_vec(),
-        g: v[576],
-        gamma: v[577],
+        density: v[..POINTS].to_vec(),
+        transmittance: v[POINTS..2 * POINTS].to_vec(),
+        phase: v[2 * POINTS..FEATURES].to_vec(),
+        g: v[FEATURES],
+        gamma: v[FEATURES + 1],
     }
 }
 
@@ -113,8 +97,11 @@ fn shards_are_disjoint_and_cover_every_unit() {
 
 #[test]
 fn gen_data_train_export_and_parity() {
-    let Some(ctx) = gpu_or_skip() else { return };
-    let Some(python) = python_or_skip() else {
+    let test = "gen_data_train_export_and_parity";
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(test, GpuContext::new()) else {
+        return;
+    };
+    let Some(python) = python_or_skip(test) else {
         return;
     };
     let dir = std::env::temp_dir().join(format!("mrpnn-pipeline-{}", std::process::id()));
@@ -230,7 +217,7 @@ fn gen_data_train_export_and_parity() {
     let mut worst_cpu = 0f32;
     let mut inputs = Vec::new();
     for i in 0..n {
-        let d = descriptor(&descs[i * 578..(i + 1) * 578]);
+        let d = descriptor(&descs[i * DESCRIPTOR_WIDTH..(i + 1) * DESCRIPTOR_WIDTH]);
         let (f, pool) = net.features(&d);
         let y = net.albedo_stage(&f, &pool, &d, albedo[i]);
         let rel = (y - yhat[i]).abs() / yhat[i].abs().max(1e-2);
@@ -243,9 +230,9 @@ fn gen_data_train_export_and_parity() {
         );
         inputs.push((d, albedo[i]));
     }
-    let gpu = NeuralRenderer::new(&ctx, &w)
+    let gpu = NetworkEval::new(&ctx)
         .unwrap()
-        .evaluate_network(&ctx, &inputs)
+        .evaluate(&ctx, &NetworkWeights::upload(&ctx, &w), &inputs)
         .unwrap();
     let mut worst_gpu = 0f32;
     for (i, s) in gpu.iter().enumerate() {
@@ -264,4 +251,52 @@ fn gen_data_train_export_and_parity() {
         "GPU kernel differs from the trainer: {worst_gpu}"
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The trainer keeps its own copy of the network's tables (`training/mrpnn_train/model.py`): the
+/// stencil layer sizes and starts, the descriptor width, the parameter count and the tensor
+/// layout must equal crates/nn's.
+#[test]
+fn trainer_tables_match_crates_nn() {
+    let test = "trainer_tables_match_crates_nn";
+    let Some(python) = python_or_skip(test) else {
+        return;
+    };
+    let out = std::process::Command::new(&python)
+        .current_dir(repo_root().join("training"))
+        .args([
+            "-c",
+            "import json\nfrom mrpnn_train import model as m\nprint(json.dumps({'sizes': list(m.LAYER_SIZES), \
+             'starts': list(m.LAYER_STARTS), 'points': m.POINTS, 'width': m.DESCRIPTOR_WIDTH, \
+             'parameters': m.PARAMETER_COUNT, 'layout': [[n, list(s)] for n, s in m.layout()]}))",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let py: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let stencil = mrpnn_nn::Stencil::mrpnn();
+    let starts = stencil.layer_starts();
+    let sizes: Vec<usize> = stencil.layers.iter().map(|l| l.len()).collect();
+    let layout: Vec<serde_json::Value> = mrpnn_nn::layout()
+        .iter()
+        .map(|t| serde_json::json!([t.name, t.shape()]))
+        .collect();
+    let rust = serde_json::json!({
+        "sizes": sizes,
+        "starts": starts[..starts.len() - 1],
+        "points": POINTS,
+        "width": DESCRIPTOR_WIDTH,
+        "parameters": mrpnn_nn::PARAMETER_COUNT,
+        "layout": layout,
+    });
+    for key in ["sizes", "starts", "points", "width", "parameters", "layout"] {
+        assert_eq!(
+            py[key], rust[key],
+            "model.py's {key} differs from crates/nn's"
+        );
+    }
 }

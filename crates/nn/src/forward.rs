@@ -2,10 +2,16 @@
 
 use crate::Weights;
 use crate::layout::STREAMS;
-use crate::stencil::{HIGH_LAYERS, LOW_LAYERS, POINTS};
+use crate::stencil::{HIGH_LAYERS, LOW_LAYERS, POINTS, Stencil};
 
 /// Width of the albedo-independent feature vector (low A|B|C, high A|B|C).
 pub const FEATURE_WIDTH: usize = 120;
+
+/// Per-point features of a descriptor: density, transmittance and phase for every stencil point.
+pub const FEATURES: usize = 3 * POINTS;
+
+/// A descriptor as the trainer stores it: the features, then g and gamma.
+pub const DESCRIPTOR_WIDTH: usize = FEATURES + 2;
 
 /// The per-point features of one sample (spec section 4), stencil order, plus its scalars.
 #[derive(Clone, Debug, PartialEq)]
@@ -32,13 +38,6 @@ impl Descriptor {
     }
 }
 
-const LAYER_SIZES: [usize; 12] = [8, 8, 16, 16, 16, 32, 32, 32, 8, 8, 8, 8];
-
-fn layer_range(k: usize) -> std::ops::Range<usize> {
-    let start: usize = LAYER_SIZES[..k].iter().sum();
-    start..start + LAYER_SIZES[k]
-}
-
 fn relu(v: f32) -> f32 {
     v.max(0.0)
 }
@@ -56,12 +55,20 @@ pub fn decode(yhat: f32, albedo: f32) -> f32 {
 /// The network with its weights.
 pub struct Network {
     w: Weights,
+    layer_starts: Vec<usize>,
 }
 
 impl Network {
     /// Wraps checked weights.
     pub fn new(weights: Weights) -> Network {
-        Network { w: weights }
+        Network {
+            w: weights,
+            layer_starts: Stencil::mrpnn().layer_starts(),
+        }
+    }
+
+    fn layer_range(&self, k: usize) -> std::ops::Range<usize> {
+        self.layer_starts[k]..self.layer_starts[k + 1]
     }
 
     /// The weights.
@@ -111,7 +118,7 @@ impl Network {
         let mut pool = vec![0f32; 72];
         let mut scales = [[0f32; 3]; 12];
         for (k, scale) in scales.iter_mut().enumerate() {
-            let r = layer_range(k);
+            let r = self.layer_range(k);
             let mut se_in = [0f32; 8];
             for s in 0..3 {
                 let v = &d.stream(s)[r.clone()];
@@ -135,7 +142,7 @@ impl Network {
         let mut out = Vec::with_capacity(FEATURE_WIDTH);
         let mut high = Vec::with_capacity(24);
         for (s, stream) in STREAMS.iter().enumerate() {
-            let raw = |k: usize| &d.stream(s)[layer_range(k)];
+            let raw = |k: usize| &d.stream(s)[self.layer_range(k)];
             let scaled = |k: usize| {
                 raw(k)
                     .iter()

@@ -1,5 +1,7 @@
 //! Tensor names and shapes (`[out, in]`, PyTorch layout) of spec section 5.
 
+use crate::stencil::{HIGH_LAYERS, LOW_LAYERS, Stencil};
+
 /// One tensor of the network.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct TensorSpec {
@@ -60,23 +62,35 @@ fn dense(out: &mut Vec<TensorSpec>, name: &str, rows: usize, cols: usize, bias: 
 /// Every tensor, in a fixed order (the GPU buffer's order).
 pub fn layout() -> Vec<TensorSpec> {
     let mut t = Vec::new();
-    for k in 0..8 {
+    for k in 0..LOW_LAYERS {
         dense(&mut t, &format!("low.se{k}.fc1"), 8, 8, false);
         dense(&mut t, &format!("low.se{k}.fc2"), 3, 8, false);
     }
-    for k in 0..4 {
+    for k in 0..HIGH_LAYERS {
         dense(&mut t, &format!("high.se{k}.fc1"), 8, 8, false);
         dense(&mut t, &format!("high.se{k}.fc2"), 3, 8, false);
     }
-    let low_widths = [8, 8, 16, 16, 16, 32, 32, 32, 32];
+    // Block k of the low branch is as wide as stencil layer k (the concatenations keep the
+    // running width equal to the next layer's size); the output block keeps the last width.
+    // The high branch is as wide as its layers.
+    let stencil = Stencil::mrpnn();
+    let size = |k: usize| stencil.layers[k].len();
+    let low_widths: Vec<usize> = (0..LOW_LAYERS).chain([LOW_LAYERS - 1]).map(size).collect();
     for s in STREAMS {
         for (k, w) in low_widths.iter().enumerate() {
             dense(&mut t, &format!("low.{s}.block{k}"), *w, *w, true);
         }
     }
+    let high_width = size(LOW_LAYERS);
     for s in STREAMS {
-        for k in 0..5 {
-            dense(&mut t, &format!("high.{s}.block{k}"), 8, 8, true);
+        for k in 0..=HIGH_LAYERS {
+            dense(
+                &mut t,
+                &format!("high.{s}.block{k}"),
+                high_width,
+                high_width,
+                true,
+            );
         }
     }
     dense(&mut t, "albedo.embed", 8, 3, true);

@@ -7,7 +7,7 @@ mod layout;
 mod stencil;
 mod weights;
 
-pub use forward::{Descriptor, FEATURE_WIDTH, Network, decode};
+pub use forward::{DESCRIPTOR_WIDTH, Descriptor, FEATURE_WIDTH, FEATURES, Network, decode};
 pub use layout::{PARAMETER_COUNT, STREAMS, TensorSpec, layout};
 pub use stencil::{HIGH_LAYERS, LAYERS, LOW_LAYERS, Layer, POINTS, Stencil};
 pub use weights::{SHIPPED_WEIGHTS, Weights, WeightsError, resolve_weights_path};

@@ -2,28 +2,14 @@
 //! real descriptors, decoded S_ms computed independently in float64.
 
 use mrpnn_nn::{Descriptor, Network, Weights};
-use std::path::PathBuf;
-
-fn reference(name: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/reference")
-        .join(name);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!(
-            "SKIPPED: {} is absent (it sits beside the repository in CI)",
-            p.display()
-        );
-        None
-    }
-}
+use mrpnn_testkit::reference_or_skip;
 
 #[test]
 fn cpu_network_reproduces_the_reference_vectors() {
+    let test = "cpu_network_reproduces_the_reference_vectors";
     let (Some(wp), Some(vp)) = (
-        reference("mrpnn-official.safetensors"),
-        reference("network-vectors.json"),
+        reference_or_skip(test, "mrpnn-official.safetensors"),
+        reference_or_skip(test, "network-vectors.json"),
     ) else {
         return;
     };
@@ -116,13 +102,8 @@ fn weights_files_are_checked_tensor_by_tensor() {
 #[test]
 fn truncated_and_bit_flipped_weights_never_panic() {
     let bytes = Weights::random(3, 0.1).to_bytes();
-    let mut state = 7u64;
-    let mut next = || {
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (state >> 33) as usize
-    };
+    let mut rng = mrpnn_testkit::Lcg(7);
+    let mut next = || rng.bits() as usize;
     let mut accepted = 0;
     for cut in (0..bytes.len()).step_by(bytes.len() / 500) {
         accepted += Weights::from_bytes(&bytes[..cut]).is_ok() as u32;

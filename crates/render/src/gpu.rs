@@ -2,6 +2,8 @@
 //! the renderer needs.
 
 use crate::RenderError;
+use std::collections::HashMap;
+use std::sync::Mutex;
 
 /// Which adapter to use. Read from the `MRPNN_ADAPTER` environment variable by
 /// [`AdapterChoice::from_env`]: `auto` (default), `gpu`, `cpu`, or any other text to match
@@ -41,7 +43,7 @@ impl AdapterChoice {
     }
 }
 
-/// A device and queue on one Vulkan adapter.
+/// A device and queue on one Vulkan adapter, and the bind group layouts made on it.
 pub struct GpuContext {
     /// The wgpu device.
     pub device: wgpu::Device,
@@ -49,6 +51,8 @@ pub struct GpuContext {
     pub queue: wgpu::Queue,
     /// What the adapter is.
     pub adapter_info: wgpu::AdapterInfo,
+    /// Bind group layouts by (module, group), shared by every kernel and bind group.
+    pub(crate) layouts: Mutex<HashMap<(&'static str, u32), wgpu::BindGroupLayout>>,
 }
 
 fn rank(t: wgpu::DeviceType) -> u32 {
@@ -136,6 +140,7 @@ impl GpuContext {
             device,
             queue,
             adapter_info: info,
+            layouts: Mutex::default(),
         })
     }
 
@@ -157,6 +162,7 @@ impl GpuContext {
             device,
             queue,
             adapter_info,
+            layouts: Mutex::default(),
         })
     }
 
@@ -175,36 +181,6 @@ impl GpuContext {
             .poll(wgpu::PollType::wait_indefinitely())
             .map(|_| ())
             .map_err(|e| RenderError::Gpu(format!("poll: {e}")))
-    }
-
-    /// Creates a compute pipeline from WGSL, turning validation errors into [`RenderError`].
-    pub fn compute_pipeline(
-        &self,
-        label: &str,
-        source: &str,
-        entry_point: &str,
-    ) -> Result<wgpu::ComputePipeline, RenderError> {
-        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let module = self
-            .device
-            .create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some(label),
-                source: wgpu::ShaderSource::Wgsl(source.into()),
-            });
-        let pipeline = self
-            .device
-            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(label),
-                layout: None,
-                module: &module,
-                entry_point: Some(entry_point),
-                compilation_options: Default::default(),
-                cache: None,
-            });
-        match pollster::block_on(scope.pop()) {
-            Some(e) => Err(RenderError::Gpu(format!("{label}: {e}"))),
-            None => Ok(pipeline),
-        }
     }
 
     /// Runs `f` inside a validation and out-of-memory error scope.

@@ -1,31 +1,38 @@
-//! The GPU side of MRPNN: a wgpu context on a Vulkan adapter (a real GPU, or lavapipe), the
-//! precomputed feature passes of spec section 2 (density mips, transmittance fields, phase LUT)
-//! as WGSL compute shaders with caches keyed by their inputs, and a plain-Rust twin of every
-//! deterministic pass ([`cpu`]) that the tests compare against.
+//! The GPU side of MRPNN: a wgpu context on a Vulkan adapter (a real GPU, or lavapipe); the
+//! WGSL passes of `shaders/` (composed with their imports, [`shader`]) with their bind-group and
+//! struct contracts ([`bind`], [`gpu_struct`]); [`GpuScene`], one volume with the precomputed
+//! features of algorithm.md section 2 cached by their inputs; the kernels that take it
+//! ([`passes`]: the MRPNN renderer, the reference path tracer, the descriptor pass, the label
+//! walks); and a plain-Rust twin of every deterministic pass, which the tests compare against.
+//! [`Renderer`] is the simple entry point.
 
-pub mod cpu;
+pub mod bind;
+pub mod camera;
 mod error;
-pub mod features;
 pub mod gpu;
-pub mod labels;
-pub mod microbench;
-pub mod mrpnn;
-pub mod params;
-pub mod path_trace;
+pub mod gpu_struct;
+pub mod passes;
 mod readback;
 mod renderer;
+mod scene;
 pub mod settings;
-pub mod shaders;
-pub mod spec;
-pub mod tonemap;
-pub mod volume_gpu;
+pub mod shader;
+pub mod sizes;
+pub mod twin;
+pub mod volume;
 
 pub use error::RenderError;
-pub use features::{FeatureInputs, PassTimes, PrecomputedFeatures, RebuildCounts};
 pub use gpu::{AdapterChoice, GpuContext};
-pub use labels::{CollisionRay, LabelWalker, PointLabel, WalkQuery, WalkSettings, WalkStats};
-pub use mrpnn::{MrpnnProgress, NetworkMode, NeuralRenderer, PointQuery, PointResult};
-pub use path_trace::{PathTraceProgress, PathTraceStats, PathTracer, ReferenceEstimate, Sampling};
+pub use passes::descriptor::{DescriptorPass, PointQuery};
+pub use passes::label_walks::{
+    CollisionRay, LabelWalker, PointLabel, WalkQuery, WalkSettings, WalkStats,
+};
+pub use passes::mrpnn::{MrpnnProgress, NetworkMode, NeuralKernel, PointResult};
+pub use passes::network::{NetworkEval, NetworkWeights};
+pub use passes::path_trace::{
+    PathTraceProgress, PathTraceStats, PathTracer, ReferenceEstimate, Sampling,
+};
 pub use renderer::Renderer;
+pub use scene::{FeatureInputs, GpuScene, PassTimes, RebuildCounts, Rebuilt};
 pub use settings::RenderSettings;
-pub use volume_gpu::{Majorant, VolumeGpu};
+pub use volume::{Majorant, VolumeGpu};

@@ -80,3 +80,15 @@ pub(crate) fn read_buffer_f32(
     staging.unmap();
     Ok(out)
 }
+
+/// Reads the first `bytes` of a storage buffer (which must have COPY_SRC) as u32 values.
+pub(crate) fn read_buffer_u32(
+    ctx: &GpuContext,
+    buffer: &wgpu::Buffer,
+    bytes: u64,
+) -> Result<Vec<u32>, RenderError> {
+    Ok(read_buffer_f32(ctx, buffer, bytes)?
+        .into_iter()
+        .map(f32::to_bits)
+        .collect())
+}

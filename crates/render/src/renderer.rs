@@ -12,74 +12,75 @@
 //! image.write_exr("cloud.exr".as_ref())?;
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
+//!
+//! For more control (several weights on one scene, the descriptor pass, the label walks),
+//! compose a [`GpuScene`] with the kernels in [`crate::passes`] directly, as `Renderer` does.
 
-use crate::mrpnn::NetworkMode;
+use crate::passes::mrpnn::{MrpnnProgress, NetworkMode, NeuralKernel, PointResult};
+use crate::passes::network::NetworkWeights;
+use crate::passes::path_trace::{PathTraceProgress, PathTracer, ReferenceEstimate, Sampling};
 use crate::{
-    FeatureInputs, GpuContext, Majorant, NeuralRenderer, PassTimes, PathTracer,
-    PrecomputedFeatures, ReferenceEstimate, RenderError, RenderSettings, Sampling, VolumeGpu,
+    GpuContext, GpuScene, PointQuery, RebuildCounts, Rebuilt, RenderError, RenderSettings,
 };
 use mrpnn_imaging::Image;
 use mrpnn_nn::Weights;
 use mrpnn_volume::DenseGrid;
 
-/// Everything needed to render one volume: its GPU copy, the cached features, the MRPNN
-/// kernel and the reference path tracer.
+/// One scene with the MRPNN kernel, its weights and the reference path tracer.
 pub struct Renderer {
-    volume: Option<VolumeGpu>,
-    features: PrecomputedFeatures,
-    neural: NeuralRenderer,
+    scene: Option<GpuScene>,
+    neural: NeuralKernel,
+    weights: NetworkWeights,
     tracer: PathTracer,
-    last_rebuild: PassTimes,
+    last_rebuild: Rebuilt,
 }
 
 impl Renderer {
     /// Compiles the kernels and uploads the network weights.
     pub fn new(ctx: &GpuContext, weights: &Weights) -> Result<Renderer, RenderError> {
         Ok(Renderer {
-            volume: None,
-            features: PrecomputedFeatures::new(ctx)?,
-            neural: NeuralRenderer::new(ctx, weights)?,
+            scene: None,
+            neural: NeuralKernel::new(ctx)?,
+            weights: NetworkWeights::upload(ctx, weights),
             tracer: PathTracer::new(ctx)?,
-            last_rebuild: PassTimes::default(),
+            last_rebuild: Rebuilt::default(),
         })
     }
 
-    /// Uploads a volume and rebuilds its density mips (nothing if it is the same grid).
-    pub fn set_volume(
-        &mut self,
-        ctx: &GpuContext,
-        grid: &DenseGrid,
-    ) -> Result<PassTimes, RenderError> {
-        if self
-            .volume
-            .as_ref()
-            .is_some_and(|v| v.key() == crate::volume_gpu::grid_key(grid))
-        {
-            return Ok(PassTimes::default());
+    /// Uploads a volume (nothing if it is the same grid); its features are built by the next
+    /// render.
+    pub fn set_volume(&mut self, ctx: &GpuContext, grid: &DenseGrid) -> Result<(), RenderError> {
+        match &mut self.scene {
+            Some(scene) => {
+                scene.set_volume(ctx, grid)?;
+            }
+            None => self.scene = Some(GpuScene::new(ctx, grid)?),
         }
-        let volume = VolumeGpu::upload(ctx, grid, Majorant::default())?;
-        let t = self.features.set_volume(ctx, &volume)?;
-        self.volume = Some(volume);
-        Ok(t)
+        Ok(())
     }
 
-    fn prepare(&mut self, ctx: &GpuContext, s: &RenderSettings) -> Result<&VolumeGpu, RenderError> {
-        let volume = self.volume.as_ref().ok_or_else(|| {
+    /// Replaces the network's weights.
+    pub fn set_weights(&mut self, ctx: &GpuContext, weights: &Weights) {
+        self.weights = NetworkWeights::upload(ctx, weights);
+    }
+
+    /// The scene (an error before [`Self::set_volume`]).
+    pub fn scene(&self) -> Result<&GpuScene, RenderError> {
+        self.scene.as_ref().ok_or_else(|| {
+            RenderError::InvalidParameter("no volume loaded (call set_volume first)".into())
+        })
+    }
+
+    fn prepare(&mut self, ctx: &GpuContext, s: &RenderSettings) -> Result<(), RenderError> {
+        let scene = self.scene.as_mut().ok_or_else(|| {
             RenderError::InvalidParameter("no volume loaded (call set_volume first)".into())
         })?;
-        self.last_rebuild = self.features.update(
-            ctx,
-            &FeatureInputs {
-                light: s.sun_direction,
-                density_scale: s.density_scale,
-                g: s.g,
-            },
-        )?;
-        Ok(volume)
+        self.last_rebuild = scene.prepare(ctx, s)?;
+        Ok(())
     }
 
-    /// What the last render had to rebuild (only what its parameters invalidated).
-    pub fn last_rebuild(&self) -> PassTimes {
+    /// What the last MRPNN render had to rebuild (only what its parameters invalidated).
+    pub fn last_rebuild(&self) -> Rebuilt {
         self.last_rebuild
     }
 
@@ -106,11 +107,10 @@ impl Renderer {
         progress: impl FnMut(u32, u32),
     ) -> Result<Image, RenderError> {
         self.prepare(ctx, settings)?;
-        let volume = self.volume.as_ref().expect("prepared");
         self.neural.render(
             ctx,
-            volume,
-            &self.features,
+            self.scene()?,
+            &self.weights,
             settings,
             frames,
             seed,
@@ -125,13 +125,12 @@ impl Renderer {
         ctx: &GpuContext,
         settings: &RenderSettings,
         seed: u32,
-    ) -> Result<crate::MrpnnProgress, RenderError> {
+    ) -> Result<MrpnnProgress, RenderError> {
         self.prepare(ctx, settings)?;
-        let volume = self.volume.as_ref().expect("prepared");
         self.neural.start(
             ctx,
-            volume,
-            &self.features,
+            self.scene()?,
+            &self.weights,
             settings,
             seed,
             NetworkMode::Enabled,
@@ -142,18 +141,18 @@ impl Renderer {
     pub fn advance_mrpnn(
         &self,
         ctx: &GpuContext,
-        p: &mut crate::MrpnnProgress,
+        p: &mut MrpnnProgress,
         frames: u32,
     ) -> Result<(), RenderError> {
         self.neural.advance(ctx, p, frames)
     }
 
     /// Renders the next `rows` rows of a progressive MRPNN frame (see
-    /// [`NeuralRenderer::advance_rows`]).
+    /// [`NeuralKernel::advance_rows`]).
     pub fn advance_mrpnn_rows(
         &self,
         ctx: &GpuContext,
-        p: &mut crate::MrpnnProgress,
+        p: &mut MrpnnProgress,
         rows: u32,
     ) -> Result<(), RenderError> {
         self.neural.advance_rows(ctx, p, rows)
@@ -165,26 +164,26 @@ impl Renderer {
         ctx: &GpuContext,
         settings: &RenderSettings,
         seed: u32,
-    ) -> Result<crate::PathTraceProgress, RenderError> {
-        let volume = self.volume.as_ref().ok_or_else(|| {
-            RenderError::InvalidParameter("no volume loaded (call set_volume first)".into())
-        })?;
-        self.tracer.start(ctx, volume, settings, seed, true)
+    ) -> Result<PathTraceProgress, RenderError> {
+        self.tracer.start(ctx, self.scene()?, settings, seed, true)
     }
 
     /// Adds samples per pixel to a progressive reference render.
     pub fn advance_reference(
         &self,
         ctx: &GpuContext,
-        p: &mut crate::PathTraceProgress,
+        p: &mut PathTraceProgress,
         samples: u32,
     ) -> Result<(), RenderError> {
         self.tracer.advance(ctx, p, samples)
     }
 
     /// How many times each feature has been built (caching is visible here).
-    pub fn rebuild_counts(&self) -> crate::RebuildCounts {
-        self.features.counts()
+    pub fn rebuild_counts(&self) -> RebuildCounts {
+        self.scene
+            .as_ref()
+            .map(GpuScene::counts)
+            .unwrap_or_default()
     }
 
     /// The reference path tracer on the same scene.
@@ -195,11 +194,8 @@ impl Renderer {
         sampling: Sampling,
         progress: impl FnMut(u32, u32),
     ) -> Result<ReferenceEstimate, RenderError> {
-        let volume = self.volume.as_ref().ok_or_else(|| {
-            RenderError::InvalidParameter("no volume loaded (call set_volume first)".into())
-        })?;
         self.tracer
-            .render(ctx, volume, settings, sampling, progress)
+            .render(ctx, self.scene()?, settings, sampling, progress)
     }
 
     /// Descriptors and network outputs at given points (the kernel's point mode), with the
@@ -208,16 +204,10 @@ impl Renderer {
         &mut self,
         ctx: &GpuContext,
         settings: &RenderSettings,
-        queries: &[crate::PointQuery],
-    ) -> Result<Vec<crate::PointResult>, RenderError> {
+        queries: &[PointQuery],
+    ) -> Result<Vec<PointResult>, RenderError> {
         self.prepare(ctx, settings)?;
-        let volume = self.volume.as_ref().expect("prepared");
         self.neural
-            .evaluate_points(ctx, volume, &self.features, settings, queries)
-    }
-
-    /// The cached features.
-    pub fn features(&self) -> &PrecomputedFeatures {
-        &self.features
+            .evaluate_points(ctx, self.scene()?, &self.weights, settings, queries)
     }
 }

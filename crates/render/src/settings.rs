@@ -1,6 +1,6 @@
 //! Everything a render needs besides the volume, derived from a scene.
 
-use crate::params::Camera;
+use crate::camera::Camera;
 use mrpnn_scene::Scene;
 
 /// Default cap on scattering vertices per path: enough for albedo-1 clouds to converge.

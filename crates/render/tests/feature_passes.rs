@@ -1,16 +1,24 @@
 //! The three precomputed passes on the GPU against their CPU twins and closed forms.
 
-mod common;
-
-use common::{Lcg, gpu_or_skip};
-use mrpnn_render::params::{PhaseLutParams, ResampleParams, TransmittanceParams, phase_lut_nodes};
-use mrpnn_render::{
-    FeatureInputs, GpuContext, Majorant, PrecomputedFeatures, VolumeGpu, cpu, spec,
-};
+use mrpnn_render::passes::density_mips::{self, ResampleParams};
+use mrpnn_render::passes::phase_lut::{self, PhaseLutParams, phase_lut_nodes};
+use mrpnn_render::passes::transmittance_fields::{self, TransmittanceParams};
+use mrpnn_render::{FeatureInputs, GpuContext, GpuScene, sizes, twin};
+use mrpnn_testkit::Lcg;
 use mrpnn_volume::{DenseGrid, procedural};
 
-fn upload(ctx: &GpuContext, grid: &DenseGrid) -> VolumeGpu {
-    VolumeGpu::upload(ctx, grid, Majorant::default()).unwrap()
+/// Inputs for tests of the density mips alone.
+const ANY_INPUTS: FeatureInputs = FeatureInputs {
+    light: [0.0, 1.0, 0.0],
+    density_scale: 1.0,
+    g: 0.0,
+};
+
+/// `grid` on the GPU with its features built for `inputs`.
+fn built(ctx: &GpuContext, grid: &DenseGrid, inputs: &FeatureInputs) -> GpuScene {
+    let mut scene = GpuScene::new(ctx, grid).unwrap();
+    scene.update(ctx, inputs).unwrap();
+    scene
 }
 
 fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
@@ -23,10 +31,10 @@ fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
 
 #[test]
 fn density_mips_match_cpu_twin() {
-    let Some(ctx) = gpu_or_skip("density_mips_match_cpu_twin") else {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip("density_mips_match_cpu_twin", GpuContext::new())
+    else {
         return;
     };
-    let mut features = PrecomputedFeatures::new(&ctx).unwrap();
     // A cubic non-power-of-two cloud, and a non-cubic grid with anisotropic voxels.
     let slab = DenseGrid::with_voxel_size(
         [48, 20, 30],
@@ -37,9 +45,9 @@ fn density_mips_match_cpu_twin() {
     )
     .unwrap();
     for grid in [procedural::cumulus(40, 2), slab] {
-        features.set_volume(&ctx, &upload(&ctx, &grid)).unwrap();
-        let want = cpu::density_mips(&grid);
-        for level in 0..spec::MIP_LEVELS {
+        let features = built(&ctx, &grid, &ANY_INPUTS);
+        let want = density_mips::density_mips(&grid);
+        for level in 0..sizes::MIP_LEVELS {
             let got = features.read_density_mip(&ctx, level).unwrap();
             let d = max_abs_diff(&got, &want[level as usize]);
             eprintln!(
@@ -53,10 +61,11 @@ fn density_mips_match_cpu_twin() {
 
 #[test]
 fn density_mips_supersample_large_grids() {
-    let Some(ctx) = gpu_or_skip("density_mips_supersample_large_grids") else {
+    let Some(ctx) =
+        mrpnn_testkit::gpu_or_skip("density_mips_supersample_large_grids", GpuContext::new())
+    else {
         return;
     };
-    let mut features = PrecomputedFeatures::new(&ctx).unwrap();
     // Longest axis 320 -> resampled at 512 and box-reduced to 256 (2^3 samples per voxel).
     let grid = DenseGrid::new(
         [320, 24, 40],
@@ -67,14 +76,14 @@ fn density_mips_supersample_large_grids() {
     .unwrap();
     let p = ResampleParams::for_grid(&grid);
     assert_eq!(p.supersample, 2);
-    features.set_volume(&ctx, &upload(&ctx, &grid)).unwrap();
+    let features = built(&ctx, &grid, &ANY_INPUTS);
     let got = features.read_density_mip(&ctx, 0).unwrap();
     let mut rng = Lcg(5);
-    let n = spec::MIP0_RESOLUTION;
+    let n = sizes::MIP0_RESOLUTION;
     let mut worst = 0f32;
     for _ in 0..20000 {
         let id = [rng.below(n), 112 + rng.below(32), 96 + rng.below(64)];
-        let want = cpu::mip0_voxel(&grid, &p, id);
+        let want = density_mips::mip0_voxel(&grid, &p, id);
         let have = got[(id[0] + n * (id[1] + n * id[2])) as usize];
         worst = worst.max((want - have).abs());
     }
@@ -84,17 +93,13 @@ fn density_mips_supersample_large_grids() {
 
 #[test]
 fn mips_of_a_constant_grid_are_constant() {
-    let Some(ctx) = gpu_or_skip("mips_of_a_constant_grid_are_constant") else {
+    let Some(ctx) =
+        mrpnn_testkit::gpu_or_skip("mips_of_a_constant_grid_are_constant", GpuContext::new())
+    else {
         return;
     };
-    let mut features = PrecomputedFeatures::new(&ctx).unwrap();
-    features
-        .set_volume(
-            &ctx,
-            &upload(&ctx, &procedural::constant([24, 24, 24], 0.7)),
-        )
-        .unwrap();
-    for level in 0..spec::MIP_LEVELS {
+    let features = built(&ctx, &procedural::constant([24, 24, 24], 0.7), &ANY_INPUTS);
+    for level in 0..sizes::MIP_LEVELS {
         let got = features.read_density_mip(&ctx, level).unwrap();
         let d = got.iter().map(|v| (v - 0.7).abs()).fold(0.0, f32::max);
         assert!(d <= 1e-6, "mip {level}: max |v - 0.7| = {d}");
@@ -103,25 +108,24 @@ fn mips_of_a_constant_grid_are_constant() {
 
 #[test]
 fn transmittance_matches_cpu_twin() {
-    let Some(ctx) = gpu_or_skip("transmittance_matches_cpu_twin") else {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip("transmittance_matches_cpu_twin", GpuContext::new())
+    else {
         return;
     };
-    let mut features = PrecomputedFeatures::new(&ctx).unwrap();
     let grid = procedural::cumulus(32, 4);
-    features.set_volume(&ctx, &upload(&ctx, &grid)).unwrap();
     let inputs = FeatureInputs {
         light: [0.3, 0.8, -0.5],
         density_scale: 100.0,
         g: 0.5,
     };
     let light = inputs.validate().unwrap();
-    features.update(&ctx, &inputs).unwrap();
-    let mips = cpu::density_mips(&grid);
+    let features = built(&ctx, &grid, &inputs);
+    let mips = density_mips::density_mips(&grid);
     let mut rng = Lcg(9);
     let mut attenuated = 0;
-    for level in 0..spec::TRANSMITTANCE_LEVELS {
+    for level in 0..sizes::TRANSMITTANCE_LEVELS {
         let p = TransmittanceParams::new(light, inputs.density_scale, level);
-        let res = spec::level_resolution(spec::TRANSMITTANCE_RESOLUTION, level);
+        let res = sizes::level_resolution(sizes::TRANSMITTANCE_RESOLUTION, level);
         let got = features.read_transmittance(&ctx, level).unwrap();
         let ids: Vec<[u32; 3]> = if res <= 32 {
             (0..res * res * res)
@@ -134,7 +138,7 @@ fn transmittance_matches_cpu_twin() {
         };
         let mut worst = 0f32;
         for id in &ids {
-            let want = cpu::transmittance_voxel(&mips, &p, *id);
+            let want = transmittance_fields::transmittance_voxel(&mips, &p, *id);
             let have = got[(id[0] + res * (id[1] + res * id[2])) as usize];
             worst = worst.max((want - have).abs());
             attenuated += (want < 0.9) as u32;
@@ -153,16 +157,13 @@ fn transmittance_matches_cpu_twin() {
 
 #[test]
 fn transmittance_of_a_homogeneous_cube_is_exp_minus_tau() {
-    let Some(ctx) = gpu_or_skip("transmittance_of_a_homogeneous_cube_is_exp_minus_tau") else {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(
+        "transmittance_of_a_homogeneous_cube_is_exp_minus_tau",
+        GpuContext::new(),
+    ) else {
         return;
     };
-    let mut features = PrecomputedFeatures::new(&ctx).unwrap();
-    features
-        .set_volume(
-            &ctx,
-            &upload(&ctx, &procedural::constant([16, 16, 16], 1.0)),
-        )
-        .unwrap();
+    let mut features = GpuScene::new(&ctx, &procedural::constant([16, 16, 16], 1.0)).unwrap();
     let eps = 6.0f32;
     for light in [[1.0f32, 0.0, 0.0], [0.0, -1.0, 0.0]] {
         features
@@ -176,12 +177,12 @@ fn transmittance_of_a_homogeneous_cube_is_exp_minus_tau() {
             )
             .unwrap();
         let got = features.read_transmittance(&ctx, 0).unwrap();
-        let beta_eps = eps as f64 / spec::BETA_BASE;
-        let res = spec::TRANSMITTANCE_RESOLUTION;
+        let beta_eps = eps as f64 / sizes::BETA_BASE;
+        let res = sizes::TRANSMITTANCE_RESOLUTION;
         // Mip 1 is 1 everywhere inside, ramping to 0.5 within half a mip-1 voxel (h) of the
         // faces; with right-endpoint sums of step delta, the optical depth is short by at most
         // beta*eps*(h/4 + delta/2).
-        let h = 0.5 * 2.0 / spec::MIP0_RESOLUTION as f64;
+        let h = 0.5 * 2.0 / sizes::MIP0_RESOLUTION as f64;
         let mut checked = 0;
         for k in 8..res - 8 {
             for j in 8..res - 8 {
@@ -192,7 +193,7 @@ fn transmittance_of_a_homogeneous_cube_is_exp_minus_tau() {
                     } else {
                         x[1] + 0.5
                     };
-                    let delta = d / spec::TRANSMITTANCE_STEPS as f64;
+                    let delta = d / sizes::TRANSMITTANCE_STEPS as f64;
                     let tau = beta_eps * d;
                     let t = got[(i + res * (j + res * k)) as usize] as f64;
                     let tol = beta_eps * (h / 4.0 + delta / 2.0) + 1e-5;
@@ -211,15 +212,15 @@ fn transmittance_of_a_homogeneous_cube_is_exp_minus_tau() {
 
 #[test]
 fn phase_lut_matches_cpu_twin_and_closed_forms() {
-    let Some(ctx) = gpu_or_skip("phase_lut_matches_cpu_twin_and_closed_forms") else {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(
+        "phase_lut_matches_cpu_twin_and_closed_forms",
+        GpuContext::new(),
+    ) else {
         return;
     };
-    let mut features = PrecomputedFeatures::new(&ctx).unwrap();
-    features
-        .set_volume(&ctx, &upload(&ctx, &procedural::constant([4, 4, 4], 1.0)))
-        .unwrap();
+    let mut features = GpuScene::new(&ctx, &procedural::constant([4, 4, 4], 1.0)).unwrap();
     let nodes = phase_lut_nodes();
-    let n = spec::PHASE_LUT_RESOLUTION;
+    let n = sizes::PHASE_LUT_RESOLUTION;
     for g in [0.857f32, -0.5, 0.005, 0.95] {
         features
             .update(
@@ -236,7 +237,7 @@ fn phase_lut_matches_cpu_twin_and_closed_forms() {
         let mut worst = 0f32;
         for j in (0..n).step_by(7) {
             for i in (0..n).step_by(7) {
-                let want = cpu::phase_lut_texel(&p, &nodes, i, j);
+                let want = phase_lut::phase_lut_texel(&p, &nodes, i, j);
                 let have = got[(i + n * j) as usize];
                 let e = (want - have).abs() / want.abs().max(1.0);
                 worst = worst.max(e);
@@ -248,7 +249,7 @@ fn phase_lut_matches_cpu_twin_and_closed_forms() {
         let mut row0 = 0f64;
         for i in 0..n {
             let c = (i as f32 + 0.5) / n as f32 * 2.0 - 1.0;
-            let hg = cpu::hg_pi(c, g) as f64;
+            let hg = twin::hg_pi(c, g) as f64;
             row0 = row0.max((got[i as usize] as f64 - hg).abs() / hg);
         }
         eprintln!("phase LUT g = {g}: row 0 vs hg(c): max relative difference {row0:e}");
@@ -271,10 +272,11 @@ fn phase_lut_matches_cpu_twin_and_closed_forms() {
 
 #[test]
 fn caches_rebuild_only_what_changed() {
-    let Some(ctx) = gpu_or_skip("caches_rebuild_only_what_changed") else {
+    let Some(ctx) =
+        mrpnn_testkit::gpu_or_skip("caches_rebuild_only_what_changed", GpuContext::new())
+    else {
         return;
     };
-    let mut features = PrecomputedFeatures::new(&ctx).unwrap();
     let a = procedural::constant([8, 8, 8], 0.5);
     let b = procedural::constant([8, 8, 8], 0.25);
     let base = FeatureInputs {
@@ -282,20 +284,17 @@ fn caches_rebuild_only_what_changed() {
         density_scale: 10.0,
         g: 0.5,
     };
-    let counts = |f: &PrecomputedFeatures| {
+    let counts = |f: &GpuScene| {
         let c = f.counts();
         (c.density_mips, c.transmittance_fields, c.phase_lut)
     };
-    assert!(features.update(&ctx, &base).is_err(), "no volume yet");
-    features.set_volume(&ctx, &upload(&ctx, &a)).unwrap();
+    let mut features = GpuScene::new(&ctx, &a).unwrap();
+    assert!(features.descriptor_group().is_err(), "no features yet");
     features.update(&ctx, &base).unwrap();
     assert_eq!(counts(&features), (1, 1, 1));
     assert!(
-        features
-            .set_volume(&ctx, &upload(&ctx, &a.clone()))
-            .unwrap()
-            .density_mips
-            .is_none()
+        !features.set_volume(&ctx, &a.clone()).unwrap(),
+        "the same grid is not uploaded again"
     );
     let t = features.update(&ctx, &base).unwrap();
     assert_eq!(t.describe(), "nothing rebuilt");
@@ -303,7 +302,7 @@ fn caches_rebuild_only_what_changed() {
     let t = features
         .update(&ctx, &FeatureInputs { g: 0.7, ..base })
         .unwrap();
-    assert!(t.phase_lut.is_some() && t.transmittance_fields.is_none());
+    assert!(t.phase_lut && !t.transmittance_fields);
     assert_eq!(counts(&features), (1, 1, 2), "g -> phase LUT only");
     features
         .update(
@@ -331,7 +330,7 @@ fn caches_rebuild_only_what_changed() {
         (1, 3, 2),
         "density scale -> transmittance only"
     );
-    features.set_volume(&ctx, &upload(&ctx, &b)).unwrap();
+    features.set_volume(&ctx, &b).unwrap();
     features
         .update(
             &ctx,

@@ -15,11 +15,8 @@
 //!    standard errors per point. The albedo-1 error bar is used for the reconstruction: it
 //!    bounds the error at a < 1 (every order's weight shrinks), so this test is conservative.
 
-mod common;
-
-use common::gpu_or_skip;
 use mrpnn_render::{
-    CollisionRay, LabelWalker, Majorant, PathTracer, RenderSettings, Sampling, VolumeGpu,
+    CollisionRay, GpuContext, GpuScene, LabelWalker, PathTracer, RenderSettings, Sampling,
     WalkQuery, WalkSettings,
 };
 use mrpnn_scene::Scene;
@@ -43,13 +40,16 @@ fn settings(size: u32, density: f32) -> RenderSettings {
 
 #[test]
 fn labels_match_finite_differenced_path_traced_renders() {
-    let Some(ctx) = gpu_or_skip("labels_match_finite_differenced_path_traced_renders") else {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(
+        "labels_match_finite_differenced_path_traced_renders",
+        GpuContext::new(),
+    ) else {
         return;
     };
     let grid = procedural::cumulus(32, 5);
     let size = 8u32;
     let s = settings(size, 24.0);
-    let volume = VolumeGpu::upload(&ctx, &grid, Majorant::default()).unwrap();
+    let volume = GpuScene::new(&ctx, &grid).unwrap();
     let tracer = PathTracer::new(&ctx).unwrap();
     let spp = 4096;
     let sampling = |seed| Sampling {
@@ -164,11 +164,14 @@ fn labels_match_finite_differenced_path_traced_renders() {
 
 #[test]
 fn per_order_sums_reconstruct_labels_walked_at_lower_albedo() {
-    let Some(ctx) = gpu_or_skip("per_order_sums_reconstruct_labels_walked_at_lower_albedo") else {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(
+        "per_order_sums_reconstruct_labels_walked_at_lower_albedo",
+        GpuContext::new(),
+    ) else {
         return;
     };
     let grid = procedural::cumulus(32, 6);
-    let volume = VolumeGpu::upload(&ctx, &grid, Majorant::default()).unwrap();
+    let volume = GpuScene::new(&ctx, &grid).unwrap();
     let walker = LabelWalker::new(&ctx).unwrap();
     let density_scale = 64.0;
     // Points inside the cloud: first collisions of rays toward the centre.

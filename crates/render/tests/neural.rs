@@ -1,42 +1,16 @@
 //! The fused MRPNN kernel against its CPU twins: the network (random weights, and the authors'
 //! weights on the reference vectors) and the descriptor.
 
-mod common;
-
-use common::gpu_or_skip;
 use mrpnn_nn::{Descriptor, Network, Stencil, Weights};
-use mrpnn_render::cpu::{self, DescriptorInputs};
+use mrpnn_render::passes::descriptor;
 use mrpnn_render::{
-    CollisionRay, FeatureInputs, LabelWalker, Majorant, NetworkMode, NeuralRenderer, PointQuery,
-    PrecomputedFeatures, RenderSettings, Renderer, VolumeGpu,
+    CollisionRay, FeatureInputs, GpuContext, GpuScene, LabelWalker, NetworkEval, NetworkMode,
+    NetworkWeights, NeuralKernel, PointQuery, RenderSettings, Renderer,
 };
 use mrpnn_scene::Scene;
 use mrpnn_volume::procedural;
-use std::path::PathBuf;
 
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self) -> f32 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
-    fn unit(&mut self) -> [f32; 3] {
-        loop {
-            let v = [
-                self.uniform() * 2.0 - 1.0,
-                self.uniform() * 2.0 - 1.0,
-                self.uniform() * 2.0 - 1.0,
-            ];
-            let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-            if n > 0.1 && n <= 1.0 {
-                return v.map(|c| c / n);
-            }
-        }
-    }
-}
+use mrpnn_testkit::Lcg as Rng;
 
 fn orthogonal(omega: [f32; 3], r: [f32; 3]) -> [f32; 3] {
     let d = omega[0] * r[0] + omega[1] * r[1] + omega[2] * r[2];
@@ -58,7 +32,10 @@ fn max_relative(gpu: &[f32], cpu: &[f32], floor: f32) -> f32 {
 
 #[test]
 fn gpu_network_matches_cpu_on_random_weights_and_descriptors() {
-    let Some(ctx) = gpu_or_skip("gpu_network_matches_cpu_on_random_weights_and_descriptors") else {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(
+        "gpu_network_matches_cpu_on_random_weights_and_descriptors",
+        GpuContext::new(),
+    ) else {
         return;
     };
     let mut rng = Rng(3);
@@ -90,8 +67,10 @@ fn gpu_network_matches_cpu_on_random_weights_and_descriptors() {
         .find(|(_, _, cpu)| cpu.iter().filter(|v| **v > 1e-3).count() > 48)
         .expect("some seed gives a network with signal");
     drop(net);
-    let renderer = NeuralRenderer::new(&ctx, &weights).unwrap();
-    let gpu = renderer.evaluate_network(&ctx, &inputs).unwrap();
+    let gpu = NetworkEval::new(&ctx)
+        .unwrap()
+        .evaluate(&ctx, &NetworkWeights::upload(&ctx, &weights), &inputs)
+        .unwrap();
     let worst = max_relative(&gpu, &cpu, 1e-3);
     eprintln!(
         "random weights: max relative |GPU - CPU| network difference over 96 descriptors = {worst:e}"
@@ -99,34 +78,22 @@ fn gpu_network_matches_cpu_on_random_weights_and_descriptors() {
     assert!(worst <= 1e-4, "{worst}");
 }
 
-fn reference(name: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/reference")
-        .join(name);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!(
-            "SKIPPED: {} is absent (it sits beside the repository in CI)",
-            p.display()
-        );
-        None
-    }
-}
-
 #[test]
 fn gpu_network_reproduces_the_reference_vectors() {
-    let Some(ctx) = gpu_or_skip("gpu_network_reproduces_the_reference_vectors") else {
-        return;
-    };
-    let (Some(wp), Some(vp)) = (
-        reference("mrpnn-official.safetensors"),
-        reference("network-vectors.json"),
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(
+        "gpu_network_reproduces_the_reference_vectors",
+        GpuContext::new(),
     ) else {
         return;
     };
-    let weights = Weights::load(&wp).unwrap();
-    let renderer = NeuralRenderer::new(&ctx, &weights).unwrap();
+    let test = "gpu_network_reproduces_the_reference_vectors";
+    let (Some(wp), Some(vp)) = (
+        mrpnn_testkit::reference_or_skip(test, "mrpnn-official.safetensors"),
+        mrpnn_testkit::reference_or_skip(test, "network-vectors.json"),
+    ) else {
+        return;
+    };
+    let weights = NetworkWeights::upload(&ctx, &Weights::load(&wp).unwrap());
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(vp).unwrap()).unwrap();
     let floats = |v: &serde_json::Value| -> Vec<f32> {
@@ -148,7 +115,10 @@ fn gpu_network_reproduces_the_reference_vectors() {
         inputs.push((d, v["albedo"].as_f64().unwrap() as f32));
         want.push(v["s_ms"].as_f64().unwrap() as f32);
     }
-    let gpu = renderer.evaluate_network(&ctx, &inputs).unwrap();
+    let gpu = NetworkEval::new(&ctx)
+        .unwrap()
+        .evaluate(&ctx, &weights, &inputs)
+        .unwrap();
     let worst = max_relative(&gpu, &want, 1e-2);
     eprintln!("reference weights: max relative |GPU - reference| over 48 vectors = {worst:e}");
     assert!(worst <= 1e-4, "{worst}");
@@ -156,13 +126,14 @@ fn gpu_network_reproduces_the_reference_vectors() {
 
 #[test]
 fn gpu_descriptor_and_output_match_the_cpu_twins() {
-    let Some(ctx) = gpu_or_skip("gpu_descriptor_and_output_match_the_cpu_twins") else {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(
+        "gpu_descriptor_and_output_match_the_cpu_twins",
+        GpuContext::new(),
+    ) else {
         return;
     };
     let grid = procedural::cumulus(32, 6);
-    let volume = VolumeGpu::upload(&ctx, &grid, Majorant::default()).unwrap();
-    let mut features = PrecomputedFeatures::new(&ctx).unwrap();
-    features.set_volume(&ctx, &volume).unwrap();
+    let mut features = GpuScene::new(&ctx, &grid).unwrap();
     let mut scene = Scene::default_scene();
     scene.sun.direction = [1.0, 0.3, 0.2];
     scene.medium.albedo = [1.0, 0.8, 0.8];
@@ -179,10 +150,11 @@ fn gpu_descriptor_and_output_match_the_cpu_twins() {
             },
         )
         .unwrap();
-    let data = features.read_all(&ctx).unwrap();
+    let data = features.read_features(&ctx).unwrap();
     let weights = Weights::random(11, 0.2);
     let net = Network::new(weights.clone());
-    let renderer = NeuralRenderer::new(&ctx, &weights).unwrap();
+    let kernel = NeuralKernel::new(&ctx).unwrap();
+    let gpu_weights = NetworkWeights::upload(&ctx, &weights);
     let mut rng = Rng(17);
     // Points inside the cloud, at its edge, and near a cube face (stencil partly outside).
     let mut queries = Vec::new();
@@ -199,18 +171,18 @@ fn gpu_descriptor_and_output_match_the_cpu_twins() {
         let omega = rng.unit();
         queries.push(PointQuery::new(u, omega, orthogonal(omega, rng.unit())));
     }
-    let results = renderer
-        .evaluate_points(&ctx, &volume, &features, &settings, &queries)
+    let results = kernel
+        .evaluate_points(&ctx, &features, &gpu_weights, &settings, &queries)
         .unwrap();
     let stencil = Stencil::mrpnn();
-    let inputs = DescriptorInputs {
+    let inputs = FeatureInputs {
         light,
         density_scale: settings.density_scale,
         g: settings.g,
     };
     let (mut worst_d, mut worst_s) = (0f32, 0f32);
     for (q, r) in queries.iter().zip(&results) {
-        let want = cpu::descriptor(&data, &stencil, &inputs, q.u, q.omega, q.y_axis);
+        let want = descriptor::descriptor(&data, &stencil, &inputs, q.u, q.omega, q.y_axis);
         for (a, b) in [
             (&r.descriptor.density, &want.density),
             (&r.descriptor.transmittance, &want.transmittance),
@@ -242,7 +214,7 @@ fn gpu_descriptor_and_output_match_the_cpu_twins() {
 #[test]
 fn render_kernel_network_term_matches_point_mode_next_to_the_sky() {
     let test = "render_kernel_network_term_matches_point_mode_next_to_the_sky";
-    let Some(ctx) = gpu_or_skip(test) else {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(test, GpuContext::new()) else {
         return;
     };
     let grid = procedural::cumulus(48, 6);
@@ -278,7 +250,7 @@ fn render_kernel_network_term_matches_point_mode_next_to_the_sky() {
         }
     }
     // Point mode: as many jittered rays per pixel, their first collisions, a random roll.
-    let volume = VolumeGpu::upload(&ctx, &grid, Majorant::default()).unwrap();
+    let volume = GpuScene::new(&ctx, &grid).unwrap();
     let walker = LabelWalker::new(&ctx).unwrap();
     let mut rng = Rng(5);
     let mut rays = Vec::new();

@@ -2,30 +2,25 @@
 //! authors' quality against our path tracer (spec sections 3-6 implemented exactly), and be far
 //! better than single scattering alone. Needs shared/reference/mrpnn-official.safetensors.
 
-mod common;
-
-use common::gpu_or_skip;
 use mrpnn_imaging::compare;
-use mrpnn_render::mrpnn::NetworkMode;
-use mrpnn_render::{RenderSettings, Renderer, Sampling};
+use mrpnn_render::{GpuContext, NetworkMode, RenderSettings, Renderer, Sampling};
 use mrpnn_scene::Scene;
 use mrpnn_volume::procedural;
-use std::path::PathBuf;
 
 #[test]
 fn reference_weights_reach_the_papers_error_level() {
-    let Some(ctx) = gpu_or_skip("reference_weights_reach_the_papers_error_level") else {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(
+        "reference_weights_reach_the_papers_error_level",
+        GpuContext::new(),
+    ) else {
         return;
     };
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/reference/mrpnn-official.safetensors");
-    if !path.exists() {
-        eprintln!(
-            "SKIPPED reference_weights_reach_the_papers_error_level: {} is absent",
-            path.display()
-        );
+    let Some(path) = mrpnn_testkit::reference_or_skip(
+        "reference_weights_reach_the_papers_error_level",
+        "mrpnn-official.safetensors",
+    ) else {
         return;
-    }
+    };
     let weights = mrpnn_nn::Weights::load(&path).unwrap();
     let mut renderer = Renderer::new(&ctx, &weights).unwrap();
     // A 64^3 procedural cloud normalised to [0, 1] at density scale 128 (the weights' range).

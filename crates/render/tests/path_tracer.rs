@@ -6,13 +6,10 @@
 //! N pixels has a standard deviation near sqrt(2/N) (0.06-0.09 here), so [0.7, 1.4] is a band
 //! of more than four of them.
 
-mod common;
-
-use common::gpu_or_skip;
 use mrpnn_imaging::Image;
-use mrpnn_render::params::Camera;
+use mrpnn_render::camera::Camera;
 use mrpnn_render::{
-    GpuContext, Majorant, PathTracer, ReferenceEstimate, RenderSettings, Sampling, VolumeGpu,
+    GpuContext, GpuScene, Majorant, PathTracer, ReferenceEstimate, RenderSettings, Sampling,
 };
 use mrpnn_scene::Scene;
 use mrpnn_volume::{DenseGrid, procedural};
@@ -38,7 +35,7 @@ fn render(
     seed: u32,
     majorant: Majorant,
 ) -> ReferenceEstimate {
-    let volume = VolumeGpu::upload(ctx, grid, majorant).unwrap();
+    let volume = GpuScene::with_majorant(ctx, grid, majorant).unwrap();
     PathTracer::new(ctx)
         .unwrap()
         .render(
@@ -138,7 +135,10 @@ fn check_z(est: &ReferenceEstimate, expected: &dyn Fn(u32, u32) -> [f64; 3], wha
 
 #[test]
 fn pure_absorber_transmits_sky_times_exp_minus_tau() {
-    let Some(ctx) = gpu_or_skip("pure_absorber_transmits_sky_times_exp_minus_tau") else {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(
+        "pure_absorber_transmits_sky_times_exp_minus_tau",
+        GpuContext::new(),
+    ) else {
         return;
     };
     let sky = [0.5f32, 1.0, 2.0];
@@ -177,7 +177,9 @@ fn pure_absorber_transmits_sky_times_exp_minus_tau() {
 
 #[test]
 fn white_furnace_returns_exactly_the_sky() {
-    let Some(ctx) = gpu_or_skip("white_furnace_returns_exactly_the_sky") else {
+    let Some(ctx) =
+        mrpnn_testkit::gpu_or_skip("white_furnace_returns_exactly_the_sky", GpuContext::new())
+    else {
         return;
     };
     let sky = [1.0f32, 0.5, 0.25];
@@ -216,7 +218,10 @@ fn white_furnace_returns_exactly_the_sky() {
 
 #[test]
 fn single_scattering_of_a_thin_slab_matches_the_closed_form() {
-    let Some(ctx) = gpu_or_skip("single_scattering_of_a_thin_slab_matches_the_closed_form") else {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(
+        "single_scattering_of_a_thin_slab_matches_the_closed_form",
+        GpuContext::new(),
+    ) else {
         return;
     };
     // A 1 x 0.125 x 1 slab (32 x 4 x 32 cubic voxels), seen from above, sun from above-side.
@@ -296,7 +301,10 @@ fn cloud_settings() -> RenderSettings {
 
 #[test]
 fn independent_seeds_agree_within_their_error_bars() {
-    let Some(ctx) = gpu_or_skip("independent_seeds_agree_within_their_error_bars") else {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(
+        "independent_seeds_agree_within_their_error_bars",
+        GpuContext::new(),
+    ) else {
         return;
     };
     let grid = procedural::cumulus(32, 5);
@@ -318,7 +326,10 @@ fn independent_seeds_agree_within_their_error_bars() {
 
 #[test]
 fn majorant_grid_changes_speed_not_the_image() {
-    let Some(ctx) = gpu_or_skip("majorant_grid_changes_speed_not_the_image") else {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(
+        "majorant_grid_changes_speed_not_the_image",
+        GpuContext::new(),
+    ) else {
         return;
     };
     let grid = procedural::cumulus(32, 5);
@@ -340,15 +351,12 @@ fn majorant_grid_changes_speed_not_the_image() {
 
 #[test]
 fn bad_render_parameters_are_errors() {
-    let Some(ctx) = gpu_or_skip("bad_render_parameters_are_errors") else {
+    let Some(ctx) =
+        mrpnn_testkit::gpu_or_skip("bad_render_parameters_are_errors", GpuContext::new())
+    else {
         return;
     };
-    let volume = VolumeGpu::upload(
-        &ctx,
-        &procedural::constant([2, 2, 2], 1.0),
-        Majorant::default(),
-    )
-    .unwrap();
+    let volume = GpuScene::new(&ctx, &procedural::constant([2, 2, 2], 1.0)).unwrap();
     let pt = PathTracer::new(&ctx).unwrap();
     let s = settings(|_| {});
     assert!(

@@ -1,8 +1,8 @@
 //! The phase LUT's quadrature (CPU twin, so no GPU needed) against brute-force Monte Carlo of
 //! its definition, in f64.
 
-use mrpnn_render::params::{PhaseLutParams, phase_lut_nodes};
-use mrpnn_render::{cpu, spec};
+use mrpnn_render::passes::phase_lut::{PhaseLutParams, phase_lut_nodes, phase_lut_texel};
+use mrpnn_render::sizes;
 
 fn hg_pi(c: f64, g: f64) -> f64 {
     (1.0 - g * g) / (4.0 * (1.0 + g * g - 2.0 * g * c).powf(1.5))
@@ -10,18 +10,13 @@ fn hg_pi(c: f64, g: f64) -> f64 {
 
 /// Mean and standard error of hg_pi(cos(e_x, p)) for p uniform in the ball of texel (i, j).
 fn monte_carlo(i: u32, j: u32, g: f64, samples: u32, seed: u64) -> (f64, f64) {
-    let n = spec::PHASE_LUT_RESOLUTION as f64;
+    let n = sizes::PHASE_LUT_RESOLUTION as f64;
     let c = (i as f64 + 0.5) / n * 2.0 - 1.0;
-    let a = (j as f64 + 0.5) / n * spec::PHASE_LUT_MAX_HALF_ANGLE_DEGREES.to_radians();
+    let a = (j as f64 + 0.5) / n * sizes::PHASE_LUT_MAX_HALF_ANGLE_DEGREES.to_radians();
     let r = a.tan();
     let centre = [c, (1.0 - c * c).sqrt(), 0.0];
-    let mut state = seed;
-    let mut uniform = || {
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = mrpnn_testkit::Lcg(seed);
+    let mut uniform = || rng.uniform_f64();
     let (mut sum, mut sum2) = (0.0, 0.0);
     for _ in 0..samples {
         // Uniform in the ball by rejection from its bounding cube.
@@ -70,7 +65,7 @@ fn phase_lut_agrees_with_monte_carlo() {
     ];
     for (i, j, g) in cases {
         let p = PhaseLutParams::new(g as f32);
-        let lut = cpu::phase_lut_texel(&p, &nodes, i, j) as f64;
+        let lut = phase_lut_texel(&p, &nodes, i, j) as f64;
         let (mc, se) = monte_carlo(i, j, g, 400_000, 17 + i as u64 * 1000 + j as u64);
         // 4.5 standard errors (a false alarm about once in 150,000 cases) plus the f32 rounding
         // of a sum of about 800 terms.

@@ -15,40 +15,25 @@
 //! those of that evening (one long run with a decaying rate) gave 0.77; the fine-tune of
 //! 2026-12-17 (high-order points drawn 48 more times per pass) gives 0.84, 1 of 72 missed.
 
-mod common;
-
-use common::gpu_or_skip;
 use glam::Vec3;
 use mrpnn_nn::Weights;
 use mrpnn_render::{
-    CollisionRay, FeatureInputs, LabelWalker, Majorant, NeuralRenderer, PointQuery,
-    PrecomputedFeatures, RenderSettings, VolumeGpu, WalkQuery, WalkSettings,
+    CollisionRay, GpuContext, GpuScene, LabelWalker, NetworkWeights, NeuralKernel, PointQuery,
+    RenderSettings, WalkQuery, WalkSettings,
 };
 use mrpnn_scene::Scene;
-use std::path::PathBuf;
 
 #[test]
 fn shipped_weights_predict_the_labels_at_the_default_scenes_collisions() {
     let test = "shipped_weights_predict_the_labels_at_the_default_scenes_collisions";
-    let Some(ctx) = gpu_or_skip(test) else {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(test, GpuContext::new()) else {
         return;
     };
     let scene = Scene::default_scene();
     let grid = mrpnn_volume::load_source(&scene.volume.path).unwrap();
     let s = RenderSettings::from_scene(&scene);
-    let volume = VolumeGpu::upload(&ctx, &grid, Majorant::default()).unwrap();
-    let mut features = PrecomputedFeatures::new(&ctx).unwrap();
-    features.set_volume(&ctx, &volume).unwrap();
-    features
-        .update(
-            &ctx,
-            &FeatureInputs {
-                light: s.sun_direction,
-                density_scale: s.density_scale,
-                g: s.g,
-            },
-        )
-        .unwrap();
+    let mut volume = GpuScene::new(&ctx, &grid).unwrap();
+    volume.prepare(&ctx, &s).unwrap();
     let walker = LabelWalker::new(&ctx).unwrap();
     let n = 24u32;
     let rays: Vec<CollisionRay> = (0..n * n)
@@ -103,10 +88,16 @@ fn shipped_weights_predict_the_labels_at_the_default_scenes_collisions() {
     let label: Vec<f32> = labels.iter().map(|l| l.s_ms(albedo)).collect();
     let mean_label = label.iter().sum::<f32>() / label.len() as f32;
 
+    let kernel = NeuralKernel::new(&ctx).unwrap();
     let predict = |weights: &Weights| -> Vec<f32> {
-        let neural = NeuralRenderer::new(&ctx, weights).unwrap();
-        neural
-            .evaluate_points(&ctx, &volume, &features, &s, &points)
+        kernel
+            .evaluate_points(
+                &ctx,
+                &volume,
+                &NetworkWeights::upload(&ctx, weights),
+                &s,
+                &points,
+            )
             .unwrap()
             .iter()
             .map(|r| r.s_ms[0])
@@ -119,13 +110,15 @@ fn shipped_weights_predict_the_labels_at_the_default_scenes_collisions() {
             clear.iter().filter(|&&i| pred[i] < 0.1 * label[i]).count() as f32 / clear.len() as f32;
         (ratio, missed, clear.len())
     };
-    let authors = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/reference/mrpnn-official.safetensors");
+    // The authors' weights, for comparison only (the test does not depend on them).
+    let authors =
+        mrpnn_testkit::repository().join("../shared/reference/mrpnn-official.safetensors");
     if authors.exists() {
         let (ratio, missed, _) = summary(&predict(&Weights::load(&authors).unwrap()));
         eprintln!("authors' weights: mean prediction / label {ratio:.3}, missed {missed:.3}");
     }
-    let shipped = mrpnn_nn::resolve_weights_path(None).unwrap();
+    let shipped = mrpnn_testkit::shipped_weights();
+    assert!(shipped.ends_with(mrpnn_nn::SHIPPED_WEIGHTS));
     let (ratio, missed, clear) = summary(&predict(&Weights::load(&shipped).unwrap()));
     eprintln!(
         "shipped weights, {} points (mean label {mean_label:.4}, {clear} above 0.05): mean \

@@ -1,25 +1,14 @@
 //! Extreme and degenerate scenes (issue 7's stability list): every image finite, work bounded
 //! (caps honoured and reported), energy sane. Small images: 8 x 8 pixels.
 
-mod common;
-
-use common::gpu_or_skip;
 use mrpnn_imaging::Image;
 use mrpnn_nn::Weights;
-use mrpnn_render::{Majorant, RenderSettings, Renderer, Sampling};
+use mrpnn_render::{GpuContext, Majorant, RenderSettings, Renderer, Sampling};
 use mrpnn_scene::Scene;
 use mrpnn_volume::{DenseGrid, procedural};
-use std::path::PathBuf;
 
 fn weights() -> Weights {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/reference/mrpnn-official.safetensors");
-    if p.exists() {
-        Weights::load(&p).unwrap()
-    } else {
-        eprintln!("note: reference weights absent, the stability suite uses random weights");
-        Weights::random(1, 0.2)
-    }
+    Weights::load(&mrpnn_testkit::shipped_weights()).unwrap()
 }
 
 fn settings(f: impl FnOnce(&mut Scene)) -> RenderSettings {
@@ -44,7 +33,10 @@ fn finite(img: &Image, what: &str) {
 
 #[test]
 fn extreme_parameters_give_finite_bounded_images() {
-    let Some(ctx) = gpu_or_skip("extreme_parameters_give_finite_bounded_images") else {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(
+        "extreme_parameters_give_finite_bounded_images",
+        GpuContext::new(),
+    ) else {
         return;
     };
     let mut r = Renderer::new(&ctx, &weights()).unwrap();
@@ -153,7 +145,8 @@ fn extreme_parameters_give_finite_bounded_images() {
 
 #[test]
 fn tiny_and_oversized_images() {
-    let Some(ctx) = gpu_or_skip("tiny_and_oversized_images") else {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip("tiny_and_oversized_images", GpuContext::new())
+    else {
         return;
     };
     let mut r = Renderer::new(&ctx, &weights()).unwrap();
@@ -211,7 +204,7 @@ fn tiny_and_oversized_images() {
 
 #[test]
 fn energy_is_sane() {
-    let Some(ctx) = gpu_or_skip("energy_is_sane") else {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip("energy_is_sane", GpuContext::new()) else {
         return;
     };
     let mut r = Renderer::new(&ctx, &weights()).unwrap();

@@ -1,15 +1,15 @@
 //! The display pass against its CPU twin (`Image::to_srgb8`).
 
-mod common;
-
-use common::gpu_or_skip;
 use mrpnn_imaging::{Image, ToneMap};
-use mrpnn_render::tonemap::{Tonemapper, View};
+use mrpnn_render::GpuContext;
+use mrpnn_render::passes::tonemap::{Tonemapper, View};
 use wgpu::util::DeviceExt;
 
 #[test]
 fn tonemap_pass_matches_the_cpu_twin() {
-    let Some(ctx) = gpu_or_skip("tonemap_pass_matches_the_cpu_twin") else {
+    let Some(ctx) =
+        mrpnn_testkit::gpu_or_skip("tonemap_pass_matches_the_cpu_twin", GpuContext::new())
+    else {
         return;
     };
     let (w, h) = (24u32, 8u32);

@@ -4,7 +4,7 @@ use crate::Args;
 use eframe::egui;
 use eframe::egui_wgpu::wgpu;
 use mrpnn_imaging::ToneMap;
-use mrpnn_render::tonemap::{Tonemapper, View};
+use mrpnn_render::passes::tonemap::{Tonemapper, View};
 use mrpnn_render::{GpuContext, MrpnnProgress, PathTraceProgress, RenderSettings, Renderer};
 use mrpnn_scene::Scene;
 use std::path::{Path, PathBuf};

@@ -1,32 +1,19 @@
 //! The viewer in a real window under Xvfb (`xvfb-run`): it opens the default scene, accumulates,
 //! screenshots itself, and the cloud must be in the picture; then a change of g through the
-//! app's state must rebuild the phase LUT only. Needs xvfb-run, a Vulkan adapter and weights
-//! (shared/reference in CI); skips with a message otherwise, unless MRPNN_REQUIRE_GPU=1.
+//! app's state must rebuild the phase LUT only. Uses the shipped weights. Needs xvfb-run and a
+//! Vulkan adapter; says SKIPPED otherwise, unless MRPNN_REQUIRE_GPU=1 makes that a failure.
 
 use std::path::PathBuf;
 use std::process::Command;
 
-fn skip_or_fail(why: &str) {
-    if std::env::var("MRPNN_REQUIRE_GPU").as_deref() == Ok("1") {
-        panic!("{why}");
-    }
-    eprintln!("SKIPPED viewer smoke test: {why}");
-}
-
 #[test]
 fn viewer_shows_the_cloud_and_g_rebuilds_only_the_lut() {
+    let test = "viewer_shows_the_cloud_and_g_rebuilds_only_the_lut";
     if Command::new("xvfb-run").arg("--help").output().is_err() {
-        return skip_or_fail("xvfb-run is not installed (apt-get install xvfb)");
+        let why = "xvfb-run is not installed (apt-get install xvfb xauth)";
+        return mrpnn_testkit::skip(test, why, "MRPNN_REQUIRE_GPU");
     }
-    let weights = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/reference/mrpnn-official.safetensors");
-    if !weights.exists() {
-        eprintln!(
-            "SKIPPED viewer smoke test: {} is absent (the project ships no weights yet)",
-            weights.display()
-        );
-        return;
-    }
+    let weights = mrpnn_testkit::shipped_weights();
     let dir = std::env::temp_dir().join(format!("mrpnn-viewer-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let shot = dir.join("shot.png");
@@ -82,7 +69,8 @@ fn viewer_shows_the_cloud_and_g_rebuilds_only_the_lut() {
     // viewer's image (the only difference: the sun direction is re-normalised on load).
     let mrpnn = PathBuf::from(env!("CARGO_BIN_EXE_mrpnn-viewer")).with_file_name("mrpnn");
     if !mrpnn.exists() {
-        return skip_or_fail("the mrpnn binary is not built (cargo test --workspace builds it)");
+        let why = "the mrpnn binary is not built (cargo test --workspace builds it)";
+        return mrpnn_testkit::skip(test, why, "MRPNN_REQUIRE_GPU");
     }
     let rendered = dir.join("rendered.exr");
     let out = Command::new(&mrpnn)

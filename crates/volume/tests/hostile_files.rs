@@ -82,16 +82,7 @@ fn read_all(bytes: &[u8]) -> usize {
 }
 
 /// A deterministic generator for positions and bit masks.
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> u64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        self.0 >> 33
-    }
-}
+use mrpnn_testkit::Lcg;
 
 #[test]
 fn truncated_and_bit_flipped_fixtures_never_panic() {
@@ -115,9 +106,9 @@ fn truncated_and_bit_flipped_fixtures_never_panic() {
             } else {
                 b.len()
             };
-            for _ in 0..1 + rng.next() % 3 {
-                let i = (rng.next() as usize) % range;
-                b[i] ^= 1 << (rng.next() % 8);
+            for _ in 0..1 + rng.bits() % 3 {
+                let i = (rng.bits() as usize) % range;
+                b[i] ^= 1 << (rng.bits() % 8);
             }
             read_all(&b);
             cases += 1;

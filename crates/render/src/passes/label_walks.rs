@@ -1,10 +1,33 @@
 //! Training labels of spec section 7 on the GPU (`shaders/label_walks.wgsl`): random walks from
-//! a point with per-collision-order sums, and the first collisions of given rays (where
-//! gen-data puts its points). Same medium code (`medium.wgsl`) as the path tracer.
+//! a point with per-collision-order sums, and the first collisions of given rays
+//! (`shaders/first_collisions.wgsl`, where gen-data puts its points). Same medium code
+//! (`medium.wgsl`) as the path tracer.
 
-use crate::{GpuContext, RenderError, VolumeGpu, shaders};
+use crate::bind::{GroupLayout, Kernel, Slot};
+use crate::volume::MEDIUM_GROUP;
+use crate::{GpuContext, GpuScene, RenderError, readback};
 use bytemuck::{Pod, Zeroable};
-use wgpu::util::DeviceExt;
+
+/// Group 1 of `label_walks.wgsl`: [`LabelParams`], the queries, the per-order sums, the
+/// moments, the work counters.
+pub const LABEL_WALKS_GROUP: GroupLayout = GroupLayout {
+    module: "label_walks",
+    group: 1,
+    slots: &[
+        Slot::Uniform,
+        Slot::Storage,
+        Slot::StorageReadWrite,
+        Slot::StorageReadWrite,
+        Slot::StorageReadWrite,
+    ],
+};
+
+/// Group 1 of `first_collisions.wgsl`: [`CollisionParams`], the rays, the distances.
+pub const FIRST_COLLISIONS_GROUP: GroupLayout = GroupLayout {
+    module: "first_collisions",
+    group: 1,
+    slots: &[Slot::Uniform, Slot::Storage, Slot::StorageReadWrite],
+};
 
 /// One label query: a point, its view direction and the phase asymmetry.
 #[repr(C)]
@@ -34,18 +57,69 @@ pub struct CollisionRay {
     pub _pad: u32,
 }
 
+crate::gpu_struct!(WalkQuery, "label_walks", "WalkQuery", [u, g, omega, id]);
+crate::gpu_struct!(
+    CollisionRay,
+    "first_collisions",
+    "Ray",
+    [origin, id, direction]
+);
+
+/// Uniforms of `label_walks.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
-struct LabelParams {
-    sun_dir: [f32; 3],
-    count: u32,
-    threads_per_query: u32,
-    walks_per_thread: u32,
-    max_orders: u32,
-    seed: u32,
-    walk_albedo: f32,
-    _pad: [u32; 3],
+pub struct LabelParams {
+    /// Unit vector toward the sun.
+    pub sun_dir: [f32; 3],
+    /// Queries in the dispatch.
+    pub count: u32,
+    /// Invocations per query.
+    pub threads_per_query: u32,
+    /// Walks per invocation.
+    pub walks_per_thread: u32,
+    /// Collision orders kept per walk.
+    pub max_orders: u32,
+    /// Seed of the random streams.
+    pub seed: u32,
+    /// Throughput factor per collision.
+    pub walk_albedo: f32,
+    /// Padding.
+    pub _pad: [u32; 3],
 }
+
+crate::gpu_struct!(
+    LabelParams,
+    "label_walks",
+    "LabelParams",
+    [
+        sun_dir,
+        count,
+        threads_per_query,
+        walks_per_thread,
+        max_orders,
+        seed,
+        walk_albedo
+    ]
+);
+
+/// Uniforms of `first_collisions.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct CollisionParams {
+    /// Rays in the dispatch.
+    pub count: u32,
+    /// Seed of the random streams.
+    pub seed: u32,
+    /// Padding.
+    pub _pad: [u32; 2],
+}
+
+crate::gpu_struct!(
+    CollisionParams,
+    "first_collisions",
+    "CollisionParams",
+    [count, seed]
+);
 
 /// How labels are estimated.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -111,89 +185,39 @@ impl PointLabel {
 /// spread over many invocations.
 const WALKS_PER_THREAD: u32 = 32;
 
-/// The label pipelines.
+/// The label kernels.
 pub struct LabelWalker {
-    walks: wgpu::ComputePipeline,
-    first: wgpu::ComputePipeline,
-}
-
-fn storage(ctx: &GpuContext, label: &str, bytes: &[u8], read: bool) -> wgpu::Buffer {
-    let mut usage = wgpu::BufferUsages::STORAGE;
-    if read {
-        usage |= wgpu::BufferUsages::COPY_SRC;
-    }
-    ctx.device
-        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some(label),
-            contents: bytes,
-            usage,
-        })
+    walks: Kernel,
+    first: Kernel,
 }
 
 impl LabelWalker {
-    /// Compiles the two entry points.
+    /// Compiles the two kernels.
     pub fn new(ctx: &GpuContext) -> Result<LabelWalker, RenderError> {
-        let src = shaders::label_walks();
         Ok(LabelWalker {
-            walks: ctx.compute_pipeline("label walks", &src, "walks")?,
-            first: ctx.compute_pipeline("first collisions", &src, "first_collisions")?,
+            walks: ctx.kernel(
+                "label_walks",
+                "main",
+                &[Some(&MEDIUM_GROUP), Some(&LABEL_WALKS_GROUP)],
+            )?,
+            first: ctx.kernel(
+                "first_collisions",
+                "main",
+                &[Some(&MEDIUM_GROUP), Some(&FIRST_COLLISIONS_GROUP)],
+            )?,
         })
     }
 
-    fn medium_entries<'a>(
-        volume: &'a VolumeGpu,
-        medium: &'a wgpu::Buffer,
-        params: &'a wgpu::Buffer,
-    ) -> Vec<wgpu::BindGroupEntry<'a>> {
-        let mut e = volume.medium_entries(medium).to_vec();
-        e.push(wgpu::BindGroupEntry {
-            binding: 4,
-            resource: params.as_entire_binding(),
-        });
-        e
-    }
-
-    fn uniforms(
-        ctx: &GpuContext,
-        volume: &VolumeGpu,
-        density_scale: f32,
-        p: &LabelParams,
-    ) -> (wgpu::Buffer, wgpu::Buffer) {
-        let make = |bytes: &[u8]| {
-            ctx.device
-                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some("label uniforms"),
-                    contents: bytes,
-                    usage: wgpu::BufferUsages::UNIFORM,
-                })
-        };
-        (
-            make(bytemuck::bytes_of(&volume.medium_params(density_scale))),
-            make(bytemuck::bytes_of(p)),
-        )
-    }
-
     fn run(
-        &self,
         ctx: &GpuContext,
-        pipeline: &wgpu::ComputePipeline,
-        entries: &[wgpu::BindGroupEntry],
+        kernel: &Kernel,
+        medium: &wgpu::BindGroup,
+        io: &wgpu::BindGroup,
         invocations: u32,
     ) -> Result<(), RenderError> {
-        let bg = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("labels"),
-            layout: &pipeline.get_bind_group_layout(0),
-            entries,
-        });
-        let mut enc = ctx.device.create_command_encoder(&Default::default());
-        {
-            let mut pass = enc.begin_compute_pass(&Default::default());
-            pass.set_pipeline(pipeline);
-            pass.set_bind_group(0, &bg, &[]);
-            pass.dispatch_workgroups(invocations.div_ceil(64), 1, 1);
-        }
-        ctx.checked("the label pass", || ctx.queue.submit([enc.finish()]))?;
-        ctx.wait()
+        let mut encoder = ctx.encoder();
+        kernel.encode(&mut encoder, &[Some(medium), Some(io)], [invocations, 1, 1]);
+        ctx.submit("the label pass", encoder)
     }
 
     /// Distance along each ray to its first real collision (delta tracking at `density_scale`),
@@ -201,7 +225,7 @@ impl LabelWalker {
     pub fn first_collisions(
         &self,
         ctx: &GpuContext,
-        volume: &VolumeGpu,
+        scene: &GpuScene,
         density_scale: f32,
         rays: &[CollisionRay],
         seed: u32,
@@ -214,31 +238,28 @@ impl LabelWalker {
                 "density scale {density_scale}: must be finite and > 0"
             )));
         }
-        let p = LabelParams {
-            sun_dir: [0.0, 1.0, 0.0],
-            count: rays.len() as u32,
-            threads_per_query: 1,
-            walks_per_thread: 1,
-            max_orders: 1,
-            seed,
-            walk_albedo: 1.0,
-            _pad: [0; 3],
-        };
-        let (medium, params) = Self::uniforms(ctx, volume, density_scale, &p);
-        let ray_buf = storage(ctx, "rays", bytemuck::cast_slice(rays), false);
+        let params = ctx.uniform(
+            "collision params",
+            &CollisionParams {
+                count: rays.len() as u32,
+                seed,
+                _pad: [0; 2],
+            },
+        );
+        let ray_buf = ctx.storage("rays", bytemuck::cast_slice(rays));
         let bytes = rays.len() as u64 * 4;
-        let hits = storage(ctx, "hits", &vec![0u8; bytes as usize], true);
-        let mut entries = Self::medium_entries(volume, &medium, &params);
-        entries.push(wgpu::BindGroupEntry {
-            binding: 9,
-            resource: ray_buf.as_entire_binding(),
-        });
-        entries.push(wgpu::BindGroupEntry {
-            binding: 10,
-            resource: hits.as_entire_binding(),
-        });
-        self.run(ctx, &self.first, &entries, rays.len() as u32)?;
-        let t = crate::readback::read_buffer_f32(ctx, &hits, bytes)?;
+        let hits = ctx.storage_zeroed("hits", bytes);
+        let io = ctx.bind_group(
+            &FIRST_COLLISIONS_GROUP,
+            &[
+                params.as_entire_binding(),
+                ray_buf.as_entire_binding(),
+                hits.as_entire_binding(),
+            ],
+        );
+        let medium = scene.medium_group(ctx, density_scale);
+        Self::run(ctx, &self.first, &medium, &io, rays.len() as u32)?;
+        let t = readback::read_buffer_f32(ctx, &hits, bytes)?;
         Ok(t.into_iter().map(|t| (t >= 0.0).then_some(t)).collect())
     }
 
@@ -246,7 +267,7 @@ impl LabelWalker {
     pub fn walk(
         &self,
         ctx: &GpuContext,
-        volume: &VolumeGpu,
+        scene: &GpuScene,
         settings: &WalkSettings,
         queries: &[WalkQuery],
     ) -> Result<(Vec<PointLabel>, WalkStats), RenderError> {
@@ -286,27 +307,30 @@ impl LabelWalker {
             walk_albedo: settings.walk_albedo,
             _pad: [0; 3],
         };
-        let (medium, params) = Self::uniforms(ctx, volume, settings.density_scale, &p);
-        let qbuf = storage(ctx, "label queries", bytemuck::cast_slice(queries), false);
+        let params = ctx.uniform("label params", &p);
+        let qbuf = ctx.storage("label queries", bytemuck::cast_slice(queries));
         let (orders, moments, stats) = ctx.checked("allocating label buffers", || {
             (
-                storage(ctx, "orders", &vec![0u8; order_bytes as usize], true),
-                storage(ctx, "moments", &vec![0u8; slots as usize * 8], true),
-                storage(ctx, "label stats", &[0u8; 32], true),
+                ctx.storage_zeroed("orders", order_bytes),
+                ctx.storage_zeroed("moments", slots * 8),
+                ctx.storage_zeroed("label stats", 32),
             )
         })?;
-        let mut entries = Self::medium_entries(volume, &medium, &params);
-        for (binding, buf) in [(5, &qbuf), (6, &orders), (7, &moments), (8, &stats)] {
-            entries.push(wgpu::BindGroupEntry {
-                binding,
-                resource: buf.as_entire_binding(),
-            });
-        }
-        self.run(ctx, &self.walks, &entries, slots as u32)?;
-        let order_data = crate::readback::read_buffer_f32(ctx, &orders, order_bytes)?;
-        let moment_data = crate::readback::read_buffer_f32(ctx, &moments, slots * 8)?;
-        let s = crate::readback::read_buffer_f32(ctx, &stats, 32)?;
-        let s: &[u32] = bytemuck::cast_slice(&s);
+        let io = ctx.bind_group(
+            &LABEL_WALKS_GROUP,
+            &[
+                params.as_entire_binding(),
+                qbuf.as_entire_binding(),
+                orders.as_entire_binding(),
+                moments.as_entire_binding(),
+                stats.as_entire_binding(),
+            ],
+        );
+        let medium = scene.medium_group(ctx, settings.density_scale);
+        Self::run(ctx, &self.walks, &medium, &io, slots as u32)?;
+        let order_data = readback::read_buffer_f32(ctx, &orders, order_bytes)?;
+        let moment_data = readback::read_buffer_f32(ctx, &moments, slots * 8)?;
+        let s = readback::read_buffer_u32(ctx, &stats, 32)?;
         let stats = WalkStats {
             walks: s[0] as u64,
             collisions: s[1] as u64,

@@ -1,10 +1,62 @@
 //! A density grid on the GPU: the full-resolution density texture with its sampler, and the
-//! majorant grid that Monte Carlo passes use to skip empty space.
+//! majorant grid that Monte Carlo passes use to skip empty space; together the medium of
+//! `shaders/medium.wgsl` ([`MEDIUM_GROUP`]).
 
-use crate::params::MediumParams;
-use crate::{GpuContext, RenderError, cpu};
+use crate::bind::{GroupLayout, Slot};
+use crate::{GpuContext, RenderError};
+use bytemuck::{Pod, Zeroable};
 use mrpnn_volume::DenseGrid;
 use std::hash::{Hash, Hasher};
+
+/// Group 0 of every Monte Carlo pass (`shaders/medium.wgsl`): density, its sampler, the
+/// majorant grid, [`MediumParams`].
+pub const MEDIUM_GROUP: GroupLayout = GroupLayout {
+    module: "medium",
+    group: 0,
+    slots: &[
+        Slot::Texture3d,
+        Slot::Sampler,
+        Slot::Texture3d,
+        Slot::Uniform,
+    ],
+};
+
+/// Uniforms of `medium.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct MediumParams {
+    /// Minimum corner of the grid's box in the unit cube.
+    pub box_min: [f32; 3],
+    /// Extinction per unit density, per unit length.
+    pub density_scale: f32,
+    /// Size of the grid's box.
+    pub box_size: [f32; 3],
+    /// Grid voxels per majorant cell along each axis.
+    pub block: f32,
+    /// Grid voxels per axis.
+    pub grid_dims: [f32; 3],
+    /// Cap on cell steps plus tentative collisions per tracked ray.
+    pub max_track_steps: u32,
+    /// Majorant cells per axis.
+    pub majorant_dims: [u32; 3],
+    /// Padding.
+    pub _pad: u32,
+}
+
+crate::gpu_struct!(
+    MediumParams,
+    "medium",
+    "MediumParams",
+    [
+        box_min,
+        density_scale,
+        box_size,
+        block,
+        grid_dims,
+        max_track_steps,
+        majorant_dims
+    ]
+);
 
 /// How coarse the majorant grid is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -26,13 +78,14 @@ pub const MAX_TRACK_STEPS: u32 = 1 << 20;
 
 /// The density texture, sampler and majorant grid of one volume.
 pub struct VolumeGpu {
-    pub(crate) density: wgpu::Texture,
+    density: wgpu::Texture,
     pub(crate) density_view: wgpu::TextureView,
-    pub(crate) sampler: wgpu::Sampler,
-    pub(crate) majorant_view: wgpu::TextureView,
-    pub(crate) key: u64,
-    pub(crate) resample: crate::params::ResampleParams,
+    sampler: wgpu::Sampler,
+    majorant_view: wgpu::TextureView,
+    key: u64,
+    pub(crate) resample: crate::passes::density_mips::ResampleParams,
     medium: MediumParams,
+    majorant: Majorant,
 }
 
 fn r32f_3d(ctx: &GpuContext, label: &str, dims: [u32; 3], data: &[f32]) -> wgpu::Texture {
@@ -95,7 +148,7 @@ impl VolumeGpu {
             }
             Majorant::Global => *dims.iter().max().expect("3 axes"),
         };
-        let (cells, maxima) = cpu::majorant_grid(grid, block);
+        let (cells, maxima) = majorant_grid(grid, block);
         let key = grid_key(grid);
         let p = grid.placement();
         let (density, majorant_tex) = ctx.checked("uploading the volume", || {
@@ -125,7 +178,8 @@ impl VolumeGpu {
             sampler,
             majorant_view: majorant_tex.create_view(&Default::default()),
             key,
-            resample: crate::params::ResampleParams::for_grid(grid),
+            resample: crate::passes::density_mips::ResampleParams::for_grid(grid),
+            majorant,
             medium: MediumParams {
                 box_min: p.min,
                 density_scale: 0.0,
@@ -139,27 +193,19 @@ impl VolumeGpu {
         })
     }
 
-    /// Bind-group entries 0-3 of `medium.wgsl` (density, sampler, majorant grid, `medium`
-    /// uniform), shared by every pass that tracks through the medium.
-    pub fn medium_entries<'a>(&'a self, medium: &'a wgpu::Buffer) -> [wgpu::BindGroupEntry<'a>; 4] {
-        [
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::TextureView(&self.density_view),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: wgpu::BindingResource::Sampler(&self.sampler),
-            },
-            wgpu::BindGroupEntry {
-                binding: 2,
-                resource: wgpu::BindingResource::TextureView(&self.majorant_view),
-            },
-            wgpu::BindGroupEntry {
-                binding: 3,
-                resource: medium.as_entire_binding(),
-            },
-        ]
+    /// The medium's bind group ([`MEDIUM_GROUP`]) at `density_scale`, shared by every pass that
+    /// tracks through it.
+    pub fn medium_group(&self, ctx: &GpuContext, density_scale: f32) -> wgpu::BindGroup {
+        let params = ctx.uniform("medium params", &self.medium_params(density_scale));
+        ctx.bind_group(
+            &MEDIUM_GROUP,
+            &[
+                wgpu::BindingResource::TextureView(&self.density_view),
+                wgpu::BindingResource::Sampler(&self.sampler),
+                wgpu::BindingResource::TextureView(&self.majorant_view),
+                params.as_entire_binding(),
+            ],
+        )
     }
 
     /// The medium uniforms for a density scale.
@@ -168,6 +214,11 @@ impl VolumeGpu {
             density_scale,
             ..self.medium
         }
+    }
+
+    /// The majorant it was uploaded with.
+    pub fn majorant(&self) -> Majorant {
+        self.majorant
     }
 
     /// The key of the grid it holds (see [`grid_key`]).
@@ -184,4 +235,47 @@ impl VolumeGpu {
     pub fn density_texture(&self) -> &wgpu::Texture {
         &self.density
     }
+}
+
+/// The majorant grid: for each cell of `block^3` grid voxels, the largest density the
+/// trilinear field takes in it (the maximum over the cell's voxels and their one-voxel
+/// neighbourhood, since interpolation reaches half a voxel beyond the cell's centres).
+/// Returns the cell counts per axis and the maxima, x fastest.
+pub fn majorant_grid(grid: &DenseGrid, block: usize) -> ([u32; 3], Vec<f32>) {
+    let dims = grid.dims();
+    let cells = dims.map(|d| d.div_ceil(block));
+    let mut out = vec![0f32; cells[0] * cells[1] * cells[2]];
+    // Separable max filter: first a running max over [i - 1, i + 1] per axis, then per cell.
+    let data = grid.data();
+    let idx = |x: usize, y: usize, z: usize| x + dims[0] * (y + dims[1] * z);
+    let mut dilated = data.to_vec();
+    for axis in 0..3 {
+        let src = dilated.clone();
+        for z in 0..dims[2] {
+            for y in 0..dims[1] {
+                for x in 0..dims[0] {
+                    let p = [x, y, z];
+                    let mut m = src[idx(x, y, z)];
+                    for off in [-1i64, 1] {
+                        let q = p[axis] as i64 + off;
+                        if q >= 0 && (q as usize) < dims[axis] {
+                            let mut r = p;
+                            r[axis] = q as usize;
+                            m = m.max(src[idx(r[0], r[1], r[2])]);
+                        }
+                    }
+                    dilated[idx(x, y, z)] = m;
+                }
+            }
+        }
+    }
+    for z in 0..dims[2] {
+        for y in 0..dims[1] {
+            for x in 0..dims[0] {
+                let c = (x / block) + cells[0] * ((y / block) + cells[1] * (z / block));
+                out[c] = out[c].max(dilated[idx(x, y, z)]);
+            }
+        }
+    }
+    (cells.map(|c| c as u32), out)
 }

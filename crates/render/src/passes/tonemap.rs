@@ -1,21 +1,47 @@
 //! The display pass (`shaders/tonemap.wgsl`): a radiance buffer into an rgba8unorm texture,
 //! alone, split against a second image, or as a difference to it.
 
-use crate::{GpuContext, RenderError, shaders};
+use crate::bind::{GroupLayout, Kernel, Slot};
+use crate::{GpuContext, RenderError};
 use bytemuck::{Pod, Zeroable};
 use mrpnn_imaging::ToneMap;
-use wgpu::util::DeviceExt;
 
+/// Group 0 of `tonemap.wgsl`: the radiance, [`TonemapParams`], the target, the other image.
+pub const TONEMAP_GROUP: GroupLayout = GroupLayout {
+    module: "tonemap",
+    group: 0,
+    slots: &[
+        Slot::Storage,
+        Slot::Uniform,
+        Slot::StorageTexture2dRgba8,
+        Slot::Storage,
+    ],
+};
+
+/// Uniforms of `tonemap.wgsl`.
 #[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct Params {
-    width: u32,
-    height: u32,
-    scale: f32,
-    mode: u32,
-    view: u32,
-    _pad: [u32; 3],
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct TonemapParams {
+    /// Image width, pixels.
+    pub width: u32,
+    /// Image height, pixels.
+    pub height: u32,
+    /// `2^exposure`.
+    pub scale: f32,
+    /// 0: ACES fitted, 1: clamp.
+    pub mode: u32,
+    /// 0: image, 1: split, 2: difference.
+    pub view: u32,
+    /// Padding.
+    pub _pad: [u32; 3],
 }
+
+crate::gpu_struct!(
+    TonemapParams,
+    "tonemap",
+    "TonemapParams",
+    [width, height, scale, mode, view]
+);
 
 /// What the display shows.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -31,14 +57,14 @@ pub enum View {
 
 /// The compiled display pass.
 pub struct Tonemapper {
-    pipeline: wgpu::ComputePipeline,
+    kernel: Kernel,
 }
 
 impl Tonemapper {
     /// Compiles the pass.
     pub fn new(ctx: &GpuContext) -> Result<Tonemapper, RenderError> {
         Ok(Tonemapper {
-            pipeline: ctx.compute_pipeline("tonemap", &shaders::tonemap(), "main")?,
+            kernel: ctx.kernel("tonemap", "main", &[Some(&TONEMAP_GROUP)])?,
         })
     }
 
@@ -63,7 +89,7 @@ impl Tonemapper {
             View::Split => 1,
             View::Difference => 2,
         };
-        let params = Params {
+        let params = TonemapParams {
             width,
             height,
             scale: exposure.exp2(),
@@ -71,38 +97,17 @@ impl Tonemapper {
             view,
             _pad: [0; 3],
         };
-        let uniform = ctx
-            .device
-            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("tonemap params"),
-                contents: bytemuck::bytes_of(&params),
-                usage: wgpu::BufferUsages::UNIFORM,
-            });
-        let bg = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("tonemap"),
-            layout: &self.pipeline.get_bind_group_layout(0),
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: radiance.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: uniform.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::TextureView(target),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: other.as_entire_binding(),
-                },
+        let uniform = ctx.uniform("tonemap params", &params);
+        let group = ctx.bind_group(
+            &TONEMAP_GROUP,
+            &[
+                radiance.as_entire_binding(),
+                uniform.as_entire_binding(),
+                wgpu::BindingResource::TextureView(target),
+                other.as_entire_binding(),
             ],
-        });
-        let mut pass = encoder.begin_compute_pass(&Default::default());
-        pass.set_pipeline(&self.pipeline);
-        pass.set_bind_group(0, &bg, &[]);
-        pass.dispatch_workgroups(width.div_ceil(8), height.div_ceil(8), 1);
+        );
+        self.kernel
+            .encode(encoder, &[Some(&group)], [width, height, 1]);
     }
 }

@@ -5,14 +5,13 @@
 //! feature caches (a camera change rebuilds nothing, g only the LUT, the light only the
 //! transmittance fields).
 
-use crate::bench_util::median;
+use super::{Result, median_seconds};
 use mrpnn_render::{
-    FeatureInputs, GpuContext, Majorant, NetworkMode, NeuralRenderer, PathTracer,
-    PrecomputedFeatures, RenderSettings, Sampling, VolumeGpu,
+    FeatureInputs, GpuContext, GpuScene, Majorant, NetworkMode, NetworkWeights, NeuralKernel,
+    PathTracer, RenderSettings, Sampling,
 };
 use std::fmt::Write as _;
 use std::path::PathBuf;
-use std::time::Instant;
 
 /// The command's arguments.
 #[derive(clap::Args, Debug, Clone)]
@@ -34,25 +33,15 @@ pub struct BenchSkipArgs {
     pub force: bool,
 }
 
-fn timed(
-    runs: u32,
-    mut f: impl FnMut(u32) -> Result<(), Box<dyn std::error::Error>>,
-) -> Result<f64, Box<dyn std::error::Error>> {
-    let mut t = Vec::new();
-    for run in 0..=runs {
-        let start = Instant::now();
-        f(run)?;
-        if run > 0 {
-            t.push(start.elapsed().as_secs_f64() * 1e3);
-        }
-    }
-    Ok(median(t))
+/// Median ms of `f` over `runs` runs after a warm-up.
+fn timed(runs: u32, f: impl FnMut(u32) -> Result<()>) -> Result<f64> {
+    Ok(median_seconds(runs, f)? * 1e3)
 }
 
 /// Runs the table.
-pub fn run(a: &BenchSkipArgs) -> Result<(), Box<dyn std::error::Error>> {
+pub fn run(a: &BenchSkipArgs) -> Result<()> {
     if let Some(out) = &a.out {
-        crate::scene_input::check_overwrite(out, a.force)?;
+        crate::output::check_file(out, a.force)?;
     }
     let weights = mrpnn_nn::Weights::load(&mrpnn_nn::resolve_weights_path(a.weights.as_deref())?)?;
     let ctx = GpuContext::new()?;
@@ -60,28 +49,32 @@ pub fn run(a: &BenchSkipArgs) -> Result<(), Box<dyn std::error::Error>> {
     eprintln!("adapter: {adapter}");
     let scene = mrpnn_scene::Scene::default_scene();
     let grid = mrpnn_volume::procedural::default_cloud();
-    let s = crate::bench_util::square_settings(&scene, a.size);
-    let neural = NeuralRenderer::new(&ctx, &weights)?;
+    let s = super::square_settings(&scene, a.size);
+    let neural = NeuralKernel::new(&ctx)?;
+    let weights = NetworkWeights::upload(&ctx, &weights);
     let tracer = PathTracer::new(&ctx)?;
-    let mut features = PrecomputedFeatures::new(&ctx)?;
-    let grid_volume = VolumeGpu::upload(&ctx, &grid, Majorant::Grid(8))?;
-    let global_volume = VolumeGpu::upload(&ctx, &grid, Majorant::Global)?;
-    features.set_volume(&ctx, &grid_volume)?;
-    let inputs = |s: &RenderSettings| FeatureInputs {
-        light: s.sun_direction,
-        density_scale: s.density_scale,
-        g: s.g,
-    };
-    features.update(&ctx, &inputs(&s))?;
+    let mut grid_scene = GpuScene::with_majorant(&ctx, &grid, Majorant::Grid(8))?;
+    let mut global_scene = GpuScene::with_majorant(&ctx, &grid, Majorant::Global)?;
+    grid_scene.prepare(&ctx, &s)?;
+    global_scene.prepare(&ctx, &s)?;
     let runs = a.runs;
     let bar = crate::progress::bar(12, "measurements");
-    let mrpnn = |v: &VolumeGpu, f: &PrecomputedFeatures, st: &RenderSettings| {
+    let mrpnn = |v: &GpuScene, st: &RenderSettings| {
         timed(runs, |run| {
-            neural.render(&ctx, v, f, st, 1, run, NetworkMode::Enabled, |_, _| {})?;
+            neural.render(
+                &ctx,
+                v,
+                &weights,
+                st,
+                1,
+                run,
+                NetworkMode::Enabled,
+                |_, _| {},
+            )?;
             Ok(())
         })
     };
-    let pt = |v: &VolumeGpu, st: &RenderSettings| {
+    let pt = |v: &GpuScene, st: &RenderSettings| {
         timed(runs, |run| {
             let sampling = Sampling {
                 spp: 1,
@@ -93,11 +86,11 @@ pub fn run(a: &BenchSkipArgs) -> Result<(), Box<dyn std::error::Error>> {
         })
     };
     let mut rows: Vec<(String, String, f64, String, f64)> = Vec::new();
-    let grey = mrpnn(&grid_volume, &features, &s)?;
+    let grey = mrpnn(&grid_scene, &s)?;
     bar.inc(1);
     let mut rgb_settings = s;
     rgb_settings.albedo = [0.8, 0.9, 1.0];
-    let rgb = mrpnn(&grid_volume, &features, &rgb_settings)?;
+    let rgb = mrpnn(&grid_scene, &rgb_settings)?;
     bar.inc(1);
     rows.push((
         "MRPNN frame".into(),
@@ -111,9 +104,9 @@ pub fn run(a: &BenchSkipArgs) -> Result<(), Box<dyn std::error::Error>> {
     dark.sky = [0.5, 0.6, 0.8];
     let mut lit = dark;
     lit.sun_intensity = [1.0; 3];
-    let unlit = mrpnn(&grid_volume, &features, &dark)?;
+    let unlit = mrpnn(&grid_scene, &dark)?;
     bar.inc(1);
-    let with_sun = mrpnn(&grid_volume, &features, &lit)?;
+    let with_sun = mrpnn(&grid_scene, &lit)?;
     bar.inc(1);
     rows.push((
         "MRPNN frame, sky light".into(),
@@ -122,9 +115,9 @@ pub fn run(a: &BenchSkipArgs) -> Result<(), Box<dyn std::error::Error>> {
         "sun on".into(),
         with_sun,
     ));
-    let m_grid = mrpnn(&grid_volume, &features, &s)?;
+    let m_grid = mrpnn(&grid_scene, &s)?;
     bar.inc(1);
-    let m_global = mrpnn(&global_volume, &features, &s)?;
+    let m_global = mrpnn(&global_scene, &s)?;
     bar.inc(1);
     rows.push((
         "MRPNN frame".into(),
@@ -133,9 +126,9 @@ pub fn run(a: &BenchSkipArgs) -> Result<(), Box<dyn std::error::Error>> {
         "global majorant".into(),
         m_global,
     ));
-    let p_grid = pt(&grid_volume, &s)?;
+    let p_grid = pt(&grid_scene, &s)?;
     bar.inc(1);
-    let p_global = pt(&global_volume, &s)?;
+    let p_global = pt(&global_scene, &s)?;
     bar.inc(1);
     rows.push((
         "path tracer, 1 spp".into(),
@@ -145,13 +138,13 @@ pub fn run(a: &BenchSkipArgs) -> Result<(), Box<dyn std::error::Error>> {
         p_global,
     ));
     // Caches: time update() after each kind of change.
-    let mut cache_row = |what: &str,
-                         change: &dyn Fn(&mut RenderSettings, u32)|
-     -> Result<f64, Box<dyn std::error::Error>> {
+    let mut cache_row = |what: &str, change: &dyn Fn(&mut RenderSettings, u32)| -> Result<f64> {
         let mut st = s;
         timed(runs, |run| {
             change(&mut st, run);
-            features.update(&ctx, &inputs(&st))?;
+            grid_scene.update(&ctx, &FeatureInputs::of(&st))?;
+            // update() does not wait; the rebuild's cost is the work it queued.
+            ctx.wait()?;
             Ok(())
         })
         .map_err(|e| format!("{what}: {e}").into())
@@ -212,9 +205,6 @@ pub fn run(a: &BenchSkipArgs) -> Result<(), Box<dyn std::error::Error>> {
             "| {what} | {with} | {t_with:.2} | {without} | {t_without:.2} | {ratio} |"
         )?;
     }
-    print!("{md}");
-    if let Some(out) = &a.out {
-        std::fs::write(out, &md).map_err(|e| format!("{}: {e}", out.display()))?;
-    }
+    crate::output::write_report(a.out.as_deref(), &md)?;
     Ok(())
 }

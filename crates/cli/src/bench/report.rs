@@ -3,11 +3,11 @@
 //! the fused render kernel, and its multiply-add rate as a fraction of the adapter's measured
 //! FMA peak. Every figure is the median of `--runs` timed runs after a warm-up.
 
-use crate::bench_util::median;
-use mrpnn_render::{FeatureInputs, GpuContext, Majorant, PrecomputedFeatures, Renderer, VolumeGpu};
+use super::{Result, after_warm_up, median};
+use mrpnn_render::{GpuContext, GpuScene, Renderer};
 use std::fmt::Write as _;
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 /// The command's arguments.
 #[derive(clap::Args, Debug, Clone)]
@@ -47,9 +47,9 @@ fn macs_per_evaluation() -> (usize, usize) {
 }
 
 /// Runs the report.
-pub fn run(a: &BenchReportArgs) -> Result<(), Box<dyn std::error::Error>> {
+pub fn run(a: &BenchReportArgs) -> Result<()> {
     if let Some(out) = &a.out {
-        crate::scene_input::check_overwrite(out, a.force)?;
+        crate::output::check_file(out, a.force)?;
     }
     if a.sizes.iter().any(|s| *s == 0 || *s > 4096) {
         return Err(format!("--sizes {:?}: each must be in 1..=4096", a.sizes).into());
@@ -66,37 +66,21 @@ pub fn run(a: &BenchReportArgs) -> Result<(), Box<dyn std::error::Error>> {
     let bar = crate::progress::bar(total, "timed runs");
 
     // Per-pass times, every input changed each run.
-    let mut features = PrecomputedFeatures::new(&ctx)?;
-    let volume = VolumeGpu::upload(&ctx, &grid, Majorant::default())?;
-    let mut pass: [Vec<f64>; 3] = Default::default();
-    for run in 0..=runs {
-        features.invalidate();
-        let t = features.set_volume(&ctx, &volume)?;
-        let u = features.update(
-            &ctx,
-            &FeatureInputs {
-                light: [1.0, 0.2 + 0.01 * run as f32, 0.3],
-                density_scale: 64.0 + run as f32,
-                g: 0.857 - 0.001 * run as f32,
-            },
-        )?;
-        let ms = |d: Option<Duration>| d.map(|d| d.as_secs_f64() * 1e3).unwrap_or(f64::NAN);
-        if run > 0 {
-            pass[0].push(ms(t.density_mips));
-            pass[1].push(ms(u.transmittance_fields));
-            pass[2].push(ms(u.phase_lut));
-        }
-        bar.inc(3);
-    }
+    let mut gpu = GpuScene::new(&ctx, &grid)?;
+    let pass = super::passes::time_passes(&ctx, &mut gpu, runs, || bar.inc(3))?.map(|t| {
+        t.iter()
+            .map(|d| d.as_secs_f64() * 1e3)
+            .collect::<Vec<f64>>()
+    });
+    drop(gpu);
 
     // Frames at each size; the network counter gives evaluations per MRPNN frame.
     let mut renderer = Renderer::new(&ctx, &weights)?;
     renderer.set_volume(&ctx, &grid)?;
     let mut frames = Vec::new();
     for &size in &a.sizes {
-        let s = crate::bench_util::square_settings(&scene, size);
-        let (mut m, mut p, mut evals) = (Vec::new(), Vec::new(), Vec::new());
-        for run in 0..=runs {
+        let s = super::square_settings(&scene, size);
+        let runs = after_warm_up(runs, |run| {
             let mut prog = renderer.start_mrpnn(&ctx, &s, run)?;
             let t = Instant::now();
             renderer.advance_mrpnn(&ctx, &mut prog, 1)?;
@@ -107,17 +91,14 @@ pub fn run(a: &BenchReportArgs) -> Result<(), Box<dyn std::error::Error>> {
             renderer.advance_reference(&ctx, &mut q, 1)?;
             let pt = t.elapsed().as_secs_f64();
             bar.inc(1);
-            if run > 0 {
-                m.push(secs);
-                p.push(pt);
-                evals.push(prog.network_evaluations(&ctx)? as f64 / secs);
-            }
-        }
-        frames.push((size, median(m), median(p), median(evals)));
+            Ok([secs, pt, prog.network_evaluations(&ctx)? as f64 / secs])
+        })?;
+        let [m, p, e] = [0, 1, 2].map(|i| median(runs.iter().map(|r| r[i]).collect()));
+        frames.push((size, m, p, e));
     }
 
     // The adapter's FMA peak.
-    let fma = mrpnn_render::microbench::fma_rate(&ctx, 1 << 16, 4096, runs)?;
+    let fma = mrpnn_render::passes::fma_peak::fma_rate(&ctx, 1 << 16, 4096, runs)?;
     bar.inc(runs as u64 + 1);
     bar.finish_and_clear();
 
@@ -170,9 +151,6 @@ pub fn run(a: &BenchReportArgs) -> Result<(), Box<dyn std::error::Error>> {
         feature_macs + albedo_macs,
         fma
     )?;
-    print!("{md}");
-    if let Some(out) = &a.out {
-        std::fs::write(out, &md).map_err(|e| format!("{}: {e}", out.display()))?;
-    }
+    crate::output::write_report(a.out.as_deref(), &md)?;
     Ok(())
 }

@@ -1,20 +1,29 @@
 //! `mrpnn bench-render`: ms per frame (1 sample per pixel) of MRPNN and of the path tracer on
 //! the same scene and adapter, and network evaluations per second (point mode).
 
+use super::{Result, after_warm_up, median};
 use mrpnn_render::{GpuContext, PointQuery, RenderSettings, Renderer, Sampling};
-use std::path::Path;
+use std::path::PathBuf;
 use std::time::Instant;
 
-use crate::bench_util::median;
+/// The command's arguments.
+#[derive(clap::Args, Debug, Clone)]
+pub struct BenchRenderArgs {
+    /// Scene file; default: the embedded default scene.
+    pub scene: Option<PathBuf>,
+    /// Network weights; default: the shipped weights.
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
+    /// Timed runs (after a warm-up).
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub runs: u32,
+}
 
-pub fn run(
-    scene: Option<&Path>,
-    weights: Option<&Path>,
-    runs: u32,
-) -> Result<(), Box<dyn std::error::Error>> {
-    let weights_path = mrpnn_nn::resolve_weights_path(weights)?;
+pub fn run(a: &BenchRenderArgs) -> Result<()> {
+    let runs = a.runs;
+    let weights_path = mrpnn_nn::resolve_weights_path(a.weights.as_deref())?;
     let weights = mrpnn_nn::Weights::load(&weights_path)?;
-    let (scene, grid) = crate::scene_input::load(scene)?;
+    let (scene, grid) = crate::scene_input::load(a.scene.as_deref())?;
     let ctx = GpuContext::new()?;
     println!("adapter: {}", ctx.describe());
     let settings = RenderSettings::from_scene(&scene);
@@ -25,7 +34,6 @@ pub fn run(
         scene.volume.path, settings.width, settings.height
     );
     let bar = crate::progress::bar(3 * (runs as u64 + 1), "runs");
-    let (mut mrpnn, mut pt, mut evals) = (Vec::new(), Vec::new(), Vec::new());
     let n_queries = 8192usize;
     let queries: Vec<PointQuery> = (0..n_queries)
         .map(|i| {
@@ -40,7 +48,7 @@ pub fn run(
             )
         })
         .collect();
-    for run in 0..=runs {
+    let times = after_warm_up(runs, |run| {
         let t = Instant::now();
         renderer.render(&ctx, &settings, 1, run, |_, _| {})?;
         let a = t.elapsed().as_secs_f64();
@@ -63,14 +71,10 @@ pub fn run(
         renderer.evaluate_points(&ctx, &settings, &queries)?;
         let c = t.elapsed().as_secs_f64();
         bar.inc(1);
-        if run > 0 {
-            mrpnn.push(a);
-            pt.push(b);
-            evals.push(c);
-        }
-    }
+        Ok([a, b, c])
+    })?;
     bar.finish_and_clear();
-    let (m, p, e) = (median(mrpnn), median(pt), median(evals));
+    let [m, p, e] = [0, 1, 2].map(|i| median(times.iter().map(|t| t[i]).collect()));
     println!(
         "MRPNN, 1 spp per frame:             {:>10.1} ms/frame",
         m * 1e3

@@ -128,19 +128,16 @@ fn run_scene(
 ) -> Result<SceneResult, Box<dyn std::error::Error>> {
     let (scene, grid) = crate::scene_input::load(scene_path)?;
     let settings = match a.size {
-        Some(size) => crate::bench_util::square_settings(&scene, size),
+        Some(size) => super::square_settings(&scene, size),
         None => RenderSettings::from_scene(&scene),
     };
-    let name = scene_path
-        .and_then(|p| p.file_stem())
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "default".into());
+    let name = scene_name(scene_path);
     renderer.set_volume(ctx, &grid)?;
 
     // Reference, cached by everything that determines it.
     let mut h = std::collections::hash_map::DefaultHasher::new();
     scene.to_toml().hash(&mut h);
-    mrpnn_render::volume_gpu::grid_key(&grid).hash(&mut h);
+    mrpnn_render::volume::grid_key(&grid).hash(&mut h);
     (
         a.reference_spp,
         settings.width,
@@ -174,6 +171,7 @@ fn run_scene(
     // pipeline includes its JIT compilation on some drivers (seconds on lavapipe).
     let t = Instant::now();
     let mut warm = renderer.start_mrpnn(ctx, &settings, 99)?;
+    ctx.wait()?;
     let precompute_s = t.elapsed().as_secs_f64();
     renderer.advance_mrpnn(ctx, &mut warm, 1)?;
     let mut warm = renderer.start_reference(ctx, &settings, 99)?;
@@ -245,16 +243,24 @@ fn run_scene(
     })
 }
 
+/// A scene's name in the outputs: its file stem, or `default`.
+fn scene_name(scene_path: Option<&Path>) -> String {
+    scene_path
+        .and_then(|p| p.file_stem())
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "default".into())
+}
+
+/// The CSV, plot and markdown files of scene `name`.
+fn output_files(a: &BenchErrorArgs, name: &str) -> [PathBuf; 3] {
+    ["csv", "png", "md"].map(|ext| a.out.join(format!("{name}.{ext}")))
+}
+
 fn write_outputs(
     a: &BenchErrorArgs,
     r: &SceneResult,
 ) -> Result<String, Box<dyn std::error::Error>> {
-    let csv_path = a.out.join(format!("{}.csv", r.name));
-    let png_path = a.out.join(format!("{}.png", r.name));
-    let md_path = a.out.join(format!("{}.md", r.name));
-    for p in [&csv_path, &png_path, &md_path] {
-        crate::scene_input::check_overwrite(p, a.force)?;
-    }
+    let [csv_path, png_path, md_path] = output_files(a, &r.name);
     let mut csv =
         String::from("method,samples_per_pixel,seconds,tonemapped_rmse_x100,relative_rmse\n");
     for (m, c) in [("mrpnn", &r.mrpnn), ("path_tracer", &r.pt)] {
@@ -328,9 +334,28 @@ fn write_outputs(
 /// Runs the benchmark on every scene.
 pub fn run(a: &BenchErrorArgs) -> Result<(), Box<dyn std::error::Error>> {
     if let Some(r) = &a.report {
-        crate::scene_input::check_overwrite(r, a.force)?;
+        crate::output::check_file(r, a.force)?;
     }
-    std::fs::create_dir_all(&a.out).map_err(|e| format!("{}: {e}", a.out.display()))?;
+    crate::output::check_dir(&a.out)?;
+    crate::output::check_dir(&cache_dir(&a.cache))?;
+    let mut names = Vec::new();
+    for s in &a.scenes {
+        let name = scene_name(Some(s));
+        if names.contains(&name) {
+            return Err(
+                format!("two scenes are called {name:?}: their outputs would collide").into(),
+            );
+        }
+        names.push(name);
+    }
+    for name in names
+        .iter()
+        .chain(a.scenes.is_empty().then(|| "default".to_string()).iter())
+    {
+        for p in output_files(a, name) {
+            crate::output::check_file(&p, a.force)?;
+        }
+    }
     let weights = mrpnn_nn::Weights::load(&mrpnn_nn::resolve_weights_path(a.weights.as_deref())?)?;
     let ctx = GpuContext::new()?;
     let adapter = ctx.describe();

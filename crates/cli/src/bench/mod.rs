@@ -1,0 +1,58 @@
+//! The benchmark commands (`mrpnn bench-*`) and what they share: runs after a warm-up, medians,
+//! square images of a scene.
+
+pub mod error;
+pub mod passes;
+pub mod reference;
+pub mod render;
+pub mod report;
+pub mod skip;
+
+use mrpnn_render::RenderSettings;
+use mrpnn_scene::Scene;
+use std::time::Instant;
+
+/// A benchmark's result.
+pub type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
+
+/// Runs `f(run)` for run 0, a warm-up whose value is dropped (a pipeline's first dispatch
+/// includes its JIT compilation on some drivers), then for runs 1..=`runs`, and returns their
+/// values.
+pub fn after_warm_up<T>(runs: u32, mut f: impl FnMut(u32) -> Result<T>) -> Result<Vec<T>> {
+    let mut out = Vec::with_capacity(runs as usize);
+    for run in 0..=runs {
+        let v = f(run)?;
+        if run > 0 {
+            out.push(v);
+        }
+    }
+    Ok(out)
+}
+
+/// The median wall time of `f`, seconds, over `runs` runs after a warm-up.
+pub fn median_seconds(runs: u32, mut f: impl FnMut(u32) -> Result<()>) -> Result<f64> {
+    let times = after_warm_up(runs, |run| {
+        let start = Instant::now();
+        f(run)?;
+        Ok(start.elapsed().as_secs_f64())
+    })?;
+    Ok(median(times))
+}
+
+/// The median of a non-empty list.
+pub fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+/// The scene's settings for a square `size` x `size` image (camera rebuilt for that aspect).
+pub fn square_settings(scene: &Scene, size: u32) -> RenderSettings {
+    let mut s = RenderSettings::from_scene(scene);
+    let mut cam = scene.camera.clone();
+    cam.width = size;
+    cam.height = size;
+    s.camera = mrpnn_render::camera::Camera::from_scene(&cam);
+    s.width = size;
+    s.height = size;
+    s
+}

@@ -1,0 +1,204 @@
+//! The density mips of algorithm.md section 2 (`shaders/density_mips.wgsl`): level 0 is the
+//! input resampled to 256^3, level k the 2x2x2 box average of level k - 1. Host pass and CPU
+//! twin.
+
+use crate::bind::{GroupLayout, Kernel, Slot};
+use crate::twin::trilinear_clamp;
+use crate::{GpuContext, RenderError, VolumeGpu, sizes};
+use bytemuck::{Pod, Zeroable};
+use mrpnn_volume::DenseGrid;
+
+/// Group 0 of `resample_level0`: the input density, level 0, [`ResampleParams`].
+pub const RESAMPLE_GROUP: GroupLayout = GroupLayout {
+    module: "density_mips",
+    group: 0,
+    slots: &[Slot::Texture3d, Slot::StorageTexture3dR32, Slot::Uniform],
+};
+
+/// Group 1 of `reduce`: the finer level, the coarser level.
+pub const REDUCE_GROUP: GroupLayout = GroupLayout {
+    module: "density_mips",
+    group: 1,
+    slots: &[Slot::Texture3d, Slot::StorageTexture3dR32],
+};
+
+/// Uniforms of `density_mips.wgsl`'s `resample_level0`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct ResampleParams {
+    /// Minimum corner of the grid's box in the unit cube.
+    pub grid_min: [f32; 3],
+    /// Point samples per level-0 voxel and axis.
+    pub supersample: u32,
+    /// Input voxels per unit length along each axis.
+    pub grid_scale: [f32; 3],
+    /// `256 * supersample`.
+    pub fine_res: f32,
+    /// Size of the grid's box in the unit cube.
+    pub grid_size: [f32; 3],
+    /// Padding.
+    pub _pad: f32,
+}
+
+impl ResampleParams {
+    /// The resampling of `grid` to mip level 0: supersample `max(1, next_pow2(longest) / 256)`.
+    pub fn for_grid(grid: &DenseGrid) -> ResampleParams {
+        let dims = grid.dims();
+        let p = grid.placement();
+        let size = p.size();
+        let longest = *dims.iter().max().expect("3 axes") as u32;
+        let supersample = (longest.next_power_of_two() / sizes::MIP0_RESOLUTION).max(1);
+        ResampleParams {
+            grid_min: p.min,
+            supersample,
+            grid_scale: [0, 1, 2].map(|a| dims[a] as f32 / size[a]),
+            fine_res: (sizes::MIP0_RESOLUTION * supersample) as f32,
+            grid_size: size,
+            _pad: 0.0,
+        }
+    }
+}
+
+crate::gpu_struct!(
+    ResampleParams,
+    "density_mips",
+    "ResampleParams",
+    [grid_min, supersample, grid_scale, fine_res, grid_size]
+);
+
+/// The two kernels of the pass.
+pub struct DensityMips {
+    resample: Kernel,
+    reduce: Kernel,
+}
+
+/// One mip level of `t` as a view (storage or sampled).
+pub(crate) fn level_view(t: &wgpu::Texture, level: u32) -> wgpu::TextureView {
+    t.create_view(&wgpu::TextureViewDescriptor {
+        base_mip_level: level,
+        mip_level_count: Some(1),
+        ..Default::default()
+    })
+}
+
+impl DensityMips {
+    /// Compiles the kernels.
+    pub fn new(ctx: &GpuContext) -> Result<DensityMips, RenderError> {
+        Ok(DensityMips {
+            resample: ctx.kernel("density_mips", "resample_level0", &[Some(&RESAMPLE_GROUP)])?,
+            reduce: ctx.kernel("density_mips", "reduce", &[None, Some(&REDUCE_GROUP)])?,
+        })
+    }
+
+    /// Encodes the whole chain from `volume` into `mips` (r32float, 256^3, 9 levels).
+    pub fn encode(
+        &self,
+        ctx: &GpuContext,
+        encoder: &mut wgpu::CommandEncoder,
+        volume: &VolumeGpu,
+        mips: &wgpu::Texture,
+    ) {
+        let params = ctx.uniform("resample params", &volume.resample);
+        let level0 = level_view(mips, 0);
+        let group = ctx.bind_group(
+            &RESAMPLE_GROUP,
+            &[
+                wgpu::BindingResource::TextureView(&volume.density_view),
+                wgpu::BindingResource::TextureView(&level0),
+                params.as_entire_binding(),
+            ],
+        );
+        let n = sizes::MIP0_RESOLUTION;
+        self.resample.encode(encoder, &[Some(&group)], [n, n, n]);
+        for level in 1..sizes::MIP_LEVELS {
+            let finer = level_view(mips, level - 1);
+            let coarser = level_view(mips, level);
+            let group = ctx.bind_group(
+                &REDUCE_GROUP,
+                &[
+                    wgpu::BindingResource::TextureView(&finer),
+                    wgpu::BindingResource::TextureView(&coarser),
+                ],
+            );
+            let n = sizes::level_resolution(sizes::MIP0_RESOLUTION, level);
+            self.reduce
+                .encode(encoder, &[None, Some(&group)], [n, n, n]);
+        }
+    }
+}
+
+// ---- CPU twin ----
+
+fn input_density(grid: &DenseGrid, p: &ResampleParams, x: [f32; 3]) -> f32 {
+    let rel = [
+        x[0] - p.grid_min[0],
+        x[1] - p.grid_min[1],
+        x[2] - p.grid_min[2],
+    ];
+    if (0..3).any(|a| rel[a] < 0.0 || rel[a] > p.grid_size[a]) {
+        return 0.0;
+    }
+    trilinear_clamp(
+        grid,
+        [
+            rel[0] * p.grid_scale[0],
+            rel[1] * p.grid_scale[1],
+            rel[2] * p.grid_scale[2],
+        ],
+    )
+}
+
+/// Density mip level 0 voxel (i, j, k); `density_mips.wgsl` `resample_level0`.
+pub fn mip0_voxel(grid: &DenseGrid, p: &ResampleParams, id: [u32; 3]) -> f32 {
+    let s = p.supersample;
+    let mut sum = 0.0f32;
+    for c in 0..s {
+        for b in 0..s {
+            for a in 0..s {
+                let fine = [id[0] * s + a, id[1] * s + b, id[2] * s + c].map(|v| v as f32 + 0.5);
+                sum += input_density(grid, p, fine.map(|v| v / p.fine_res - 0.5));
+            }
+        }
+    }
+    sum / (s * s * s) as f32
+}
+
+/// The whole mip chain, level k of side `256 >> k`, x fastest; `density_mips.wgsl`.
+pub fn density_mips(grid: &DenseGrid) -> Vec<Vec<f32>> {
+    let p = ResampleParams::for_grid(grid);
+    let n = sizes::MIP0_RESOLUTION as usize;
+    let mut level0 = vec![0f32; n * n * n];
+    for k in 0..n {
+        for j in 0..n {
+            for i in 0..n {
+                level0[i + n * (j + n * k)] = mip0_voxel(grid, &p, [i as u32, j as u32, k as u32]);
+            }
+        }
+    }
+    let mut levels = vec![level0];
+    for level in 1..sizes::MIP_LEVELS {
+        let fine = levels.last().expect("level 0 exists");
+        let nf = sizes::level_resolution(sizes::MIP0_RESOLUTION, level - 1) as usize;
+        let nc = sizes::level_resolution(sizes::MIP0_RESOLUTION, level) as usize;
+        let at = |x: usize, y: usize, z: usize| fine[x + nf * (y + nf * z)];
+        let mut coarse = vec![0f32; nc * nc * nc];
+        for z in 0..nc {
+            for y in 0..nc {
+                for x in 0..nc {
+                    let (a, b, c) = (2 * x, 2 * y, 2 * z);
+                    let s = at(a, b, c)
+                        + at(a + 1, b, c)
+                        + at(a, b + 1, c)
+                        + at(a + 1, b + 1, c)
+                        + at(a, b, c + 1)
+                        + at(a + 1, b, c + 1)
+                        + at(a, b + 1, c + 1)
+                        + at(a + 1, b + 1, c + 1);
+                    coarse[x + nc * (y + nc * z)] = s * 0.125;
+                }
+            }
+        }
+        levels.push(coarse);
+    }
+    levels
+}

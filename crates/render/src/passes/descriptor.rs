@@ -1,0 +1,365 @@
+//! The descriptor of algorithm.md section 4 (`shaders/descriptor.wgsl`): the stencil
+//! (algorithm.md section 3) on the GPU, the feature textures' bind group every descriptor
+//! gather reads ([`DESCRIPTOR_GROUP`]), the weights-free point pass that gen-data uses
+//! ([`DescriptorPass`], `shaders/mrpnn_points.wgsl`), and the CPU twin ([`descriptor`]).
+
+use crate::bind::{GroupLayout, Kernel, Slot};
+use crate::twin::{
+    acos_accurate, atan2_accurate, hg_pi, lerp, trilinear_clamp_cube, trilinear_zero,
+};
+use crate::{FeatureInputs, GpuContext, GpuScene, RenderError, readback, sizes};
+use bytemuck::{Pod, Zeroable};
+use mrpnn_nn::{Descriptor, POINTS, Stencil};
+
+/// Group 1 of the MRPNN kernels (`descriptor.wgsl`): density mips, transmittance fields, phase
+/// LUT, the stencil.
+pub const DESCRIPTOR_GROUP: GroupLayout = GroupLayout {
+    module: "descriptor",
+    group: 1,
+    slots: &[
+        Slot::Texture3d,
+        Slot::Texture3d,
+        Slot::Texture2d,
+        Slot::Storage,
+    ],
+};
+
+/// Group 3 of `mrpnn_points.wgsl`: [`PointParams`], the queries, the records.
+pub const POINTS_GROUP: GroupLayout = GroupLayout {
+    module: "mrpnn_points",
+    group: 3,
+    slots: &[Slot::Uniform, Slot::Storage, Slot::StorageReadWrite],
+};
+
+/// One stencil point as the shader reads it.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct StencilPoint {
+    /// Unit-frame point (low-frequency layers) or (1, 0, 0) (along the light).
+    pub point: [f32; 3],
+    /// Layer radius, or distance along the light.
+    pub radius: f32,
+    /// Density mip level.
+    pub mip: u32,
+    /// 1 for the layers along the light.
+    pub along_light: u32,
+    /// Padding.
+    pub _pad: [u32; 2],
+}
+
+crate::gpu_struct!(
+    StencilPoint,
+    "descriptor",
+    "StencilPoint",
+    [point, radius, mip, along_light]
+);
+
+/// The stencil's points in order, as the shader reads them.
+pub fn stencil_points(stencil: &Stencil) -> Vec<StencilPoint> {
+    let mut points = Vec::with_capacity(POINTS);
+    for layer in &stencil.layers {
+        for p in &layer.points {
+            points.push(StencilPoint {
+                point: *p,
+                radius: layer.radius,
+                mip: layer.mip,
+                along_light: 0,
+                _pad: [0; 2],
+            });
+        }
+        for d in &layer.distances {
+            points.push(StencilPoint {
+                point: [1.0, 0.0, 0.0],
+                radius: *d,
+                mip: layer.mip,
+                along_light: 1,
+                _pad: [0; 2],
+            });
+        }
+    }
+    points
+}
+
+/// One point-mode query: collision point, view direction and the frame's Y axis
+/// (Z = omega x Y), all in world units of the unit cube.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct PointQuery {
+    /// The point u.
+    pub u: [f32; 3],
+    /// Padding.
+    pub _pad0: f32,
+    /// Unit view direction omega (camera to medium).
+    pub omega: [f32; 3],
+    /// Padding.
+    pub _pad1: f32,
+    /// Unit vector orthogonal to omega: the stencil frame's Y axis.
+    pub y_axis: [f32; 3],
+    /// Padding.
+    pub _pad2: f32,
+}
+
+crate::gpu_struct!(PointQuery, "mrpnn_points", "PointQuery", [u, omega, y_axis]);
+
+impl PointQuery {
+    /// A query at `u` looking along `omega` with frame axis `y_axis`.
+    pub fn new(u: [f32; 3], omega: [f32; 3], y_axis: [f32; 3]) -> PointQuery {
+        PointQuery {
+            u,
+            _pad0: 0.0,
+            omega,
+            _pad1: 0.0,
+            y_axis,
+            _pad2: 0.0,
+        }
+    }
+}
+
+/// Uniforms of `mrpnn_points.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct PointParams {
+    /// Unit vector toward the light.
+    pub light: [f32; 3],
+    /// HG asymmetry.
+    pub g: f32,
+    /// Single-scattering albedo (the network's output channels).
+    pub albedo: [f32; 3],
+    /// Extinction per unit density.
+    pub density_scale: f32,
+    /// Queries in the dispatch.
+    pub query_count: u32,
+    /// Padding.
+    pub _pad: [u32; 3],
+}
+
+crate::gpu_struct!(
+    PointParams,
+    "mrpnn_points",
+    "PointParams",
+    [light, g, albedo, density_scale, query_count]
+);
+
+/// The descriptor in a point-mode record (its first FEATURES floats), with g and gamma for the
+/// query's view direction.
+pub fn record_descriptor(record: &[f32], inputs: &FeatureInputs, omega: [f32; 3]) -> Descriptor {
+    let l = inputs.light;
+    let cos = omega[0] * l[0] + omega[1] * l[1] + omega[2] * l[2];
+    Descriptor {
+        density: record[..POINTS].to_vec(),
+        transmittance: record[POINTS..2 * POINTS].to_vec(),
+        phase: record[2 * POINTS..3 * POINTS].to_vec(),
+        g: inputs.g,
+        gamma: cos.clamp(-1.0, 1.0).acos(),
+    }
+}
+
+/// Runs a point-mode entry point over `queries` and reads the records back.
+pub(crate) fn run_points(
+    ctx: &GpuContext,
+    kernel: &Kernel,
+    scene: &GpuScene,
+    network: Option<&wgpu::BindGroup>,
+    params: PointParams,
+    queries: &[PointQuery],
+) -> Result<Vec<f32>, RenderError> {
+    let params = ctx.uniform("point params", &params);
+    let queries_buf = ctx.storage("point queries", bytemuck::cast_slice(queries));
+    let bytes = (queries.len() * super::RECORD_STRIDE * 4) as u64;
+    let records = ctx.storage_zeroed("point records", bytes);
+    let io = ctx.bind_group(
+        &POINTS_GROUP,
+        &[
+            params.as_entire_binding(),
+            queries_buf.as_entire_binding(),
+            records.as_entire_binding(),
+        ],
+    );
+    let mut encoder = ctx.encoder();
+    kernel.encode(
+        &mut encoder,
+        &[None, Some(scene.descriptor_group()?), network, Some(&io)],
+        [queries.len() as u32, 1, 1],
+    );
+    ctx.submit("the point-mode pass", encoder)?;
+    readback::read_buffer_f32(ctx, &records, bytes)
+}
+
+/// The weights-free descriptor pass (`mrpnn_points.wgsl` `descriptors`): descriptors at given
+/// points, e.g. for training data.
+pub struct DescriptorPass {
+    kernel: Kernel,
+}
+
+impl DescriptorPass {
+    /// Compiles the kernel.
+    pub fn new(ctx: &GpuContext) -> Result<DescriptorPass, RenderError> {
+        Ok(DescriptorPass {
+            kernel: ctx.kernel(
+                "mrpnn_points",
+                "descriptors",
+                &[None, Some(&DESCRIPTOR_GROUP), None, Some(&POINTS_GROUP)],
+            )?,
+        })
+    }
+
+    /// The descriptor at each query; `scene`'s features must be up to date for `inputs`
+    /// ([`GpuScene::update`]).
+    pub fn gather(
+        &self,
+        ctx: &GpuContext,
+        scene: &GpuScene,
+        inputs: &FeatureInputs,
+        queries: &[PointQuery],
+    ) -> Result<Vec<Descriptor>, RenderError> {
+        if queries.is_empty() {
+            return Ok(Vec::new());
+        }
+        // Checked, but used as given (as the render kernel does): the caller's unit vector.
+        inputs.validate()?;
+        let params = PointParams {
+            light: inputs.light,
+            g: inputs.g,
+            albedo: [1.0; 3],
+            density_scale: inputs.density_scale,
+            query_count: queries.len() as u32,
+            _pad: [0; 3],
+        };
+        let records = run_points(ctx, &self.kernel, scene, None, params, queries)?;
+        Ok(records
+            .chunks_exact(super::RECORD_STRIDE)
+            .zip(queries)
+            .map(|(r, q)| record_descriptor(r, inputs, q.omega))
+            .collect())
+    }
+}
+
+// ---- CPU twin ----
+
+/// CPU copies of the precomputed features (read back from the GPU), for the descriptor twin.
+#[derive(Clone, Debug)]
+pub struct FeatureData {
+    /// Density mip levels, level k of side 256 >> k.
+    pub mips: Vec<Vec<f32>>,
+    /// Transmittance levels, level t of side 128 >> t.
+    pub transmittance: Vec<Vec<f32>>,
+    /// The phase LUT, index i + 512 j.
+    pub phase_lut: Vec<f32>,
+}
+
+fn dot3(a: [f32; 3], b: [f32; 3]) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn cube_res(data: &[f32]) -> usize {
+    (data.len() as f64).cbrt().round() as usize
+}
+
+fn transmittance_at(f: &FeatureData, v: [f32; 3], t: usize, l: [f32; 3]) -> f32 {
+    let mut p = v;
+    if v.iter().any(|c| c.abs() > 0.5) {
+        let (mut t_in, mut t_out) = (f32::NEG_INFINITY, f32::INFINITY);
+        for a in 0..3 {
+            let inv = 1.0 / l[a];
+            let (x, y) = ((-0.5 - v[a]) * inv, (0.5 - v[a]) * inv);
+            t_in = t_in.max(x.min(y));
+            t_out = t_out.min(x.max(y));
+        }
+        if t_out < t_in.max(0.0) {
+            return 1.0;
+        }
+        let s = t_in.max(0.0);
+        p = [v[0] + s * l[0], v[1] + s * l[1], v[2] + s * l[2]];
+    }
+    let data = &f.transmittance[t];
+    let res = cube_res(data);
+    trilinear_clamp_cube(data, res, p.map(|c| (c + 0.5) * res as f32))
+}
+
+fn lut(f: &FeatureData, c: f32, a: f32) -> f32 {
+    let n = sizes::PHASE_LUT_RESOLUTION as usize;
+    let q = [
+        (c * 0.5 + 0.5) * n as f32 - 0.5,
+        a / (std::f32::consts::PI / 3.0) * n as f32 - 0.5,
+    ];
+    let fl = q.map(f32::floor);
+    let w = [q[0] - fl[0], q[1] - fl[1]];
+    let hi = n as i32 - 1;
+    let i0 = fl.map(|v| (v as i32).clamp(0, hi) as usize);
+    let i1 = fl.map(|v| (v as i32 + 1).clamp(0, hi) as usize);
+    let at = |x: usize, y: usize| f.phase_lut[x + n * y];
+    let x0 = lerp(at(i0[0], i0[1]), at(i1[0], i0[1]), w[0]);
+    let x1 = lerp(at(i0[0], i1[1]), at(i1[0], i1[1]), w[0]);
+    lerp(x0, x1, w[1])
+}
+
+/// The descriptor at collision `u` for view direction `omega` and frame (omega, y, omega x y);
+/// `descriptor.wgsl` `gather_descriptor` (`inputs.light` must be a unit vector).
+pub fn descriptor(
+    f: &FeatureData,
+    stencil: &mrpnn_nn::Stencil,
+    inputs: &FeatureInputs,
+    u: [f32; 3],
+    omega: [f32; 3],
+    y_axis: [f32; 3],
+) -> mrpnn_nn::Descriptor {
+    let l = inputs.light;
+    let z_axis = [
+        omega[1] * y_axis[2] - omega[2] * y_axis[1],
+        omega[2] * y_axis[0] - omega[0] * y_axis[2],
+        omega[0] * y_axis[1] - omega[1] * y_axis[0],
+    ];
+    let cos_ol = dot3(omega, l);
+    let (mut density, mut transmittance, mut phase) = (Vec::new(), Vec::new(), Vec::new());
+    let mut index = 0;
+    for layer in &stencil.layers {
+        let m = layer.mip as usize;
+        let offsets: Vec<([f32; 3], f32, bool)> = if layer.points.is_empty() {
+            layer
+                .distances
+                .iter()
+                .map(|&d| ([0.0; 3], d, true))
+                .collect()
+        } else {
+            layer
+                .points
+                .iter()
+                .map(|&p| (p, layer.radius, false))
+                .collect()
+        };
+        for (p, r, along_light) in offsets {
+            let v: [f32; 3] = if along_light {
+                [0, 1, 2].map(|a| u[a] + r * l[a])
+            } else {
+                [0, 1, 2]
+                    .map(|a| u[a] + r * (omega[a] * p[0] + y_axis[a] * p[1] + z_axis[a] * p[2]))
+            };
+            let data = &f.mips[m];
+            let res = cube_res(data);
+            let rho = trilinear_zero(data, res, v.map(|c| (c + 0.5) * res as f32));
+            density.push((1.0 + inputs.density_scale * rho / 64.0).ln());
+            transmittance.push(transmittance_at(f, v, m.saturating_sub(1), l));
+            phase.push(if index == 0 {
+                (1.0 + hg_pi(cos_ol, inputs.g)).ln()
+            } else {
+                let dhat = if along_light {
+                    l
+                } else {
+                    let d = [v[0] - u[0], v[1] - u[1], v[2] - u[2]];
+                    let n = dot3(d, d).sqrt();
+                    d.map(|c| c / n)
+                };
+                let a = atan2_accurate(0.5 * (m as f32).exp2() / 256.0, r);
+                (1.0 + lut(f, dot3(omega, dhat), a) * lut(f, dot3(l, dhat), a)).ln()
+            });
+            index += 1;
+        }
+    }
+    mrpnn_nn::Descriptor {
+        density,
+        transmittance,
+        phase,
+        g: inputs.g,
+        gamma: acos_accurate(cos_ol.clamp(-1.0, 1.0)),
+    }
+}
