@@ -4,7 +4,7 @@
 
 const PI: f32 = 3.14159265358979f;
 
-// pi times the normalized Henyey-Greenstein phase function (spec section 1): integrates to pi
+// pi times the normalized Henyey-Greenstein phase function (algorithm.md section 1): integrates to pi
 // over the sphere. `c` is the cosine between the propagation direction and the light direction.
 fn hg_pi(c: f32, g: f32) -> f32 {
     let d = max(1.0f + g * g - 2.0f * g * c, 1e-12f);

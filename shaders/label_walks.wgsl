@@ -1,7 +1,7 @@
 #import medium
 #import directions
 
-// Training labels (spec section 7).
+// Training labels (algorithm.md section 7).
 //
 // `walks`: for each query (point u, view direction omega, g), random walks that start at u with
 // a direction drawn from the normalized HG about omega, delta-track to the next collision x_k,

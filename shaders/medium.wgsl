@@ -61,7 +61,7 @@ struct Track {
 // Walks the majorant grid along o + t d for t in [0, t_max]. mode 0: delta tracking, stopping
 // at the first real collision. mode 1: ratio tracking, multiplying the transmittance by
 // (1 - sigma / sigma_majorant) at each tentative collision, with Russian roulette below 0.1
-// (unbiased). mode 2: MRPNN's direct-light estimate (spec section 6.3): ratio tracking,
+// (unbiased). mode 2: MRPNN's direct-light estimate (algorithm.md section 6, step 3): ratio tracking,
 // switching to delta tracking once T < 0.5, stopping (T = 0) below 0.001.
 fn track(o: vec3<f32>, d: vec3<f32>, t_max: f32, mode: u32) -> Track {
     var result = Track(-1.0f, 1.0f, 0u, false);

@@ -5,7 +5,7 @@
 // The reference volumetric path tracer (ground truth). Per pixel and sample: a camera ray, delta
 // tracking through the majorant grid, at every scattering vertex next-event estimation toward
 // the sun with ratio tracking, then a new direction from the normalized HG phase; escaped rays
-// see the constant sky. Radiance in the pi-scaled phase convention of spec section 1 (NEE uses
+// see the constant sky. Radiance in the pi-scaled phase convention of algorithm.md section 1 (NEE uses
 // hg_pi * I). Russian roulette only on throughput below 1 (never with albedo 1), so the estimate
 // is unbiased up to the bounce cap. Each pixel keeps a running mean and M2 (Welford) of its
 // samples, for the image and its standard error.

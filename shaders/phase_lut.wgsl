@@ -1,6 +1,6 @@
 #import common
 
-// Phase LUT (spec section 2): texel (i, j) holds the mean of hg_pi(cos(angle(e_x, p)), g) over
+// Phase LUT (algorithm.md section 2): texel (i, j) holds the mean of hg_pi(cos(angle(e_x, p)), g) over
 // points p uniform in the ball of radius tan(a) centred at (c, sqrt(1 - c^2), 0), with
 // c = (i + 0.5) / 512 * 2 - 1 and half-angle a = (j + 0.5) / 512 * 60 degrees.
 //

@@ -3,7 +3,7 @@ at a time so the data set may exceed memory.
 
 A shard holds, per point, the 578 descriptor values, the per-order label sums c_k (walks at
 albedo 1) and the label's standard error. The trainer draws an albedo per sample and uses the
-label S_ms(a) = sum_k a^k c_k (spec section 7), so one walk set serves every albedo.
+label S_ms(a) = sum_k a^k c_k (algorithm.md section 7), so one walk set serves every albedo.
 """
 
 import json

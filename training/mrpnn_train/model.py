@@ -1,4 +1,4 @@
-"""The network of spec section 5 in JAX, batched; the twin of crates/nn/src/forward.rs.
+"""The network of algorithm.md section 5 in JAX, batched; the twin of crates/nn/src/forward.rs.
 
 Parameters are a flat dict keyed by the canonical tensor names ("low.se0.fc1.weight", ...),
 weights [out, in] (y = W x + b), so the export is the dict itself.
@@ -160,10 +160,10 @@ def predict(p, d, albedo, output_relu=True):
 
 
 def decode(yhat, albedo):
-    """S_ms from yhat (spec section 5)."""
+    """S_ms from yhat (algorithm.md section 5)."""
     return jnp.maximum(jnp.exp(yhat) - 1.0, 0.0) * albedo**ALPHA
 
 
 def target(s_ms, albedo):
-    """The loss target ln(S / albedo^4 + 1) (spec section 7)."""
+    """The loss target ln(S / albedo^4 + 1) (algorithm.md section 7)."""
     return jnp.log(s_ms / albedo**ALPHA + 1.0)

@@ -3,7 +3,7 @@
     training/.venv/bin/python -m mrpnn_train.train --data DATA_DIR --out weights.safetensors
 
 Training shards are the manifest's 'train' split, validation the 'validation' split (split by
-volume). Loss: MSE on ln(S / albedo^4 + 1) (spec section 7), taken before the output ReLU;
+volume). Loss: MSE on ln(S / albedo^4 + 1) (algorithm.md section 7), taken before the output ReLU;
 AdaBound, lr 1e-3, final lr 0.1, batch 64 (the paper's settings). The weights with the best validation loss are exported.
 """
 
@@ -106,19 +106,19 @@ def main(argv=None):
                                          high_order_draws=a.high_order_draws,
                                          steepest_draws=a.steepest_draws)
     val_t = np.asarray(model.target(val_s, val_a))
-    # The spec's loss is dominated by albedos below 0.3; the clouds live at albedo ~1, so the
+    # The paper's loss (algorithm.md section 7) is dominated by albedos below 0.3; the clouds live at albedo ~1, so the
     # log prints that fit too (it does not choose the exported weights).
     one_d, one_a, one_s = data.fixed_set(val, a.seed + 1000, a.val_limit, albedo=1.0)
     params = model.init_params(a.seed, output_bias=float(np.mean(val_t)))
     if a.init:
         loaded = load_file(a.init)
         if set(loaded) != set(params) or any(loaded[k].shape != params[k].shape for k in params):
-            sys.exit(f"error: {a.init} does not hold the network of spec section 5")
+            sys.exit(f"error: {a.init} does not hold the network of algorithm.md section 5")
         params = {k: jnp.asarray(loaded[k]) for k in params}
     count = model.parameter_count(params)
     print(f"parameters: {count:,}", flush=True)
     if count != model.PARAMETER_COUNT:
-        sys.exit(f"error: {count} parameters, the spec says {model.PARAMETER_COUNT}")
+        sys.exit(f"error: {count} parameters, crates/nn says {model.PARAMETER_COUNT}")
     print(f"devices: {jax.devices()}; train: {len(train)} shards, {n_train} points "
           f"(x{a.albedos_per_point} albedos per pass); validation: {len(val)} shards, "
           f"{val_d.shape[0]} points", flush=True)
@@ -216,7 +216,7 @@ def main(argv=None):
         history.append(dict(step=steps, val_loss=v, seconds=time.time() - started))
     val_loss, best_step, params = best
     seconds = time.time() - started
-    meta = dict(format="mrpnn weights, layout of spec section 5", steps=steps,
+    meta = dict(format="mrpnn weights, layout of algorithm.md section 5", steps=steps,
                 init=a.init or "random", best_step=best_step, validation_loss=f"{val_loss:.6f}",
                 train_points=n_train, batch=a.batch, seed=a.seed)
     export(params, a.out, meta)

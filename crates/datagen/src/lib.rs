@@ -1,4 +1,4 @@
-//! Training data for the network (spec section 7): points from delta-tracking walks of camera
+//! Training data for the network (algorithm.md section 7): points from delta-tracking walks of camera
 //! rays, parameters drawn over documented ranges, descriptors from the render kernel's point
 //! mode, labels from GPU random walks with per-order sums, written as safetensors shards with a
 //! manifest.

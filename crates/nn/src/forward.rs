@@ -1,4 +1,4 @@
-//! The plain-Rust forward pass of spec section 5 (f32, the GPU kernel's twin).
+//! The plain-Rust forward pass of algorithm.md section 5 (f32, the GPU kernel's twin).
 
 use crate::Weights;
 use crate::layout::STREAMS;
@@ -13,7 +13,7 @@ pub const FEATURES: usize = 3 * POINTS;
 /// A descriptor as the trainer stores it: the features, then g and gamma.
 pub const DESCRIPTOR_WIDTH: usize = FEATURES + 2;
 
-/// The per-point features of one sample (spec section 4), stencil order, plus its scalars.
+/// The per-point features of one sample (algorithm.md section 4), stencil order, plus its scalars.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Descriptor {
     /// `ln(1 + eps * rho_m / 64)` per point.
@@ -46,7 +46,7 @@ fn sigmoid(v: f32) -> f32 {
     1.0 / (1.0 + (-v).exp())
 }
 
-/// `S_ms = max(exp(yhat) - 1, 0) * albedo^4` (spec section 5, decode).
+/// `S_ms = max(exp(yhat) - 1, 0) * albedo^4` (algorithm.md section 5, decode).
 pub fn decode(yhat: f32, albedo: f32) -> f32 {
     let a2 = albedo * albedo;
     (yhat.exp() - 1.0).max(0.0) * (a2 * a2)

@@ -1,4 +1,4 @@
-//! Tensor names and shapes (`[out, in]`, PyTorch layout) of spec section 5.
+//! Tensor names and shapes (`[out, in]`, PyTorch layout) of algorithm.md section 5.
 
 use crate::stencil::{HIGH_LAYERS, LOW_LAYERS, Stencil};
 

@@ -1,6 +1,6 @@
-//! The MRPNN network of spec section 5 as data and as a plain-Rust forward pass: its tensor
+//! The MRPNN network of algorithm.md section 5 as data and as a plain-Rust forward pass: its tensor
 //! layout (names and shapes, 49,673 parameters), safetensors weights checked against that
-//! layout, the 192-point stencil of spec section 3, and the descriptor the network reads.
+//! layout, the 192-point stencil of algorithm.md section 3, and the descriptor the network reads.
 
 mod forward;
 mod layout;

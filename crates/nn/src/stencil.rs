@@ -1,4 +1,4 @@
-//! The 192-point stencil of spec section 3 (data: `stencil.json`, the project's copy of
+//! The 192-point stencil of algorithm.md section 3 (data: `stencil.json`, the project's copy of
 //! `shared/reference/stencil.json`; its order is part of the network).
 
 use serde::Deserialize;

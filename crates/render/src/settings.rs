@@ -6,7 +6,7 @@ use mrpnn_scene::Scene;
 /// Default cap on scattering vertices per path: enough for albedo-1 clouds to converge.
 pub const DEFAULT_MAX_BOUNCES: u32 = 1024;
 
-/// The per-render parameters, in the units of spec section 1.
+/// The per-render parameters, in the units of algorithm.md section 1.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RenderSettings {
     /// The pinhole camera.

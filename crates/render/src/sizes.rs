@@ -1,4 +1,4 @@
-//! Fixed sizes of the precomputed features (spec section 2). The network was trained on these:
+//! Fixed sizes of the precomputed features (algorithm.md section 2). The network was trained on these:
 //! they are not settings.
 
 /// Resolution of density mip level 0, voxels per axis (one voxel = 1/256 of the cube).

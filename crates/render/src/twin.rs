@@ -4,7 +4,7 @@
 
 use mrpnn_volume::DenseGrid;
 
-/// pi times the normalized Henyey-Greenstein phase (spec section 1); `common.wgsl` `hg_pi`.
+/// pi times the normalized Henyey-Greenstein phase (algorithm.md section 1); `common.wgsl` `hg_pi`.
 pub fn hg_pi(c: f32, g: f32) -> f32 {
     let d = (1.0f32 + g * g - 2.0 * g * c).max(1e-12);
     (1.0 - g * g) / (4.0 * d * d.sqrt())

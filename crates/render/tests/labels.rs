@@ -1,4 +1,4 @@
-//! Training labels (spec section 7) against independent estimates.
+//! Training labels (algorithm.md section 7) against independent estimates.
 //!
 //! 1. Finite differencing two path-traced renders: with albedo 1, sky 0 and I = 1, a pixel of
 //!    the full path tracer minus the same pixel with the bounce cap at 1 (single scattering)

@@ -1,5 +1,5 @@
 //! Oracle test: with the authors' weights our descriptor + network + kernel must reach the
-//! authors' quality against our path tracer (spec sections 3-6 implemented exactly), and be far
+//! authors' quality against our path tracer (algorithm.md sections 3-6 implemented exactly), and be far
 //! better than single scattering alone. Needs shared/reference/mrpnn-official.safetensors.
 
 use mrpnn_imaging::compare;

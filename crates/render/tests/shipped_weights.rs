@@ -4,7 +4,7 @@
 //! image error hides why.
 //!
 //! Points: first collisions of a grid of the default camera's rays (the points the render
-//! kernel evaluates the network at). Labels: 128 albedo-1 walks each (spec section 7; per-label
+//! kernel evaluates the network at). Labels: 128 albedo-1 walks each (algorithm.md section 7; per-label
 //! relative standard error ~30%, so the mean over the ~60-80 lit points is known to ~4%). The
 //! network runs in point mode (the render kernel's own descriptor and network code).
 //! Tolerances are the network's, not the noise's: its mean prediction within [0.8, 1.25] of

@@ -10,7 +10,7 @@
 //! g = 0.857                     # Henyey-Greenstein asymmetry, -1 < g < 1
 //! [sun]
 //! direction = [0.0, 1.0, 0.0]   # toward the sun; normalized on load
-//! intensity = [1.0, 1.0, 1.0]   # I of spec section 1 (irradiance pi*I)
+//! intensity = [1.0, 1.0, 1.0]   # I of algorithm.md section 1 (irradiance pi*I)
 //! [sky]
 //! radiance = [0.0, 0.0, 0.0]    # constant environment radiance; 0 = sun only
 //! [camera]
@@ -84,7 +84,7 @@ pub struct MediumSection {
 pub struct SunSection {
     /// Direction toward the sun (normalized on load).
     pub direction: [f32; 3],
-    /// Sun colour times intensity, `I` of spec section 1 (irradiance `pi * I`), each >= 0.
+    /// Sun colour times intensity, `I` of algorithm.md section 1 (irradiance `pi * I`), each >= 0.
     pub intensity: [f32; 3],
 }
 

@@ -1,4 +1,4 @@
-//! Training labels of spec section 7 on the GPU (`shaders/label_walks.wgsl`): random walks from
+//! Training labels of algorithm.md section 7 on the GPU (`shaders/label_walks.wgsl`): random walks from
 //! a point with per-collision-order sums, and the first collisions of given rays
 //! (`shaders/first_collisions.wgsl`, where gen-data puts its points). Same medium code
 //! (`medium.wgsl`) as the path tracer.
@@ -157,7 +157,7 @@ pub struct WalkStats {
 #[derive(Clone, Debug, PartialEq)]
 pub struct PointLabel {
     /// Mean contribution of collision order k+1 over the walks (`orders[0]` = first collision
-    /// after u); with walk albedo 1 these are the c_k of spec section 7.
+    /// after u); with walk albedo 1 these are the c_k of algorithm.md section 7.
     pub orders: Vec<f32>,
     /// Mean of the walk totals: the label at the walk albedo.
     pub mean: f32,

@@ -33,7 +33,7 @@ pub struct PhaseLutParams {
 }
 
 impl PhaseLutParams {
-    /// The LUT of spec section 2 for asymmetry `g`.
+    /// The LUT of algorithm.md section 2 for asymmetry `g`.
     pub fn new(g: f32) -> PhaseLutParams {
         PhaseLutParams {
             g,

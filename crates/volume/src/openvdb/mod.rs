@@ -1,0 +1,92 @@
+//! A reader of OpenVDB `.vdb` files (file format 222 and later: OpenVDB 3.0 onwards), written
+//! from the format as the OpenVDB library reads it (`io/Archive.cc`, `tree/RootNode.h`,
+//! `tree/InternalNode.h`, `tree/LeafNode.h`, `io/Compression.h`).
+//!
+//! What it reads: scalar `float` and `double` trees of the standard `5_4_3` layout, also saved as
+//! half floats (`_HalfFloat`), with no, zlib or Blosc compression and active-mask compression;
+//! tiles at every level are expanded; instanced grids share their parent's tree; scale and
+//! translate transforms set the voxel aspect ratio. The dense grid covers the active-voxel
+//! bounding box and holds every value there (active or not), as `copyToDense` would.
+//! Anything else (vector or point grids, rotated or frustum transforms, older files) is an error
+//! naming the problem.
+
+mod codec;
+mod densify;
+mod header;
+mod tree;
+
+pub use header::{GridEntry, VdbFile, read_header};
+
+use crate::{DenseGrid, MAX_VOXELS, VolumeError};
+use std::path::Path;
+use tree::read_grid;
+
+/// Parses a `.vdb` file's bytes and returns its density grid: the grid named `density`, or else
+/// the only scalar grid.
+pub fn parse(path: &Path, bytes: &[u8]) -> Result<DenseGrid, VolumeError> {
+    parse_within(path, bytes, MAX_VOXELS)
+}
+
+/// [`parse`] for callers with a memory budget: refuses, before allocating, a grid whose dense
+/// form would exceed `max_voxels` (4 bytes each). Tiles let a small file describe a huge dense
+/// grid (a 183 KB file can declare 600M non-empty voxels), so this is the reader's only
+/// allocation not bounded by the file size; the fuzz target runs with 2^26.
+pub fn parse_within(
+    path: &Path,
+    bytes: &[u8],
+    max_voxels: usize,
+) -> Result<DenseGrid, VolumeError> {
+    let file = read_header(path, bytes)?;
+    let entry = choose_grid(path, &file)?;
+    read_grid(path, bytes, &file, entry, max_voxels)
+}
+
+/// Parses a `.vdb` file's bytes and returns the named grid.
+pub fn parse_named(path: &Path, bytes: &[u8], name: &str) -> Result<DenseGrid, VolumeError> {
+    let file = read_header(path, bytes)?;
+    let entry = file.grids.iter().find(|g| g.name == name).ok_or_else(|| {
+        VolumeError::format(path, format!("no grid named {name:?}; {}", list(&file)))
+    })?;
+    read_grid(path, bytes, &file, entry, MAX_VOXELS)
+}
+
+fn list(file: &VdbFile) -> String {
+    let names: Vec<String> = file
+        .grids
+        .iter()
+        .map(|g| format!("{:?} ({})", g.name, g.tree_type))
+        .collect();
+    format!(
+        "the file holds {}",
+        if names.is_empty() {
+            "no grids".into()
+        } else {
+            names.join(", ")
+        }
+    )
+}
+
+fn choose_grid<'a>(path: &Path, file: &'a VdbFile) -> Result<&'a GridEntry, VolumeError> {
+    if let Some(g) = file.grids.iter().find(|g| g.name == "density") {
+        return Ok(g);
+    }
+    let scalar: Vec<&GridEntry> = file
+        .grids
+        .iter()
+        .filter(|g| g.scalar_size().is_some())
+        .collect();
+    match scalar.as_slice() {
+        [only] => Ok(only),
+        [] => Err(VolumeError::format(
+            path,
+            format!("no float grid to use as density; {}", list(file)),
+        )),
+        _ => Err(VolumeError::format(
+            path,
+            format!(
+                "no grid named \"density\" and several float grids to choose from; {}",
+                list(file)
+            ),
+        )),
+    }
+}
