@@ -2,6 +2,9 @@
 //! one key (R) away.
 
 mod app;
+mod controls;
+mod files;
+mod session;
 
 use clap::Parser;
 use std::path::PathBuf;

@@ -1,0 +1,165 @@
+//! Files in and out: the scene or volume to open (command line, drop, the in-app browser) and
+//! the image and scene to save, never overwriting what is there.
+
+use crate::app::App;
+use crate::controls::Look;
+use eframe::egui;
+use mrpnn_scene::Scene;
+use std::path::{Path, PathBuf};
+
+/// The scene a command-line or dropped path stands for: a scene file, or a volume in the
+/// default scene.
+pub fn load_input(input: Option<&Path>) -> Result<Scene, String> {
+    let mut scene = Scene::default_scene();
+    if let Some(p) = input {
+        let is_scene = p.extension().and_then(|e| e.to_str()) == Some("toml");
+        if is_scene {
+            scene = Scene::load(p).map_err(|e| e.to_string())?;
+        } else {
+            scene.volume.path = p.to_string_lossy().into_owned();
+        }
+    }
+    Ok(scene)
+}
+
+/// `base`, or `base-2`, `base-3`...: the first stem with none of `exts` taken (never overwrite).
+fn free_stem(base: &str, exts: &[&str]) -> String {
+    (1..)
+        .map(|i| {
+            if i == 1 {
+                base.to_string()
+            } else {
+                format!("{base}-{i}")
+            }
+        })
+        .find(|stem| {
+            exts.iter()
+                .all(|e| !Path::new(&format!("{stem}.{e}")).exists())
+        })
+        .expect("some name is free")
+}
+
+impl App {
+    /// Opens a dropped or chosen scene or volume file; a bad file leaves the current scene as
+    /// it was.
+    pub(crate) fn open(&mut self, path: &Path) -> Result<(), String> {
+        let mut scene = load_input(Some(path))?;
+        if path.extension().and_then(|e| e.to_str()) != Some("toml") {
+            // A volume alone keeps the current lighting, medium and camera.
+            let volume = scene.volume.path.clone();
+            scene = self.look.current_scene();
+            scene.volume.path = volume;
+        }
+        let grid = mrpnn_volume::load_source(&scene.volume.path).map_err(|e| e.to_string())?;
+        self.session
+            .renderer
+            .set_volume(&self.session.ctx, &grid)
+            .map_err(|e| e.to_string())?;
+        scene.camera.width = self.args.size;
+        scene.camera.height = self.args.size;
+        self.look = Look::new(scene);
+        self.dirty = true;
+        Ok(())
+    }
+
+    /// A small file browser (folders and openable files of one folder) in a window.
+    pub(crate) fn file_browser(&mut self, ctx: &egui::Context) {
+        let Some(dir) = self.browsing.clone() else {
+            return;
+        };
+        let mut open = true;
+        let mut chosen: Option<PathBuf> = None;
+        let mut next_dir: Option<PathBuf> = None;
+        egui::Window::new("Open a scene or volume")
+            .open(&mut open)
+            .default_size([420.0, 360.0])
+            .show(ctx, |ui| {
+                ui.label(dir.display().to_string());
+                if ui.button("..").clicked() {
+                    next_dir = dir.parent().map(Path::to_path_buf);
+                }
+                let mut entries: Vec<PathBuf> = std::fs::read_dir(&dir)
+                    .map(|rd| rd.filter_map(|e| e.ok().map(|e| e.path())).collect())
+                    .unwrap_or_default();
+                entries.sort();
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    for path in entries {
+                        let name = path
+                            .file_name()
+                            .map(|n| n.to_string_lossy().into_owned())
+                            .unwrap_or_default();
+                        let openable = path.extension().and_then(|e| e.to_str()).is_some_and(|e| {
+                            matches!(
+                                e.to_ascii_lowercase().as_str(),
+                                "toml" | "vdb" | "vol" | "bin" | "raw" | "json"
+                            )
+                        });
+                        if path.is_dir() {
+                            if ui.button(format!("{name}/")).clicked() {
+                                next_dir = Some(path.clone());
+                            }
+                        } else if openable && ui.button(name).clicked() {
+                            chosen = Some(path.clone());
+                        }
+                    }
+                });
+            });
+        if let Some(d) = next_dir {
+            self.browsing = Some(d);
+        }
+        if let Some(path) = chosen {
+            self.browsing = None;
+            self.status = match self.open(&path) {
+                Ok(()) => format!("opened {}", path.display()),
+                Err(e) => format!("could not open {}: {e}", path.display()),
+            };
+        }
+        if !open {
+            self.browsing = None;
+        }
+    }
+
+    fn write_image(&self, stem: &str) -> Result<(), String> {
+        let image = self.session.image()?;
+        image
+            .write_exr(Path::new(&format!("{stem}.exr")))
+            .map_err(|e| e.to_string())?;
+        image
+            .write_png(
+                Path::new(&format!("{stem}.png")),
+                self.display.tone_map,
+                self.display.exposure,
+            )
+            .map_err(|e| e.to_string())
+    }
+
+    /// The current settings as a scene that `mrpnn render` reproduces.
+    fn write_scene(&self, stem: &str) -> Result<(), String> {
+        self.look.settings()?;
+        let scene = self.look.current_scene();
+        std::fs::write(format!("{stem}.toml"), scene.to_toml()).map_err(|e| e.to_string())
+    }
+
+    /// Saves STEM.exr, STEM.png and STEM.toml, refusing if any of them exists.
+    pub(crate) fn save_to(&self, stem: &str) -> Result<(), String> {
+        for ext in ["exr", "png", "toml"] {
+            if Path::new(&format!("{stem}.{ext}")).exists() {
+                return Err(format!("{stem}.{ext} exists; not overwriting it"));
+            }
+        }
+        self.write_image(stem)?;
+        self.write_scene(stem)
+    }
+
+    pub(crate) fn save_image(&self) -> Result<String, String> {
+        let stem = free_stem("mrpnn-view", &["exr", "png"]);
+        self.write_image(&stem)?;
+        Ok(format!("saved {stem}.exr and {stem}.png"))
+    }
+
+    pub(crate) fn save_scene(&self) -> Result<String, String> {
+        let stem = free_stem("mrpnn-view", &["toml"]);
+        self.write_scene(&stem)?;
+        Ok(format!("saved {stem}.toml"))
+    }
+}

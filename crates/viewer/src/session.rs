@@ -1,0 +1,238 @@
+//! The render session: which renderer fills the view, its progressive accumulation, and the
+//! display pass that turns it into the viewport texture each refresh.
+
+use eframe::egui_wgpu::wgpu;
+use mrpnn_imaging::ToneMap;
+use mrpnn_render::passes::tonemap::{Tonemapper, View};
+use mrpnn_render::{GpuContext, MrpnnProgress, PathTraceProgress, RenderSettings, Renderer};
+use std::time::Instant;
+
+/// Which renderer fills the view.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub enum Mode {
+    Mrpnn,
+    Reference,
+}
+
+enum Progress {
+    Mrpnn(MrpnnProgress),
+    Reference(PathTraceProgress),
+}
+
+impl Progress {
+    fn samples(&self) -> u32 {
+        match self {
+            Progress::Mrpnn(p) => p.frames(),
+            Progress::Reference(p) => p.samples(),
+        }
+    }
+    fn buffer(&self) -> &wgpu::Buffer {
+        match self {
+            Progress::Mrpnn(p) => p.mean_buffer(),
+            Progress::Reference(p) => p.mean_buffer(),
+        }
+    }
+}
+
+/// How the accumulated radiance is shown.
+#[derive(Clone, Copy, Debug)]
+pub struct Display {
+    /// Stops.
+    pub exposure: f32,
+    pub tone_map: ToneMap,
+    pub view: View,
+}
+
+/// The GPU side of the viewer: the renderer, the display pass, the viewport texture and the
+/// accumulation in progress.
+pub struct Session {
+    pub ctx: GpuContext,
+    pub renderer: Renderer,
+    tonemapper: Tonemapper,
+    /// Square image side, pixels.
+    size: u32,
+    pub mode: Mode,
+    progress: Option<Progress>,
+    // Owns the viewport texture that `texture_view` (and egui's texture id) refer to.
+    _texture: wgpu::Texture,
+    pub texture_view: wgpu::TextureView,
+    // The last reference image (copied from the path tracer while it runs), for the split and
+    // difference views.
+    last_reference: wgpu::Buffer,
+    pub has_reference: bool,
+    // Rows of an MRPNN frame rendered per UI refresh, adapted to keep refreshes near 50 ms.
+    rows_per_refresh: u32,
+    // Network evaluations per MRPNN frame (read back once per restart).
+    evaluations_per_frame: Option<u64>,
+    pub last_frame_ms: f64,
+}
+
+impl Session {
+    /// A session of `size`^2 pixels on `ctx` (the renderer holds no volume yet).
+    pub fn new(
+        ctx: GpuContext,
+        renderer: Renderer,
+        size: u32,
+        mode: Mode,
+    ) -> Result<Session, String> {
+        let tonemapper = Tonemapper::new(&ctx).map_err(|e| e.to_string())?;
+        let texture = ctx.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("viewport"),
+            size: wgpu::Extent3d {
+                width: size,
+                height: size,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba8Unorm,
+            usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        });
+        let texture_view = texture.create_view(&Default::default());
+        let last_reference = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("last reference"),
+            size: size as u64 * size as u64 * 16,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        Ok(Session {
+            ctx,
+            renderer,
+            tonemapper,
+            size,
+            mode,
+            progress: None,
+            _texture: texture,
+            texture_view,
+            last_reference,
+            has_reference: false,
+            rows_per_refresh: 8,
+            evaluations_per_frame: None,
+            last_frame_ms: 0.0,
+        })
+    }
+
+    /// Frames (or samples per pixel) accumulated so far.
+    pub fn samples(&self) -> u32 {
+        self.progress.as_ref().map(|p| p.samples()).unwrap_or(0)
+    }
+
+    /// Whether there is an accumulation to show or save.
+    pub fn started(&self) -> bool {
+        self.progress.is_some()
+    }
+
+    /// Network evaluations per second in MRPNN mode, once measured.
+    pub fn evaluations_per_second(&self) -> Option<f64> {
+        match (self.mode, self.evaluations_per_frame) {
+            (Mode::Mrpnn, Some(n)) if self.last_frame_ms > 0.0 => {
+                Some(n as f64 / (self.last_frame_ms * 1e-3))
+            }
+            _ => None,
+        }
+    }
+
+    /// Restarts accumulation with `settings`; rebuilds only what they invalidate and says what.
+    pub fn restart(&mut self, settings: &RenderSettings) -> Result<String, String> {
+        let t = Instant::now();
+        self.progress = Some(match self.mode {
+            Mode::Mrpnn => Progress::Mrpnn(
+                self.renderer
+                    .start_mrpnn(&self.ctx, settings, 1)
+                    .map_err(|e| e.to_string())?,
+            ),
+            Mode::Reference => Progress::Reference(
+                self.renderer
+                    .start_reference(&self.ctx, settings, 1)
+                    .map_err(|e| e.to_string())?,
+            ),
+        });
+        self.evaluations_per_frame = None;
+        let rebuilt = if self.mode == Mode::Mrpnn {
+            self.renderer.last_rebuild().describe()
+        } else {
+            "path tracer: nothing precomputed".into()
+        };
+        Ok(format!(
+            "{rebuilt} (restart {:.0} ms)",
+            t.elapsed().as_secs_f64() * 1e3
+        ))
+    }
+
+    /// Advances the accumulation by a bounded amount of work (while below `target`
+    /// samples) and draws it into the viewport texture.
+    pub fn step(&mut self, target: u32, display: &Display) -> Result<(), String> {
+        let Some(progress) = self.progress.as_mut() else {
+            return Ok(());
+        };
+        if progress.samples() < target {
+            let t = Instant::now();
+            match progress {
+                // A band of rows per refresh, sized to about 50 ms, so the UI stays responsive
+                // on slow adapters; changes restart at the next refresh.
+                Progress::Mrpnn(p) => {
+                    let rows = self.rows_per_refresh;
+                    self.renderer
+                        .advance_mrpnn_rows(&self.ctx, p, rows)
+                        .map_err(|e| e.to_string())?;
+                    let ms = t.elapsed().as_secs_f64() * 1e3;
+                    self.last_frame_ms = ms * self.size as f64 / rows as f64;
+                    let next = (rows as f64 * 50.0 / ms.max(1.0)).round() as u32;
+                    self.rows_per_refresh = next.clamp(1, self.size);
+                    if p.frames() == 1 && self.evaluations_per_frame.is_none() {
+                        self.evaluations_per_frame = p.network_evaluations(&self.ctx).ok();
+                    }
+                }
+                Progress::Reference(p) => {
+                    self.renderer
+                        .advance_reference(&self.ctx, p, 1)
+                        .map_err(|e| e.to_string())?;
+                    self.last_frame_ms = t.elapsed().as_secs_f64() * 1e3;
+                }
+            }
+        }
+        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
+        let size = self.size;
+        if let Progress::Reference(p) = progress {
+            enc.copy_buffer_to_buffer(
+                p.mean_buffer(),
+                0,
+                &self.last_reference,
+                0,
+                size as u64 * size as u64 * 16,
+            );
+            self.has_reference = true;
+        }
+        let view = if self.has_reference {
+            display.view
+        } else {
+            View::Image
+        };
+        self.tonemapper.encode(
+            &self.ctx,
+            &mut enc,
+            progress.buffer(),
+            &self.last_reference,
+            view,
+            (size, size),
+            display.exposure,
+            display.tone_map,
+            &self.texture_view,
+        );
+        self.ctx.queue.submit([enc.finish()]);
+        Ok(())
+    }
+
+    /// The accumulated image, read back.
+    pub fn image(&self) -> Result<mrpnn_imaging::Image, String> {
+        match self.progress.as_ref().ok_or("nothing rendered yet")? {
+            Progress::Mrpnn(p) => p.image(&self.ctx).map_err(|e| e.to_string()),
+            Progress::Reference(p) => p
+                .estimate(&self.ctx)
+                .map(|e| e.image)
+                .map_err(|e| e.to_string()),
+        }
+    }
+}
