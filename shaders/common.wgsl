@@ -96,7 +96,7 @@ fn trilerp(c000: f32, c100: f32, c010: f32, c110: f32, c001: f32, c101: f32, c01
 // Trilinear interpolation of `t` at `level` at continuous texel coordinates `q` (texel i spans
 // [i, i + 1], its centre at i + 0.5), with zero outside the texture. Done by hand from
 // textureLoad rather than a sampler so that it is full f32 precision on every GPU and matches
-// the CPU twin (crates/render/src/cpu.rs, `trilinear_zero`).
+// the CPU twin (crates/render/src/twin.rs, `trilinear_zero`).
 fn trilinear_zero(t: texture_3d<f32>, level: i32, q: vec3<f32>) -> f32 {
     let dims = vec3<i32>(textureDimensions(t, level));
     let f = q - vec3<f32>(0.5f);

@@ -3,7 +3,7 @@
 // Density mips (algorithm.md section 2): level 0 is the input grid resampled to 256^3 (each level-0
 // voxel averages supersample^3 point samples of the input, which equals resampling to a finer
 // power-of-two grid and box-reducing it by 2 repeatedly); level k is the 2x2x2 box average of
-// level k - 1. CPU twin: crates/render/src/cpu.rs, `density_mips`.
+// level k - 1. CPU twin: crates/render/src/passes/density_mips.rs, `density_mips`.
 
 struct ResampleParams {
     // Minimum corner of the input grid's box in the unit cube.

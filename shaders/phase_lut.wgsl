@@ -14,7 +14,7 @@
 // g > 0 by c -> -c) lies near the range, phi = w tan(s) with the peak's width w puts the nodes
 // on it. Angles between directions are computed with haversines so that small balls (half-angles
 // down to 0.06 degrees) keep full f32 precision. Gauss-Legendre nodes on [0, 1] come from
-// `nodes`. CPU twin: crates/render/src/cpu.rs, `phase_lut_texel`.
+// `nodes`. CPU twin: crates/render/src/passes/phase_lut.rs, `phase_lut_texel`.
 
 struct PhaseLutParams {
     g: f32,

@@ -3,7 +3,7 @@
 // Transmittance fields (algorithm.md section 2): level t (resolution 128 >> t) holds, at each voxel
 // centre x, exp(-(density_scale / 1.73^(t+1)) * delta * sum_{k=1..steps} mip_{t+1}(x + k*delta*l))
 // with delta = (distance from x to the cube exit along l) / steps. CPU twin:
-// crates/render/src/cpu.rs, `transmittance_voxel`.
+// crates/render/src/passes/transmittance_fields.rs, `transmittance_voxel`.
 
 struct TransmittanceParams {
     // Unit vector toward the light.

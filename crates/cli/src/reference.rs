@@ -88,5 +88,10 @@ pub fn compare(a: &Path, b: &Path) -> Result<(), Box<dyn std::error::Error>> {
     );
     println!("PSNR (tone-mapped RGB):        {:.2} dB", m.psnr_db);
     println!("mean luminance ratio:          {:.4}", m.mean_ratio);
+    println!(
+        "bit-identical pixels:          {} of {}",
+        m.identical_pixels,
+        ia.pixels.len()
+    );
     Ok(())
 }

@@ -198,6 +198,8 @@ pub struct Metrics {
     pub psnr_db: f64,
     /// Ratio of the image's mean luminance to the reference's (1 = same brightness).
     pub mean_ratio: f64,
+    /// Pixels whose three channels equal the reference's bit for bit.
+    pub identical_pixels: usize,
 }
 
 /// Compares `image` against `reference`.
@@ -213,7 +215,9 @@ pub fn compare(image: &Image, reference: &Image) -> Result<Metrics, ImageError> 
     let n = image.pixels.len() as f64;
     let (mut se, mut ref2, mut tm_lum, mut tm_rgb, mut lum_a, mut lum_b) =
         (0f64, 0f64, 0f64, 0f64, 0f64, 0f64);
+    let mut identical_pixels = 0;
     for (a, b) in image.pixels.iter().zip(&reference.pixels) {
+        identical_pixels += (a.map(f32::to_bits) == b.map(f32::to_bits)) as usize;
         for c in 0..3 {
             se += ((a[c] - b[c]) as f64).powi(2);
             ref2 += (b[c] as f64).powi(2);
@@ -236,6 +240,7 @@ pub fn compare(image: &Image, reference: &Image) -> Result<Metrics, ImageError> 
             f64::INFINITY
         },
         mean_ratio: lum_a / lum_b.max(1e-30),
+        identical_pixels,
     })
 }
 

@@ -1,15 +1,17 @@
 //! The scene file every tool reads (TOML). World space: y up, right-handed, the volume fills
-//! `[-0.5, 0.5]^3`. Unknown keys and out-of-range values are errors that name the key.
+//! `[-0.5, 0.5]^3`. Unknown keys and out-of-range values are errors that name the key. Every key
+//! may be left out; the values below are the defaults (a test checks that this block parses to
+//! [`Scene::default_scene`]).
 //!
 //! ```toml
 //! [volume]
 //! path = "builtin:cloud"        # or a file path, relative to the scene file
-//! density_scale = 1.0           # sigma_t = density_scale * rho, per unit-cube length
+//! density_scale = 128.0         # sigma_t = density_scale * rho, per unit-cube length
 //! [medium]
 //! albedo = [1.0, 1.0, 1.0]      # single-scattering albedo per channel, 0..1
 //! g = 0.857                     # Henyey-Greenstein asymmetry, -1 < g < 1
 //! [sun]
-//! direction = [0.0, 1.0, 0.0]   # toward the sun; normalized on load
+//! direction = [1.0, 0.0, 0.0]   # toward the sun; normalized on load
 //! intensity = [1.0, 1.0, 1.0]   # I of algorithm.md section 1 (irradiance pi*I)
 //! [sky]
 //! radiance = [0.0, 0.0, 0.0]    # constant environment radiance; 0 = sun only
@@ -338,6 +340,23 @@ impl Scene {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_documented_example_is_the_default_scene() {
+        let doc: String = include_str!("lib.rs")
+            .lines()
+            .filter_map(|l| l.strip_prefix("//!"))
+            .skip_while(|l| l.trim() != "```toml")
+            .skip(1)
+            .take_while(|l| l.trim() != "```")
+            .map(|l| format!("{}\n", l.trim_start()))
+            .collect();
+        assert!(doc.contains("[camera]"), "{doc}");
+        assert_eq!(
+            Scene::from_toml(&doc, None).unwrap(),
+            Scene::default_scene()
+        );
+    }
 
     #[test]
     fn defaults_round_trip_through_toml() {

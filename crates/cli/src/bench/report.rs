@@ -98,7 +98,8 @@ pub fn run(a: &BenchReportArgs) -> Result<()> {
     }
 
     // The adapter's FMA peak.
-    let fma = mrpnn_render::passes::fma_peak::fma_rate(&ctx, 1 << 16, 4096, runs)?;
+    let peak = mrpnn_render::passes::fma_peak::FmaPeak::new(&ctx, 1 << 16, 4096)?;
+    let fma = peak.fmas() / median(after_warm_up(runs, |_| Ok(peak.run(&ctx)?))?);
     bar.inc(runs as u64 + 1);
     bar.finish_and_clear();
 

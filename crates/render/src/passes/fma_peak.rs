@@ -1,5 +1,5 @@
-//! Adapter microbenchmarks (`shaders/fma_peak.wgsl`): the peak rate of plain fused
-//! multiply-adds, the yardstick for the MRPNN kernel's achieved rate.
+//! The adapter's peak rate of plain fused multiply-adds (`shaders/fma_peak.wgsl`), the
+//! yardstick for the MRPNN kernel's achieved rate (`mrpnn bench-report` times it).
 
 use crate::bind::{GroupLayout, Slot};
 use crate::{GpuContext, RenderError};
@@ -28,39 +28,55 @@ crate::gpu_struct!(FmaParams, "fma_peak", "FmaParams", [iterations]);
 /// Scalar FMAs per invocation per iteration of the shader's loop.
 const FMAS_PER_ITERATION: f64 = 16.0;
 
-/// Measures the adapter's FMA rate (scalar FMAs per second, wall clock around one dispatch of
-/// `invocations` x `iterations` rounds); the median of `runs` dispatches after a warm-up.
-pub fn fma_rate(
-    ctx: &GpuContext,
+/// The microbenchmark, ready to time: `invocations` invocations of `iterations` rounds each.
+pub struct FmaPeak {
+    kernel: crate::bind::Kernel,
+    group: wgpu::BindGroup,
     invocations: u32,
     iterations: u32,
-    runs: u32,
-) -> Result<f64, RenderError> {
-    let kernel = ctx.kernel("fma_peak", "main", &[Some(&FMA_GROUP)])?;
-    let params = ctx.uniform(
-        "fma params",
-        &FmaParams {
+}
+
+impl FmaPeak {
+    /// Compiles the kernel and allocates its buffers.
+    pub fn new(
+        ctx: &GpuContext,
+        invocations: u32,
+        iterations: u32,
+    ) -> Result<FmaPeak, RenderError> {
+        let kernel = ctx.kernel("fma_peak", "main", &[Some(&FMA_GROUP)])?;
+        let params = ctx.uniform(
+            "fma params",
+            &FmaParams {
+                iterations,
+                _pad: [0; 3],
+            },
+        );
+        let sink = ctx.storage_zeroed("fma sink", invocations as u64 * 4);
+        let group = ctx.bind_group(
+            &FMA_GROUP,
+            &[params.as_entire_binding(), sink.as_entire_binding()],
+        );
+        Ok(FmaPeak {
+            kernel,
+            group,
+            invocations,
             iterations,
-            _pad: [0; 3],
-        },
-    );
-    let sink = ctx.storage_zeroed("fma sink", invocations as u64 * 4);
-    let group = ctx.bind_group(
-        &FMA_GROUP,
-        &[params.as_entire_binding(), sink.as_entire_binding()],
-    );
-    let mut times = Vec::new();
-    for run in 0..=runs {
+        })
+    }
+
+    /// Scalar FMAs one dispatch performs.
+    pub fn fmas(&self) -> f64 {
+        self.invocations as f64 * self.iterations as f64 * FMAS_PER_ITERATION
+    }
+
+    /// Runs one dispatch and waits; returns its wall time, seconds.
+    pub fn run(&self, ctx: &GpuContext) -> Result<f64, RenderError> {
         let t = Instant::now();
         let mut encoder = ctx.encoder();
-        kernel.encode(&mut encoder, &[Some(&group)], [invocations, 1, 1]);
+        self.kernel
+            .encode(&mut encoder, &[Some(&self.group)], [self.invocations, 1, 1]);
         ctx.submit("the FMA benchmark", encoder)?;
         ctx.wait()?;
-        if run > 0 {
-            times.push(t.elapsed().as_secs_f64());
-        }
+        Ok(t.elapsed().as_secs_f64())
     }
-    times.sort_by(|a, b| a.total_cmp(b));
-    let median = times[times.len() / 2];
-    Ok(invocations as f64 * iterations as f64 * FMAS_PER_ITERATION / median)
 }
