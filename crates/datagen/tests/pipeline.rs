@@ -262,20 +262,15 @@ fn trainer_tables_match_crates_nn() {
     let Some(python) = python_or_skip(test) else {
         return;
     };
-    let out = std::process::Command::new(&python)
-        .current_dir(repo_root().join("training"))
-        .args([
-            "-c",
-            "import json\nfrom mrpnn_train import model as m\nprint(json.dumps({'sizes': list(m.LAYER_SIZES), \
-             'starts': list(m.LAYER_STARTS), 'points': m.POINTS, 'width': m.DESCRIPTOR_WIDTH, \
-             'parameters': m.PARAMETER_COUNT, 'layout': [[n, list(s)] for n, s in m.layout()]}))",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = mrpnn_testkit::output_of(
+        std::process::Command::new(&python)
+            .current_dir(repo_root().join("training"))
+            .args([
+                "-c",
+                "import json\nfrom mrpnn_train import model as m\nprint(json.dumps({'sizes': list(m.LAYER_SIZES), \
+                 'starts': list(m.LAYER_STARTS), 'points': m.POINTS, 'width': m.DESCRIPTOR_WIDTH, \
+                 'parameters': m.PARAMETER_COUNT, 'layout': [[n, list(s)] for n, s in m.layout()]}))",
+            ]),
     );
     let py: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let stencil = mrpnn_nn::Stencil::mrpnn();

@@ -5,9 +5,11 @@
 mod forward;
 mod layout;
 mod stencil;
+mod vectors;
 mod weights;
 
 pub use forward::{DESCRIPTOR_WIDTH, Descriptor, FEATURE_WIDTH, FEATURES, Network, decode};
 pub use layout::{PARAMETER_COUNT, STREAMS, TensorSpec, layout};
 pub use stencil::{HIGH_LAYERS, LAYERS, LOW_LAYERS, Layer, POINTS, Stencil};
+pub use vectors::{ReferenceVector, reference_vectors};
 pub use weights::{SHIPPED_WEIGHTS, Weights, WeightsError, resolve_weights_path};

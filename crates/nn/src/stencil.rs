@@ -91,7 +91,7 @@ impl Stencil {
 #[cfg(test)]
 mod tests {
     #[test]
-    fn stencil_matches_spec_section_3() {
+    fn stencil_matches_algorithm_section_3() {
         let s = super::Stencil::mrpnn();
         assert_eq!(s.layers.len(), super::LAYERS);
         let sizes: Vec<usize> = s.layers.iter().map(|l| l.len()).collect();

@@ -1,7 +1,7 @@
 //! The CPU network against `shared/reference/network-vectors.json`: the authors' weights on
 //! real descriptors, decoded S_ms computed independently in float64.
 
-use mrpnn_nn::{Descriptor, Network, Weights};
+use mrpnn_nn::{Network, Weights, reference_vectors};
 use mrpnn_testkit::reference_or_skip;
 
 #[test]
@@ -14,28 +14,11 @@ fn cpu_network_reproduces_the_reference_vectors() {
         return;
     };
     let net = Network::new(Weights::load(&wp).unwrap());
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(vp).unwrap()).unwrap();
-    let vectors = json["vectors"].as_array().unwrap();
+    let vectors = reference_vectors(&std::fs::read_to_string(vp).unwrap()).unwrap();
     assert_eq!(vectors.len(), 48);
-    let floats = |v: &serde_json::Value| -> Vec<f32> {
-        v.as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_f64().unwrap() as f32)
-            .collect()
-    };
     let mut worst = 0f64;
     for v in vectors {
-        let d = Descriptor {
-            density: floats(&v["density"]),
-            transmittance: floats(&v["transmittance"]),
-            phase: floats(&v["phase"]),
-            g: v["g"].as_f64().unwrap() as f32,
-            gamma: v["gamma"].as_f64().unwrap() as f32,
-        };
-        let a = v["albedo"].as_f64().unwrap() as f32;
-        let want = v["s_ms"].as_f64().unwrap();
+        let (d, a, want) = (v.descriptor, v.albedo, v.s_ms);
         let got = net.s_ms(&d, [a; 3])[0] as f64;
         let err = (got - want).abs() / want.abs().max(1e-2);
         worst = worst.max(err);

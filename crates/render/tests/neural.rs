@@ -94,26 +94,10 @@ fn gpu_network_reproduces_the_reference_vectors() {
         return;
     };
     let weights = NetworkWeights::upload(&ctx, &Weights::load(&wp).unwrap());
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(vp).unwrap()).unwrap();
-    let floats = |v: &serde_json::Value| -> Vec<f32> {
-        v.as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_f64().unwrap() as f32)
-            .collect()
-    };
     let (mut inputs, mut want) = (Vec::new(), Vec::new());
-    for v in json["vectors"].as_array().unwrap() {
-        let d = Descriptor {
-            density: floats(&v["density"]),
-            transmittance: floats(&v["transmittance"]),
-            phase: floats(&v["phase"]),
-            g: v["g"].as_f64().unwrap() as f32,
-            gamma: v["gamma"].as_f64().unwrap() as f32,
-        };
-        inputs.push((d, v["albedo"].as_f64().unwrap() as f32));
-        want.push(v["s_ms"].as_f64().unwrap() as f32);
+    for v in mrpnn_nn::reference_vectors(&std::fs::read_to_string(vp).unwrap()).unwrap() {
+        inputs.push((v.descriptor, v.albedo));
+        want.push(v.s_ms as f32);
     }
     let gpu = NetworkEval::new(&ctx)
         .unwrap()

@@ -12,6 +12,7 @@
 
 use std::io::Write;
 use std::path::PathBuf;
+use std::process::{Command, Output};
 
 /// Says `SKIPPED test: why` where `cargo test` shows it (see the crate docs), unless
 /// `require_var` is set to 1, where it panics with the reason instead.
@@ -60,6 +61,20 @@ pub fn reference_or_skip(test: &str, name: &str) -> Option<PathBuf> {
         );
         None
     }
+}
+
+/// Runs `command` and returns its output, failing the test (with its stderr) unless it
+/// succeeds.
+pub fn output_of(command: &mut Command) -> Output {
+    let out = command
+        .output()
+        .unwrap_or_else(|e| panic!("{command:?}: {e}"));
+    assert!(
+        out.status.success(),
+        "{command:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
 }
 
 /// A small deterministic generator (64-bit LCG) for test inputs.

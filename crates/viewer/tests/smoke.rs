@@ -73,19 +73,14 @@ fn viewer_shows_the_cloud_and_g_rebuilds_only_the_lut() {
         return mrpnn_testkit::skip(test, why, "MRPNN_REQUIRE_GPU");
     }
     let rendered = dir.join("rendered.exr");
-    let out = Command::new(&mrpnn)
-        .arg("render")
-        .arg(dir.join("saved.toml"))
-        .arg("--weights")
-        .arg(&weights)
-        .args(["--spp", "4", "--seed", "1", "--out"])
-        .arg(&rendered)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    mrpnn_testkit::output_of(
+        Command::new(&mrpnn)
+            .arg("render")
+            .arg(dir.join("saved.toml"))
+            .arg("--weights")
+            .arg(&weights)
+            .args(["--spp", "4", "--seed", "1", "--out"])
+            .arg(&rendered),
     );
     let a = mrpnn_imaging::Image::read_exr(&dir.join("saved.exr")).unwrap();
     let b = mrpnn_imaging::Image::read_exr(&rendered).unwrap();

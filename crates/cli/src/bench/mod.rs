@@ -8,8 +8,9 @@ pub mod render;
 pub mod report;
 pub mod skip;
 
-use mrpnn_render::RenderSettings;
+use mrpnn_render::{GpuContext, RenderSettings};
 use mrpnn_scene::Scene;
+use std::path::Path;
 use std::time::Instant;
 
 /// A benchmark's result.
@@ -37,6 +38,16 @@ pub fn median_seconds(runs: u32, mut f: impl FnMut(u32) -> Result<()>) -> Result
         Ok(start.elapsed().as_secs_f64())
     })?;
     Ok(median(times))
+}
+
+/// The weights (`--weights` or the shipped ones) and the GPU a benchmark runs on; says which
+/// adapter on stderr and returns its description for the report.
+pub fn open(weights: Option<&Path>) -> Result<(mrpnn_nn::Weights, GpuContext, String)> {
+    let weights = mrpnn_nn::Weights::load(&mrpnn_nn::resolve_weights_path(weights)?)?;
+    let ctx = GpuContext::new()?;
+    let adapter = ctx.describe();
+    eprintln!("adapter: {adapter}");
+    Ok((weights, ctx, adapter))
 }
 
 /// The median of a non-empty list.

@@ -4,7 +4,7 @@
 //! FMA peak. Every figure is the median of `--runs` timed runs after a warm-up.
 
 use super::{Result, after_warm_up, median};
-use mrpnn_render::{GpuContext, GpuScene, Renderer};
+use mrpnn_render::{GpuScene, Renderer};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -54,10 +54,7 @@ pub fn run(a: &BenchReportArgs) -> Result<()> {
     if a.sizes.iter().any(|s| *s == 0 || *s > 4096) {
         return Err(format!("--sizes {:?}: each must be in 1..=4096", a.sizes).into());
     }
-    let weights = mrpnn_nn::Weights::load(&mrpnn_nn::resolve_weights_path(a.weights.as_deref())?)?;
-    let ctx = GpuContext::new()?;
-    let adapter = ctx.describe();
-    eprintln!("adapter: {adapter}");
+    let (weights, ctx, adapter) = super::open(a.weights.as_deref())?;
     let scene = mrpnn_scene::Scene::default_scene();
     let grid = mrpnn_volume::procedural::default_cloud();
     let runs = a.runs;

@@ -7,8 +7,8 @@
 
 use super::{Result, median_seconds};
 use mrpnn_render::{
-    FeatureInputs, GpuContext, GpuScene, Majorant, NetworkMode, NetworkWeights, NeuralKernel,
-    PathTracer, RenderSettings, Sampling,
+    FeatureInputs, GpuScene, Majorant, NetworkMode, NetworkWeights, NeuralKernel, PathTracer,
+    RenderSettings, Sampling,
 };
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -43,10 +43,7 @@ pub fn run(a: &BenchSkipArgs) -> Result<()> {
     if let Some(out) = &a.out {
         crate::output::check_file(out, a.force)?;
     }
-    let weights = mrpnn_nn::Weights::load(&mrpnn_nn::resolve_weights_path(a.weights.as_deref())?)?;
-    let ctx = GpuContext::new()?;
-    let adapter = ctx.describe();
-    eprintln!("adapter: {adapter}");
+    let (weights, ctx, adapter) = super::open(a.weights.as_deref())?;
     let scene = mrpnn_scene::Scene::default_scene();
     let grid = mrpnn_volume::procedural::default_cloud();
     let s = super::square_settings(&scene, a.size);
