@@ -10,7 +10,7 @@ use mrpnn_datagen::{
     DatasetConfig, Generator, Unit, unit_done, units, write_manifest, write_shard,
 };
 use mrpnn_nn::{DESCRIPTOR_WIDTH, Descriptor, FEATURES, Network, POINTS, Weights, decode};
-use mrpnn_render::{GpuContext, NetworkEval, NetworkWeights};
+use mrpnn_render::{GpuContext, NetworkPass, NetworkWeights};
 use mrpnn_testkit::repository as repo_root;
 use std::path::{Path, PathBuf};
 
@@ -230,7 +230,7 @@ fn gen_data_train_export_and_parity() {
         );
         inputs.push((d, albedo[i]));
     }
-    let gpu = NetworkEval::new(&ctx)
+    let gpu = NetworkPass::new(&ctx)
         .unwrap()
         .evaluate(&ctx, &NetworkWeights::upload(&ctx, &w), &inputs)
         .unwrap();

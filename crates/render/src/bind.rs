@@ -11,6 +11,8 @@ use wgpu::util::DeviceExt;
 /// What one binding is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Slot {
+    /// `texture_1d<f32>` (filterable).
+    Texture1d,
     /// `texture_3d<f32>` (filterable).
     Texture3d,
     /// `texture_2d<f32>` (filterable).
@@ -62,6 +64,7 @@ impl Slot {
             min_binding_size: None,
         };
         match self {
+            Slot::Texture1d => texture(TextureViewDimension::D1),
             Slot::Texture3d => texture(TextureViewDimension::D3),
             Slot::Texture2d => texture(TextureViewDimension::D2),
             Slot::Sampler => B::Sampler(wgpu::SamplerBindingType::Filtering),
@@ -108,6 +111,15 @@ pub struct Kernel {
     groups: usize,
 }
 
+/// How many workgroups a dispatch runs.
+#[derive(Clone, Copy, Debug)]
+pub enum Dispatch<'a> {
+    /// Enough to cover these invocations (x, y, z).
+    Covering([u32; 3]),
+    /// Workgroup counts the GPU wrote at this byte offset of the buffer.
+    Indirect(&'a wgpu::Buffer, u64),
+}
+
 impl Kernel {
     /// Encodes one dispatch of enough workgroups to cover `invocations` (x, y, z), with
     /// `groups[i]` bound at group i (`None` where this entry point uses no group i).
@@ -117,20 +129,57 @@ impl Kernel {
         groups: &[Option<&wgpu::BindGroup>],
         invocations: [u32; 3],
     ) {
+        self.encode_timed(encoder, groups, Dispatch::Covering(invocations), None);
+    }
+
+    /// Encodes one indirect dispatch (workgroup counts at `offset` bytes into `args`), with
+    /// `groups` as for [`Self::encode`].
+    pub fn encode_indirect(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        groups: &[Option<&wgpu::BindGroup>],
+        args: &wgpu::Buffer,
+        offset: u64,
+    ) {
+        self.encode_timed(encoder, groups, Dispatch::Indirect(args, offset), None);
+    }
+
+    /// Encodes one dispatch in a pass of its own, writing timestamps at its start and end if
+    /// asked.
+    pub fn encode_timed(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        groups: &[Option<&wgpu::BindGroup>],
+        dispatch: Dispatch,
+        timestamps: Option<wgpu::ComputePassTimestampWrites>,
+    ) {
         debug_assert_eq!(
             groups.len(),
             self.groups,
             "one entry per group of the layout"
         );
-        let mut pass = encoder.begin_compute_pass(&Default::default());
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: None,
+            timestamp_writes: timestamps,
+        });
         pass.set_pipeline(&self.pipeline);
         for (i, g) in groups.iter().enumerate() {
             if let Some(g) = g {
                 pass.set_bind_group(i as u32, *g, &[]);
             }
         }
-        let [x, y, z] = [0, 1, 2].map(|a| invocations[a].div_ceil(self.workgroup_size[a]));
-        pass.dispatch_workgroups(x, y, z);
+        match dispatch {
+            Dispatch::Covering(invocations) => {
+                let [x, y, z] = [0, 1, 2].map(|a| invocations[a].div_ceil(self.workgroup_size[a]));
+                pass.dispatch_workgroups(x, y, z);
+            }
+            Dispatch::Indirect(args, offset) => pass.dispatch_workgroups_indirect(args, offset),
+        }
+    }
+
+    /// Invocations per workgroup along x (the shader's `@workgroup_size`).
+    pub fn workgroup_width(&self) -> u32 {
+        self.workgroup_size[0]
     }
 }
 
@@ -186,11 +235,22 @@ impl GpuContext {
         entry: &str,
         groups: &[Option<&GroupLayout>],
     ) -> Result<Kernel, RenderError> {
+        self.kernel_with(module, entry, groups, &[])
+    }
+
+    /// [`Self::kernel`] with import aliases (see [`shader::compose_with`]).
+    pub fn kernel_with(
+        &self,
+        module: &str,
+        entry: &str,
+        groups: &[Option<&GroupLayout>],
+        aliases: &[(&str, &str)],
+    ) -> Result<Kernel, RenderError> {
         let label = format!("{module}/{entry}");
-        let composed = shader::compose(module).map_err(|e| RenderError::Gpu(e.to_string()))?;
-        let capabilities = wgpu::naga::valid::Capabilities::empty();
+        let composed =
+            shader::compose_with(module, aliases).map_err(|e| RenderError::Gpu(e.to_string()))?;
         let (naga_module, _) = composed
-            .validate(capabilities)
+            .validate(composed.capabilities())
             .map_err(|e| RenderError::Gpu(e.to_string()))?;
         let workgroup_size = naga_module
             .entry_points
@@ -294,7 +354,7 @@ pub(crate) mod tests {
     pub(crate) fn check(layout: &GroupLayout) -> Result<(), String> {
         let composed = shader::compose(layout.module).map_err(|e| e.to_string())?;
         let (module, _) = composed
-            .validate(naga::valid::Capabilities::empty())
+            .validate(composed.capabilities())
             .map_err(|e| e.to_string())?;
         let mut found: Vec<(u32, String, Slot)> = Vec::new();
         for (_, var) in module.global_variables.iter() {
@@ -305,6 +365,7 @@ pub(crate) mod tests {
             let name = var.name.clone().unwrap_or_default();
             let slot = match (&module.types[var.ty].inner, var.space) {
                 (naga::TypeInner::Image { dim, class, .. }, _) => match (dim, class) {
+                    (naga::ImageDimension::D1, naga::ImageClass::Sampled { .. }) => Slot::Texture1d,
                     (naga::ImageDimension::D3, naga::ImageClass::Sampled { .. }) => Slot::Texture3d,
                     (naga::ImageDimension::D2, naga::ImageClass::Sampled { .. }) => Slot::Texture2d,
                     (

@@ -68,6 +68,12 @@ fn rank(t: wgpu::DeviceType) -> u32 {
 /// The features the renderer cannot do without.
 pub const REQUIRED_FEATURES: wgpu::Features = wgpu::Features::FLOAT32_FILTERABLE;
 
+/// The features it uses where the adapter has them: timestamps for benchmarks, subgroups for the
+/// network's `lanes` shape on lavapipe, f16 for the half-precision network.
+pub const OPTIONAL_FEATURES: wgpu::Features = wgpu::Features::TIMESTAMP_QUERY
+    .union(wgpu::Features::SUBGROUP)
+    .union(wgpu::Features::SHADER_F16);
+
 impl GpuContext {
     /// Opens the adapter chosen by `MRPNN_ADAPTER` (see [`AdapterChoice`]).
     pub fn new() -> Result<GpuContext, RenderError> {
@@ -126,7 +132,7 @@ impl GpuContext {
                 problem: "it does not reach WebGPU's default limits".into(),
             });
         }
-        let optional = adapter.features() & wgpu::Features::TIMESTAMP_QUERY;
+        let optional = adapter.features() & OPTIONAL_FEATURES;
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("mrpnn"),
             required_features: REQUIRED_FEATURES | optional,

@@ -75,7 +75,7 @@ pub fn wgsl_shape(module: &str, name: &str) -> Result<Shape, String> {
     use wgpu::naga;
     let composed = crate::shader::compose(module).map_err(|e| e.to_string())?;
     let (m, _) = composed
-        .validate(naga::valid::Capabilities::empty())
+        .validate(composed.capabilities())
         .map_err(|e| e.to_string())?;
     let mut layouter = naga::proc::Layouter::default();
     layouter.update(m.to_ctx()).map_err(|e| e.to_string())?;

@@ -11,6 +11,7 @@ pub mod camera;
 mod error;
 pub mod gpu;
 pub mod gpu_struct;
+pub mod network_code;
 pub mod passes;
 mod readback;
 mod renderer;
@@ -23,15 +24,16 @@ pub mod volume;
 
 pub use error::RenderError;
 pub use gpu::{AdapterChoice, GpuContext};
-pub use passes::descriptor::{DescriptorPass, PointQuery};
+pub use passes::descriptor::DescriptorPass;
 pub use passes::label_walks::{
     CollisionRay, LabelWalker, PointLabel, WalkQuery, WalkSettings, WalkStats,
 };
 pub use passes::mrpnn::{MrpnnProgress, NetworkMode, NeuralKernel, PointResult};
-pub use passes::network::{NetworkEval, NetworkWeights};
+pub use passes::network::{NetworkPass, NetworkWeights};
 pub use passes::path_trace::{
     PathTraceProgress, PathTraceStats, PathTracer, ReferenceEstimate, Sampling,
 };
+pub use passes::queue::PointQuery;
 pub use renderer::Renderer;
 pub use scene::{FeatureInputs, GpuScene, PassTimes, RebuildCounts, Rebuilt};
 pub use settings::RenderSettings;

@@ -158,6 +158,16 @@ impl Renderer {
         self.neural.advance_rows(ctx, p, rows)
     }
 
+    /// Renders one more frame of a progressive MRPNN render and says where its time went (see
+    /// [`NeuralKernel::profile_frame`]).
+    pub fn profile_mrpnn(
+        &self,
+        ctx: &GpuContext,
+        p: &mut MrpnnProgress,
+    ) -> Result<crate::passes::mrpnn::FrameBreakdown, RenderError> {
+        self.neural.profile_frame(ctx, p)
+    }
+
     /// Starts a progressive reference render.
     pub fn start_reference(
         &mut self,

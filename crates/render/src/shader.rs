@@ -13,9 +13,23 @@
 use std::fmt;
 use wgpu::naga;
 
-/// The module generated from `crates/nn`: stencil layer table, descriptor and record sizes,
-/// tensor indices and widths of the network (see [`network_layout`]).
+/// The module generated from `crates/nn` with the descriptor's and the records' sizes (see
+/// [`network_layout`]).
 pub const NETWORK_LAYOUT: &str = "network_layout";
+
+/// The network itself, generated from `crates/nn`'s layout by [`crate::network_code`], its layers
+/// as loops (what `#import network` gives unless an alias picks [`NETWORK_UNROLLED`]).
+pub const NETWORK: &str = "network";
+
+/// The network with its weights read across the lanes of a subgroup (what lavapipe needs; see
+/// [`crate::network_code::Shape`]).
+pub const NETWORK_LANES: &str = "network_lanes";
+
+/// The `lanes` network with its weights in textures (see [`crate::network_code::Shape`]).
+pub const NETWORK_TEXTURES: &str = "network_textures";
+
+/// The modules generated here rather than read from `shaders/`.
+pub const GENERATED: [&str; 4] = [NETWORK_LAYOUT, NETWORK, NETWORK_LANES, NETWORK_TEXTURES];
 
 /// Every WGSL file of `shaders/`, by stem.
 pub const FILES: &[(&str, &str)] = &[
@@ -30,8 +44,16 @@ pub const FILES: &[(&str, &str)] = &[
         include_str!("../../../shaders/descriptor.wgsl"),
     ),
     (
+        "descriptor_gather",
+        include_str!("../../../shaders/descriptor_gather.wgsl"),
+    ),
+    (
         "directions",
         include_str!("../../../shaders/directions.wgsl"),
+    ),
+    (
+        "dispatch_args",
+        include_str!("../../../shaders/dispatch_args.wgsl"),
     ),
     (
         "first_collisions",
@@ -44,17 +66,20 @@ pub const FILES: &[(&str, &str)] = &[
     ),
     ("medium", include_str!("../../../shaders/medium.wgsl")),
     (
-        "mrpnn_points",
-        include_str!("../../../shaders/mrpnn_points.wgsl"),
+        "mrpnn_frame",
+        include_str!("../../../shaders/mrpnn_frame.wgsl"),
     ),
     (
-        "mrpnn_render",
-        include_str!("../../../shaders/mrpnn_render.wgsl"),
+        "mrpnn_resolve",
+        include_str!("../../../shaders/mrpnn_resolve.wgsl"),
     ),
-    ("network", include_str!("../../../shaders/network.wgsl")),
     (
-        "network_eval",
-        include_str!("../../../shaders/network_eval.wgsl"),
+        "mrpnn_track",
+        include_str!("../../../shaders/mrpnn_track.wgsl"),
+    ),
+    (
+        "network_pass",
+        include_str!("../../../shaders/network_pass.wgsl"),
     ),
     (
         "path_trace",
@@ -114,8 +139,8 @@ pub struct Composed {
 }
 
 fn file_label(module: &str) -> String {
-    if module == NETWORK_LAYOUT {
-        format!("{NETWORK_LAYOUT} (generated from crates/nn by crates/render/src/shader.rs)")
+    if GENERATED.contains(&module) {
+        format!("{module} (generated from crates/nn by crates/render/src/shader.rs)")
     } else {
         format!("shaders/{module}.wgsl")
     }
@@ -124,6 +149,13 @@ fn file_label(module: &str) -> String {
 fn module_source(name: &str) -> Option<String> {
     if name == NETWORK_LAYOUT {
         return Some(network_layout());
+    }
+    if [NETWORK, NETWORK_LANES, NETWORK_TEXTURES].contains(&name) {
+        let shape = crate::network_code::Shape {
+            lanes: name != NETWORK,
+            texture: name == NETWORK_TEXTURES,
+        };
+        return Some(crate::network_code::network_module(shape));
     }
     FILES
         .iter()
@@ -145,17 +177,34 @@ fn imports(source: &str) -> Vec<(String, u32)> {
 
 /// Joins `root` (a file stem) and its imports, dependencies first, each module once.
 pub fn compose(root: &str) -> Result<Composed, ShaderError> {
+    compose_with(root, &[])
+}
+
+/// [`compose`] with `aliases`: `(import, module)` pairs, each `#import import` resolving to
+/// `module` instead (e.g. `("network", NETWORK_LANES)`). `enable` directives of any module go
+/// first, as WGSL requires.
+pub fn compose_with(root: &str, aliases: &[(&str, &str)]) -> Result<Composed, ShaderError> {
     let mut order = Vec::new();
-    visit(root, &mut Vec::new(), &mut order, None)?;
-    let mut text = String::new();
+    visit(root, aliases, &mut Vec::new(), &mut order, None)?;
+    let is_enable = |l: &str| l.trim_start().starts_with("enable ");
+    let mut enables: Vec<String> = Vec::new();
+    for (_, source) in &order {
+        for l in source.lines().filter(|l| is_enable(l)) {
+            if !enables.iter().any(|e| e == l.trim()) {
+                enables.push(l.trim().to_string());
+            }
+        }
+    }
+    let mut text: String = enables.iter().map(|e| format!("{e}\n")).collect();
     let mut segments = Vec::new();
-    let mut line = 0;
+    let mut line = enables.len();
     for (name, source) in order {
-        // `#import` lines become comments so that every module keeps its own line numbers.
+        // `#import` and `enable` lines become comments, so that every module keeps its own
+        // line numbers.
         let body: String = source
             .lines()
             .map(|l| {
-                if l.trim_start().starts_with("#import") {
+                if l.trim_start().starts_with("#import") || is_enable(l) {
                     format!("// {l}\n")
                 } else {
                     format!("{l}\n")
@@ -180,6 +229,7 @@ pub fn compose(root: &str) -> Result<Composed, ShaderError> {
 
 fn visit(
     name: &str,
+    aliases: &[(&str, &str)],
     stack: &mut Vec<String>,
     order: &mut Vec<(String, String)>,
     from: Option<(&str, u32)>,
@@ -209,12 +259,17 @@ fn visit(
     }
     let source = module_source(name).ok_or_else(|| {
         at(format!(
-            "unknown module {name:?} (a shaders/*.wgsl stem or {NETWORK_LAYOUT})"
+            "unknown module {name:?} (a shaders/*.wgsl stem or one of {GENERATED:?})"
         ))
     })?;
     stack.push(name.to_string());
     for (dep, line) in imports(&source) {
-        visit(&dep, stack, order, Some((name, line)))?;
+        let dep = aliases
+            .iter()
+            .find(|(a, _)| *a == dep)
+            .map(|(_, m)| m.to_string())
+            .unwrap_or(dep);
+        visit(&dep, aliases, stack, order, Some((name, line)))?;
     }
     stack.pop();
     order.push((name.to_string(), source));
@@ -265,6 +320,16 @@ impl Composed {
         out
     }
 
+    /// The capabilities the text needs: subgroups where it uses them (naga 30 takes subgroup
+    /// operations without WGSL's `enable subgroups;`), else none (plain WebGPU).
+    pub fn capabilities(&self) -> naga::valid::Capabilities {
+        if self.text.contains("subgroup") {
+            naga::valid::Capabilities::SUBGROUP
+        } else {
+            naga::valid::Capabilities::empty()
+        }
+    }
+
     /// Parses and validates the composed text with naga (`capabilities`: what the device may
     /// use, e.g. `Capabilities::empty()` for plain WebGPU).
     pub fn validate(
@@ -291,209 +356,23 @@ impl Composed {
     }
 }
 
-/// Index of the tensor called `name` in `layout` (panics if absent: a layout invariant).
-fn tensor(layout: &[mrpnn_nn::TensorSpec], name: &str) -> usize {
-    layout
-        .iter()
-        .position(|t| t.name == name)
-        .unwrap_or_else(|| panic!("tensor {name} is not in crates/nn's layout"))
-}
-
-/// `(base, stride)` with `index(name(k)) = base + stride * k` for every k < count, checked.
-fn affine(
-    layout: &[mrpnn_nn::TensorSpec],
-    count: usize,
-    name: impl Fn(usize) -> String,
-) -> (usize, usize) {
-    let base = tensor(layout, &name(0));
-    let stride = if count > 1 {
-        tensor(layout, &name(1)) - base
-    } else {
-        0
-    };
-    for k in 0..count {
-        assert_eq!(
-            tensor(layout, &name(k)),
-            base + stride * k,
-            "{} is not at a constant stride in crates/nn's layout",
-            name(k)
-        );
-    }
-    (base, stride)
-}
-
-/// The generated module [`NETWORK_LAYOUT`]: every size and index of the network the shaders
-/// need, written from `mrpnn_nn` (the stencil of `stencil.json` and the tensor layout), so that
-/// none is typed twice.
+/// The generated module [`NETWORK_LAYOUT`]: the sizes of the descriptor and of its records and
+/// the network's subgroup width, written from `mrpnn_nn`, [`crate::passes::RECORD_STRIDE`] and
+/// [`crate::network_code::LANES`], so that none is typed twice.
 pub fn network_layout() -> String {
-    use mrpnn_nn::{HIGH_LAYERS, LAYERS, LOW_LAYERS, STREAMS};
-    let layout = mrpnn_nn::layout();
-    let stencil = mrpnn_nn::Stencil::mrpnn();
-    let starts = stencil.layer_starts();
-    let rows = |name: &str| layout[tensor(&layout, name)].rows;
-    let cols = |name: &str| layout[tensor(&layout, name)].cols;
-    let low_blocks = LOW_LAYERS + 1;
-    let high_blocks = HIGH_LAYERS + 1;
-    let stream_width = layout
-        .iter()
-        .filter(|t| t.name.contains(".block") && !t.bias)
-        .map(|t| t.cols.max(t.rows))
-        .max()
-        .expect("blocks exist");
-    let max_width = layout
-        .iter()
-        .map(|t| t.cols.max(t.rows))
-        .max()
-        .expect("tensors exist");
-    let reduce_layers = layout
-        .iter()
-        .filter(|t| t.name.starts_with("albedo.reduce") && !t.bias)
-        .count();
-    let res_blocks = layout
-        .iter()
-        .filter(|t| t.name.starts_with("albedo.res") && t.name.ends_with(".fca.weight"))
-        .count();
-    let mut w = String::new();
-    let mut line = |s: String| {
-        w.push_str(&s);
-        w.push('\n');
-    };
-    line(
-        "// The network's sizes and tensor indices, generated by crates/render/src/shader.rs from"
-            .into(),
-    );
-    line("// crates/nn (stencil.json and layout.rs): change them there, never here.".into());
-    line(String::new());
-    line(format!("const POINTS: u32 = {}u;", mrpnn_nn::POINTS));
-    line(format!("const FEATURES: u32 = {}u;", mrpnn_nn::FEATURES));
-    line(format!(
-        "const RECORD_STRIDE: u32 = {}u;",
-        crate::passes::RECORD_STRIDE
-    ));
-    line(format!("const LAYERS: u32 = {LAYERS}u;"));
-    line(format!("const LOW_LAYERS: u32 = {LOW_LAYERS}u;"));
-    line(format!("const LOW_BLOCKS: u32 = {low_blocks}u;"));
-    line(format!("const HIGH_BLOCKS: u32 = {high_blocks}u;"));
-    line(format!(
-        "const LOW_OUT: u32 = {}u;",
-        rows(&format!(
-            "low.{}.block{}.weight",
-            STREAMS[0],
-            low_blocks - 1
-        ))
-    ));
-    line(format!(
-        "const HIGH_OUT: u32 = {}u;",
-        rows(&format!(
-            "high.{}.block{}.weight",
-            STREAMS[0],
-            high_blocks - 1
-        ))
-    ));
-    line(format!("const STREAM_WIDTH: u32 = {stream_width}u;"));
-    line(format!(
-        "const FEATURE_WIDTH: u32 = {}u;",
-        mrpnn_nn::FEATURE_WIDTH
-    ));
-    line(format!(
-        "const POOL_WIDTH: u32 = {}u;",
-        cols("albedo.se.fc1.weight")
-    ));
-    line(format!(
-        "const ALBEDO_SE_HIDDEN: u32 = {}u;",
-        rows("albedo.se.fc1.weight")
-    ));
-    line(format!(
-        "const EMBED_WIDTH: u32 = {}u;",
-        rows("albedo.embed.weight")
-    ));
-    line(format!(
-        "const RES_WIDTH: u32 = {}u;",
-        rows("albedo.res0.fca.weight")
-    ));
-    line(format!("const MAX_WIDTH: u32 = {max_width}u;"));
-    line(format!("const REDUCE_LAYERS: u32 = {reduce_layers}u;"));
-    line(format!("const RES_BLOCKS: u32 = {res_blocks}u;"));
-    line(String::new());
-    line("// First point of stencil layer k (k = LAYERS: the total).".into());
-    line("fn layer_start(k: u32) -> u32 {".into());
-    line("    switch (k) {".into());
-    for (k, s) in starts.iter().enumerate() {
-        line(format!("        case {k}u: {{ return {s}u; }}"));
-    }
-    line(format!(
-        "        default: {{ return {}u; }}",
-        starts[LAYERS]
-    ));
-    line("    }".into());
-    line("}".into());
-    line("fn layer_size(k: u32) -> u32 {".into());
-    line("    return layer_start(k + 1u) - layer_start(k);".into());
-    line("}".into());
-    line(String::new());
-    line(
-        "// Tensor indices in crates/nn's layout order (weights; a bias follows its weight)."
-            .into(),
-    );
-    let mut f1 = |fname: &str, (base, stride): (usize, usize)| {
-        line(format!(
-            "fn {fname}(k: u32) -> u32 {{ return {base}u + {stride}u * k; }}"
-        ));
-    };
-    f1(
-        "t_low_se",
-        affine(&layout, LOW_LAYERS, |k| format!("low.se{k}.fc1.weight")),
-    );
-    f1(
-        "t_high_se",
-        affine(&layout, HIGH_LAYERS, |k| format!("high.se{k}.fc1.weight")),
-    );
-    f1(
-        "t_reduce",
-        affine(&layout, reduce_layers, |k| {
-            format!("albedo.reduce{k}.weight")
-        }),
-    );
-    f1(
-        "t_res_a",
-        affine(&layout, res_blocks, |k| format!("albedo.res{k}.fca.weight")),
-    );
-    f1(
-        "t_res_b",
-        affine(&layout, res_blocks, |k| format!("albedo.res{k}.fcb.weight")),
-    );
-    for (fname, branch, blocks) in [
-        ("t_low_block", "low", low_blocks),
-        ("t_high_block", "high", high_blocks),
-    ] {
-        let (base, block_stride) = affine(&layout, blocks, |k| {
-            format!("{branch}.{}.block{k}.weight", STREAMS[0])
-        });
-        let (_, stream_stride) = affine(&layout, STREAMS.len(), |s| {
-            format!("{branch}.{}.block0.weight", STREAMS[s])
-        });
-        for (s, stream) in STREAMS.iter().enumerate() {
-            affine(&layout, blocks, |k| {
-                format!("{branch}.{stream}.block{k}.weight")
-            });
-            assert_eq!(
-                tensor(&layout, &format!("{branch}.{stream}.block0.weight")),
-                base + stream_stride * s
-            );
-        }
-        line(format!(
-            "fn {fname}(s: u32, k: u32) -> u32 {{ return {base}u + {stream_stride}u * s + {block_stride}u * k; }}"
-        ));
-    }
-    for (cname, tname) in [
-        ("T_EMBED", "albedo.embed.weight"),
-        ("T_ALBEDO_SE_FC1", "albedo.se.fc1.weight"),
-        ("T_ALBEDO_SE_FC2", "albedo.se.fc2.weight"),
-        ("T_OUTPUT", "albedo.output.weight"),
-    ] {
-        line(format!("const {cname}: u32 = {}u;", tensor(&layout, tname)));
-    }
-    w
+    format!(
+        "// The descriptor's sizes, generated by crates/render/src/shader.rs from crates/nn:\n\
+         // change them there, never here.\n\n\
+         const POINTS: u32 = {}u;\n\
+         const FEATURES: u32 = {}u;\n\
+         const RECORD_STRIDE: u32 = {}u;\n\
+         // Lanes of a subgroup the network's `lanes` shape reads its weights across.\n\
+         const LANES: u32 = {}u;\n",
+        mrpnn_nn::POINTS,
+        mrpnn_nn::FEATURES,
+        crate::passes::RECORD_STRIDE,
+        crate::network_code::LANES
+    )
 }
 
 #[cfg(test)]
@@ -504,7 +383,7 @@ mod tests {
         FILES
             .iter()
             .map(|(n, _)| n.to_string())
-            .chain([NETWORK_LAYOUT.to_string()])
+            .chain(GENERATED.map(String::from))
             .collect()
     }
 
@@ -514,7 +393,7 @@ mod tests {
         for name in all_modules() {
             let composed = compose(&name).unwrap_or_else(|e| panic!("{e}"));
             composed
-                .validate(naga::valid::Capabilities::empty())
+                .validate(composed.capabilities())
                 .unwrap_or_else(|e| panic!("{e}"));
         }
     }
@@ -549,8 +428,14 @@ mod tests {
             "{e}"
         );
         let mut order = Vec::new();
-        let unknown =
-            visit("nosuch", &mut Vec::new(), &mut order, Some(("medium", 3))).unwrap_err();
+        let unknown = visit(
+            "nosuch",
+            &[],
+            &mut Vec::new(),
+            &mut order,
+            Some(("medium", 3)),
+        )
+        .unwrap_err();
         assert_eq!(
             (unknown.file.as_str(), unknown.line),
             ("shaders/medium.wgsl", 3)

@@ -4,7 +4,7 @@
 use mrpnn_nn::{Descriptor, Network, Stencil, Weights};
 use mrpnn_render::passes::descriptor;
 use mrpnn_render::{
-    CollisionRay, FeatureInputs, GpuContext, GpuScene, LabelWalker, NetworkEval, NetworkMode,
+    CollisionRay, FeatureInputs, GpuContext, GpuScene, LabelWalker, NetworkMode, NetworkPass,
     NetworkWeights, NeuralKernel, PointQuery, RenderSettings, Renderer,
 };
 use mrpnn_scene::Scene;
@@ -67,7 +67,7 @@ fn gpu_network_matches_cpu_on_random_weights_and_descriptors() {
         .find(|(_, _, cpu)| cpu.iter().filter(|v| **v > 1e-3).count() > 48)
         .expect("some seed gives a network with signal");
     drop(net);
-    let gpu = NetworkEval::new(&ctx)
+    let gpu = NetworkPass::new(&ctx)
         .unwrap()
         .evaluate(&ctx, &NetworkWeights::upload(&ctx, &weights), &inputs)
         .unwrap();
@@ -99,7 +99,7 @@ fn gpu_network_reproduces_the_reference_vectors() {
         inputs.push((v.descriptor, v.albedo));
         want.push(v.s_ms as f32);
     }
-    let gpu = NetworkEval::new(&ctx)
+    let gpu = NetworkPass::new(&ctx)
         .unwrap()
         .evaluate(&ctx, &weights, &inputs)
         .unwrap();

@@ -4,6 +4,7 @@
 //! FMA peak. Every figure is the median of `--runs` timed runs after a warm-up.
 
 use super::{Result, after_warm_up, median};
+use mrpnn_render::passes::mrpnn::FrameBreakdown;
 use mrpnn_render::{GpuScene, Renderer};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -71,7 +72,7 @@ pub fn run(a: &BenchReportArgs) -> Result<()> {
     });
     drop(gpu);
 
-    // Frames at each size; the network counter gives evaluations per MRPNN frame.
+    // Frames at each size: wall time of a frame, then one more frame profiled pass by pass.
     let mut renderer = Renderer::new(&ctx, &weights)?;
     renderer.set_volume(&ctx, &grid)?;
     let mut frames = Vec::new();
@@ -79,19 +80,31 @@ pub fn run(a: &BenchReportArgs) -> Result<()> {
         let s = super::square_settings(&scene, size);
         let runs = after_warm_up(runs, |run| {
             let mut prog = renderer.start_mrpnn(&ctx, &s, run)?;
+            ctx.wait()?;
             let t = Instant::now();
             renderer.advance_mrpnn(&ctx, &mut prog, 1)?;
             let secs = t.elapsed().as_secs_f64();
+            let parts = renderer.profile_mrpnn(&ctx, &mut prog)?;
             bar.inc(1);
             let mut q = renderer.start_reference(&ctx, &s, run)?;
             let t = Instant::now();
             renderer.advance_reference(&ctx, &mut q, 1)?;
             let pt = t.elapsed().as_secs_f64();
             bar.inc(1);
-            Ok([secs, pt, prog.network_evaluations(&ctx)? as f64 / secs])
+            Ok((secs, pt, parts))
         })?;
-        let [m, p, e] = [0, 1, 2].map(|i| median(runs.iter().map(|r| r[i]).collect()));
-        frames.push((size, m, p, e));
+        let med =
+            |f: &dyn Fn(&(f64, f64, FrameBreakdown)) -> f64| median(runs.iter().map(f).collect());
+        let parts = FrameBreakdown {
+            track_ms: med(&|r| r.2.track_ms),
+            chunks_ms: med(&|r| r.2.chunks_ms),
+            gather_ms: med(&|r| r.2.gather_ms),
+            network_ms: med(&|r| r.2.network_ms),
+            resolve_ms: med(&|r| r.2.resolve_ms),
+            queries: runs[0].2.queries,
+            gpu_timestamps: runs[0].2.gpu_timestamps,
+        };
+        frames.push((size, med(&|r| r.0), med(&|r| r.1), parts));
     }
 
     // The adapter's FMA peak.
@@ -125,18 +138,48 @@ pub fn run(a: &BenchReportArgs) -> Result<()> {
     writeln!(md, "\n## Frames (1 sample per pixel)\n")?;
     writeln!(
         md,
-        "| size | MRPNN ms/frame | path tracer ms/frame | network evaluations/s | achieved multiply-adds/s | fraction of FMA peak |"
+        "| size | MRPNN ms/frame | path tracer ms/frame | collisions (network evaluations) | network evaluations/s (network stage) | network multiply-adds/s | fraction of FMA peak |"
     )?;
-    writeln!(md, "|---|---|---|---|---|---|")?;
-    for (size, m, p, e) in &frames {
+    writeln!(md, "|---|---|---|---|---|---|---|")?;
+    let precision = "f32";
+    let mut last_fraction = 0.0;
+    for (size, m, p, parts) in &frames {
+        let evals = parts.queries as f64 / (parts.network_ms * 1e-3);
+        last_fraction = 100.0 * evals * macs / fma;
         writeln!(
             md,
-            "| {size}^2 | {:.1} | {:.1} | {:.3e} | {:.3e} | {:.1}% |",
+            "| {size}^2 | {:.1} | {:.1} | {} | {:.3e} | {:.3e} | {last_fraction:.1}% |",
             m * 1e3,
             p * 1e3,
-            e,
-            e * macs,
-            100.0 * e * macs / fma
+            parts.queries,
+            evals,
+            evals * macs,
+        )?;
+    }
+    writeln!(
+        md,
+        "\nWhere an MRPNN frame's time goes ({}; ms per pass kind, summed over the chunks):\n",
+        if frames.first().is_some_and(|f| f.3.gpu_timestamps) {
+            "GPU timestamps around each pass"
+        } else {
+            "wall clock around each pass in a submit of its own, with its wait"
+        }
+    )?;
+    writeln!(
+        md,
+        "| size | tracking + direct light | chunk arguments | descriptor gather | network ({precision}) | resolve | sum |"
+    )?;
+    writeln!(md, "|---|---|---|---|---|---|---|")?;
+    for (size, _, _, parts) in &frames {
+        writeln!(
+            md,
+            "| {size}^2 | {:.1} | {:.2} | {:.1} | {:.1} | {:.2} | {:.1} |",
+            parts.track_ms,
+            parts.chunks_ms,
+            parts.gather_ms,
+            parts.network_ms,
+            parts.resolve_ms,
+            parts.total_ms()
         )?;
     }
     writeln!(
@@ -148,6 +191,11 @@ pub fn run(a: &BenchReportArgs) -> Result<()> {
          (`shaders/fma_peak.wgsl`, 2^16 invocations x 4096 x 16 independent FMAs): {:.3e} FMA/s.",
         feature_macs + albedo_macs,
         fma
+    )?;
+    writeln!(
+        md,
+        "\nnetwork stage: {last_fraction:.1}% of the FMA peak ({precision}, {})",
+        ctx.adapter_info.name
     )?;
     crate::output::write_report(a.out.as_deref(), &md)?;
     Ok(())

@@ -1,8 +1,10 @@
 //! The descriptor of algorithm.md section 4 (`shaders/descriptor.wgsl`): the stencil
 //! (algorithm.md section 3) on the GPU, the feature textures' bind group every descriptor
-//! gather reads ([`DESCRIPTOR_GROUP`]), the weights-free point pass that gen-data uses
-//! ([`DescriptorPass`], `shaders/mrpnn_points.wgsl`), and the CPU twin ([`descriptor`]).
+//! gather reads ([`DESCRIPTOR_GROUP`]), the gather pass over a queue of queries ([`Gather`],
+//! `shaders/descriptor_gather.wgsl`), the weights-free descriptor pass gen-data uses
+//! ([`DescriptorPass`]), and the CPU twin ([`descriptor`]).
 
+use super::queue::{PointQuery, Queue};
 use crate::bind::{GroupLayout, Kernel, Slot};
 use crate::twin::{
     acos_accurate, atan2_accurate, hg_pi, lerp, trilinear_clamp_cube, trilinear_zero,
@@ -24,11 +26,18 @@ pub const DESCRIPTOR_GROUP: GroupLayout = GroupLayout {
     ],
 };
 
-/// Group 3 of `mrpnn_points.wgsl`: [`PointParams`], the queries, the records.
-pub const POINTS_GROUP: GroupLayout = GroupLayout {
-    module: "mrpnn_points",
+/// Group 3 of `descriptor_gather.wgsl`: [`GatherParams`], the chunk, the queries, their
+/// count, the chunk's records.
+pub const GATHER_GROUP: GroupLayout = GroupLayout {
+    module: "descriptor_gather",
     group: 3,
-    slots: &[Slot::Uniform, Slot::Storage, Slot::StorageReadWrite],
+    slots: &[
+        Slot::Uniform,
+        Slot::Uniform,
+        Slot::Storage,
+        Slot::Storage,
+        Slot::StorageReadWrite,
+    ],
 };
 
 /// One stencil point as the shader reads it.
@@ -80,68 +89,42 @@ pub fn stencil_points(stencil: &Stencil) -> Vec<StencilPoint> {
     points
 }
 
-/// One point-mode query: collision point, view direction and the frame's Y axis
-/// (Z = omega x Y), all in world units of the unit cube.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
-pub struct PointQuery {
-    /// The point u.
-    pub u: [f32; 3],
-    /// Padding.
-    pub _pad0: f32,
-    /// Unit view direction omega (camera to medium).
-    pub omega: [f32; 3],
-    /// Padding.
-    pub _pad1: f32,
-    /// Unit vector orthogonal to omega: the stencil frame's Y axis.
-    pub y_axis: [f32; 3],
-    /// Padding.
-    pub _pad2: f32,
-}
-
-crate::gpu_struct!(PointQuery, "mrpnn_points", "PointQuery", [u, omega, y_axis]);
-
-impl PointQuery {
-    /// A query at `u` looking along `omega` with frame axis `y_axis`.
-    pub fn new(u: [f32; 3], omega: [f32; 3], y_axis: [f32; 3]) -> PointQuery {
-        PointQuery {
-            u,
-            _pad0: 0.0,
-            omega,
-            _pad1: 0.0,
-            y_axis,
-            _pad2: 0.0,
-        }
-    }
-}
-
-/// Uniforms of `mrpnn_points.wgsl`.
+/// Uniforms of `descriptor_gather.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct PointParams {
-    /// Unit vector toward the light.
+pub struct GatherParams {
+    /// Unit vector toward the light (used as given).
     pub light: [f32; 3],
     /// HG asymmetry.
     pub g: f32,
-    /// Single-scattering albedo (the network's output channels).
+    /// Single-scattering albedo (its first channel goes into the records).
     pub albedo: [f32; 3],
     /// Extinction per unit density.
     pub density_scale: f32,
-    /// Queries in the dispatch.
-    pub query_count: u32,
-    /// Padding.
-    pub _pad: [u32; 3],
 }
 
 crate::gpu_struct!(
-    PointParams,
-    "mrpnn_points",
-    "PointParams",
-    [light, g, albedo, density_scale, query_count]
+    GatherParams,
+    "descriptor_gather",
+    "GatherParams",
+    [light, g, albedo, density_scale]
 );
 
-/// The descriptor in a point-mode record (its first FEATURES floats), with g and gamma for the
-/// query's view direction.
+impl GatherParams {
+    /// The parameters of `inputs` (checked; the light is used as given) and an albedo.
+    pub fn new(inputs: &FeatureInputs, albedo: [f32; 3]) -> Result<GatherParams, RenderError> {
+        inputs.validate()?;
+        Ok(GatherParams {
+            light: inputs.light,
+            g: inputs.g,
+            albedo,
+            density_scale: inputs.density_scale,
+        })
+    }
+}
+
+/// The descriptor in a record (its first FEATURES floats), with g and gamma for the query's view
+/// direction.
 pub fn record_descriptor(record: &[f32], inputs: &FeatureInputs, omega: [f32; 3]) -> Descriptor {
     let l = inputs.light;
     let cos = omega[0] * l[0] + omega[1] * l[1] + omega[2] * l[2];
@@ -154,52 +137,65 @@ pub fn record_descriptor(record: &[f32], inputs: &FeatureInputs, omega: [f32; 3]
     }
 }
 
-/// Runs a point-mode entry point over `queries` and reads the records back.
-pub(crate) fn run_points(
-    ctx: &GpuContext,
-    kernel: &Kernel,
-    scene: &GpuScene,
-    network: Option<&wgpu::BindGroup>,
-    params: PointParams,
-    queries: &[PointQuery],
-) -> Result<Vec<f32>, RenderError> {
-    let params = ctx.uniform("point params", &params);
-    let queries_buf = ctx.storage("point queries", bytemuck::cast_slice(queries));
-    let bytes = (queries.len() * super::RECORD_STRIDE * 4) as u64;
-    let records = ctx.storage_zeroed("point records", bytes);
-    let io = ctx.bind_group(
-        &POINTS_GROUP,
-        &[
-            params.as_entire_binding(),
-            queries_buf.as_entire_binding(),
-            records.as_entire_binding(),
-        ],
-    );
-    let mut encoder = ctx.encoder();
-    kernel.encode(
-        &mut encoder,
-        &[None, Some(scene.descriptor_group()?), network, Some(&io)],
-        [queries.len() as u32, 1, 1],
-    );
-    ctx.submit("the point-mode pass", encoder)?;
-    readback::read_buffer_f32(ctx, &records, bytes)
+/// The gather pass (`descriptor_gather.wgsl`): descriptor records for a queue's chunks.
+pub struct Gather {
+    kernel: Kernel,
 }
 
-/// The weights-free descriptor pass (`mrpnn_points.wgsl` `descriptors`): descriptors at given
-/// points, e.g. for training data.
+impl Gather {
+    /// Compiles the kernel.
+    pub fn new(ctx: &GpuContext) -> Result<Gather, RenderError> {
+        Ok(Gather {
+            kernel: ctx.kernel(
+                "descriptor_gather",
+                "main",
+                &[None, Some(&DESCRIPTOR_GROUP), None, Some(&GATHER_GROUP)],
+            )?,
+        })
+    }
+
+    /// The kernel (for indirect dispatches).
+    pub fn kernel(&self) -> &Kernel {
+        &self.kernel
+    }
+
+    /// One bind group per chunk of `queue`, with `params`.
+    pub fn groups(
+        &self,
+        ctx: &GpuContext,
+        queue: &Queue,
+        params: &GatherParams,
+    ) -> Vec<wgpu::BindGroup> {
+        let params = ctx.uniform("gather params", params);
+        queue
+            .chunks
+            .iter()
+            .map(|chunk| {
+                ctx.bind_group(
+                    &GATHER_GROUP,
+                    &[
+                        params.as_entire_binding(),
+                        chunk.as_entire_binding(),
+                        queue.queries.as_entire_binding(),
+                        queue.counters.as_entire_binding(),
+                        queue.records.as_entire_binding(),
+                    ],
+                )
+            })
+            .collect()
+    }
+}
+
+/// The weights-free descriptor pass: descriptors at given points, e.g. for training data.
 pub struct DescriptorPass {
-    kernel: Kernel,
+    gather: Gather,
 }
 
 impl DescriptorPass {
     /// Compiles the kernel.
     pub fn new(ctx: &GpuContext) -> Result<DescriptorPass, RenderError> {
         Ok(DescriptorPass {
-            kernel: ctx.kernel(
-                "mrpnn_points",
-                "descriptors",
-                &[None, Some(&DESCRIPTOR_GROUP), None, Some(&POINTS_GROUP)],
-            )?,
+            gather: Gather::new(ctx)?,
         })
     }
 
@@ -215,22 +211,34 @@ impl DescriptorPass {
         if queries.is_empty() {
             return Ok(Vec::new());
         }
-        // Checked, but used as given (as the render kernel does): the caller's unit vector.
-        inputs.validate()?;
-        let params = PointParams {
-            light: inputs.light,
-            g: inputs.g,
-            albedo: [1.0; 3],
-            density_scale: inputs.density_scale,
-            query_count: queries.len() as u32,
-            _pad: [0; 3],
-        };
-        let records = run_points(ctx, &self.kernel, scene, None, params, queries)?;
-        Ok(records
-            .chunks_exact(super::RECORD_STRIDE)
-            .zip(queries)
-            .map(|(r, q)| record_descriptor(r, inputs, q.omega))
-            .collect())
+        let params = GatherParams::new(inputs, [1.0; 3])?;
+        let queue = Queue::new(ctx, queries.len() as u32)?;
+        queue.upload(ctx, queries);
+        let groups = self.gather.groups(ctx, &queue, &params);
+        let mut out = Vec::with_capacity(queries.len());
+        for (c, group) in groups.iter().enumerate() {
+            let n = queue.chunk_len(c, queries.len() as u32);
+            let mut encoder = ctx.encoder();
+            self.gather.kernel.encode(
+                &mut encoder,
+                &[None, Some(scene.descriptor_group()?), None, Some(group)],
+                [n, 1, 1],
+            );
+            ctx.submit("the descriptor pass", encoder)?;
+            let records = readback::read_buffer_f32(
+                ctx,
+                &queue.records,
+                n as u64 * super::RECORD_STRIDE as u64 * 4,
+            )?;
+            let first = c * queue.chunk_size as usize;
+            out.extend(
+                records
+                    .chunks_exact(super::RECORD_STRIDE)
+                    .zip(&queries[first..])
+                    .map(|(r, q)| record_descriptor(r, inputs, q.omega)),
+            );
+        }
+        Ok(out)
     }
 }
 

@@ -9,6 +9,7 @@ pub mod mrpnn;
 pub mod network;
 pub mod path_trace;
 pub mod phase_lut;
+pub mod queue;
 pub mod tonemap;
 pub mod transmittance_fields;
 
@@ -26,10 +27,13 @@ pub const GROUP_LAYOUTS: &[GroupLayout] = &[
     transmittance_fields::TRANSMITTANCE_GROUP,
     phase_lut::PHASE_LUT_GROUP,
     descriptor::DESCRIPTOR_GROUP,
-    descriptor::POINTS_GROUP,
+    descriptor::GATHER_GROUP,
     network::NETWORK_GROUP,
-    network::NETWORK_EVAL_GROUP,
-    mrpnn::RENDER_GROUP,
+    network::NETWORK_TEXTURES_GROUP,
+    network::NETWORK_PASS_GROUP,
+    mrpnn::TRACK_GROUP,
+    mrpnn::RESOLVE_GROUP,
+    queue::ARGS_GROUP,
     path_trace::PATH_TRACE_GROUP,
     label_walks::LABEL_WALKS_GROUP,
     label_walks::FIRST_COLLISIONS_GROUP,
@@ -53,10 +57,12 @@ mod tests {
             check::<super::transmittance_fields::TransmittanceParams>(),
             check::<super::phase_lut::PhaseLutParams>(),
             check::<super::descriptor::StencilPoint>(),
-            check::<super::descriptor::PointQuery>(),
-            check::<super::descriptor::PointParams>(),
+            check::<super::queue::PointQuery>(),
+            check::<super::queue::ChunkParams>(),
+            check::<super::queue::ArgsParams>(),
+            check::<super::descriptor::GatherParams>(),
             check::<super::network::NetworkParams>(),
-            check::<super::mrpnn::MrpnnParams>(),
+            check::<super::mrpnn::FrameParams>(),
             check::<super::path_trace::PathTraceParams>(),
             check::<super::label_walks::LabelParams>(),
             check::<super::label_walks::WalkQuery>(),

@@ -1,53 +1,71 @@
-//! The MRPNN renderer of algorithm.md section 6 (`shaders/mrpnn_render.wgsl`): one kernel per
-//! frame with the descriptor and the whole network fused in, and the same code at given points
-//! (`shaders/mrpnn_points.wgsl`). Stateless: a render takes a [`GpuScene`] and the
-//! [`NetworkWeights`] to use.
+//! The MRPNN renderer of algorithm.md section 6. A frame is five passes in one submit:
+//! `mrpnn_track.wgsl` (camera rays, collisions, direct light, and a queue of the collisions the
+//! network must see), `dispatch_args.wgsl` (the queue's chunks), then per chunk
+//! `descriptor_gather.wgsl`, `network_pass.wgsl` and `mrpnn_resolve.wgsl` (the network's term
+//! into each pixel's running mean), dispatched indirectly so that whole workgroups of
+//! collisions evaluate the network together. Point mode runs the same gather and network passes
+//! on given points. Stateless: a render takes a [`GpuScene`] and the [`NetworkWeights`].
 
-use super::descriptor::{
-    DESCRIPTOR_GROUP, POINTS_GROUP, PointParams, PointQuery, record_descriptor, run_points,
-};
-use super::network::{NETWORK_GROUP, NetworkWeights};
-use crate::bind::{GroupLayout, Kernel, Slot};
+use super::descriptor::{Gather, GatherParams, record_descriptor};
+use super::network::{NetworkParams, NetworkPass, NetworkWeights};
+use super::queue::{ChunkArgs, PointQuery, Queue, args_kernel};
+use crate::bind::{Dispatch, GroupLayout, Kernel, Slot};
 use crate::camera::{LightingUniform, ViewUniform};
 use crate::volume::MEDIUM_GROUP;
 use crate::{FeatureInputs, GpuContext, GpuScene, RenderError, RenderSettings, readback};
 use bytemuck::{Pod, Zeroable};
 use mrpnn_imaging::Image;
-use mrpnn_nn::{Descriptor, FEATURES};
+use mrpnn_nn::Descriptor;
 
-/// Group 3 of `mrpnn_render.wgsl`: [`MrpnnParams`], the accumulation, the evaluation counter.
-pub const RENDER_GROUP: GroupLayout = GroupLayout {
-    module: "mrpnn_render",
-    group: 3,
+/// Group 1 of `mrpnn_track.wgsl`: [`FrameParams`], the accumulation, the queue, its counters.
+pub const TRACK_GROUP: GroupLayout = GroupLayout {
+    module: "mrpnn_track",
+    group: 1,
     slots: &[
         Slot::Uniform,
+        Slot::StorageReadWrite,
         Slot::StorageReadWrite,
         Slot::StorageReadWrite,
     ],
 };
 
-/// Uniforms of `mrpnn_render.wgsl`.
+/// Group 0 of `mrpnn_resolve.wgsl`: [`FrameParams`], the chunk, the queue's count, the queue,
+/// the chunk's outputs, the accumulation.
+pub const RESOLVE_GROUP: GroupLayout = GroupLayout {
+    module: "mrpnn_resolve",
+    group: 0,
+    slots: &[
+        Slot::Uniform,
+        Slot::Uniform,
+        Slot::Storage,
+        Slot::Storage,
+        Slot::Storage,
+        Slot::StorageReadWrite,
+    ],
+};
+
+/// `FrameParams` of `mrpnn_frame.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct MrpnnParams {
+pub struct FrameParams {
     /// The camera, image and seed.
     pub view: ViewUniform,
     /// Sun, sky and optics.
     pub lighting: LightingUniform,
     /// Frames accumulated before this one.
     pub frame: u32,
-    /// 1: evaluate the network; 0: single scattering only.
+    /// 1: queue collisions for the network; 0: single scattering only.
     pub network_enabled: u32,
-    /// First row of the band this dispatch renders.
+    /// First row of the band this frame's passes render.
     pub row_offset: u32,
     /// Rows in the band.
     pub row_count: u32,
 }
 
 crate::gpu_struct!(
-    MrpnnParams,
-    "mrpnn_render",
-    "Params",
+    FrameParams,
+    "mrpnn_frame",
+    "FrameParams",
     [
         view,
         lighting,
@@ -76,13 +94,72 @@ pub enum NetworkMode {
     SingleScatterOnly,
 }
 
-/// A progressive MRPNN render in flight: its running-mean buffer and frame count.
+/// The passes of a frame, for its timing breakdown.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Part {
+    Track,
+    Chunks,
+    Gather,
+    Network,
+    Resolve,
+}
+
+/// Where one MRPNN frame's time goes (ms per pass kind, summed over chunks), and how it was
+/// measured.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FrameBreakdown {
+    /// Camera rays, delta tracking, the shadow ray, the queue (`mrpnn_track.wgsl`).
+    pub track_ms: f64,
+    /// The chunks' dispatch arguments (`dispatch_args.wgsl`).
+    pub chunks_ms: f64,
+    /// The descriptors (`descriptor_gather.wgsl`).
+    pub gather_ms: f64,
+    /// The network (`network_pass.wgsl`).
+    pub network_ms: f64,
+    /// The network's term into the running means (`mrpnn_resolve.wgsl`).
+    pub resolve_ms: f64,
+    /// Collisions the network evaluated.
+    pub queries: u32,
+    /// GPU timestamps (true) or wall clock around each pass and its wait (false).
+    pub gpu_timestamps: bool,
+}
+
+impl FrameBreakdown {
+    /// The whole frame, ms.
+    pub fn total_ms(&self) -> f64 {
+        self.track_ms + self.chunks_ms + self.gather_ms + self.network_ms + self.resolve_ms
+    }
+
+    fn add(&mut self, part: Part, ms: f64) {
+        match part {
+            Part::Track => self.track_ms += ms,
+            Part::Chunks => self.chunks_ms += ms,
+            Part::Gather => self.gather_ms += ms,
+            Part::Network => self.network_ms += ms,
+            Part::Resolve => self.resolve_ms += ms,
+        }
+    }
+}
+
+/// Timestamps around each pass of a frame being profiled.
+struct Timer {
+    set: wgpu::QuerySet,
+    parts: Vec<Part>,
+}
+
+/// A progressive MRPNN render in flight: its buffers, bind groups and frame count.
 pub struct MrpnnProgress {
-    params: MrpnnParams,
+    params: FrameParams,
     uniform: wgpu::Buffer,
     accum: wgpu::Buffer,
-    evaluations: wgpu::Buffer,
-    groups: [wgpu::BindGroup; 4],
+    queue: Queue,
+    args: ChunkArgs,
+    medium: wgpu::BindGroup,
+    track: wgpu::BindGroup,
+    descriptor: wgpu::BindGroup,
+    weights: wgpu::BindGroup,
+    /// Per chunk: gather, network and resolve groups.
+    chunks: Vec<[wgpu::BindGroup; 3]>,
     bytes: u64,
     next_row: u32,
 }
@@ -98,11 +175,11 @@ impl MrpnnProgress {
         &self.accum
     }
 
-    /// Network evaluations so far (pixels whose camera ray hit the medium, summed over frames);
-    /// a read-back, so call it rarely.
+    /// Network evaluations so far (pixels whose camera ray hit the lit medium, summed over
+    /// frames); a read-back, so call it rarely.
     pub fn network_evaluations(&self, ctx: &GpuContext) -> Result<u64, RenderError> {
-        let v = readback::read_buffer_u32(ctx, &self.evaluations, 4)?;
-        Ok(v[0] as u64)
+        let v = readback::read_buffer_u32(ctx, &self.queue.counters, 8)?;
+        Ok(v[1] as u64)
     }
 
     /// Reads the mean image back.
@@ -118,8 +195,11 @@ impl MrpnnProgress {
 
 /// The compiled MRPNN kernels (render and point mode).
 pub struct NeuralKernel {
-    render: Kernel,
-    points: Kernel,
+    track: Kernel,
+    args: Kernel,
+    gather: Gather,
+    network: NetworkPass,
+    resolve: Kernel,
 }
 
 /// Checks an image size against the adapter's storage buffer limit; returns its vec4 bytes.
@@ -143,26 +223,15 @@ impl NeuralKernel {
     /// Compiles the kernels.
     pub fn new(ctx: &GpuContext) -> Result<NeuralKernel, RenderError> {
         Ok(NeuralKernel {
-            render: ctx.kernel(
-                "mrpnn_render",
+            track: ctx.kernel(
+                "mrpnn_track",
                 "main",
-                &[
-                    Some(&MEDIUM_GROUP),
-                    Some(&DESCRIPTOR_GROUP),
-                    Some(&NETWORK_GROUP),
-                    Some(&RENDER_GROUP),
-                ],
+                &[Some(&MEDIUM_GROUP), Some(&TRACK_GROUP)],
             )?,
-            points: ctx.kernel(
-                "mrpnn_points",
-                "main",
-                &[
-                    None,
-                    Some(&DESCRIPTOR_GROUP),
-                    Some(&NETWORK_GROUP),
-                    Some(&POINTS_GROUP),
-                ],
-            )?,
+            args: args_kernel(ctx)?,
+            gather: Gather::new(ctx)?,
+            network: NetworkPass::new(ctx)?,
+            resolve: ctx.kernel("mrpnn_resolve", "main", &[Some(&RESOLVE_GROUP)])?,
         })
     }
 
@@ -205,7 +274,8 @@ impl NeuralKernel {
     ) -> Result<MrpnnProgress, RenderError> {
         let (w, h) = (settings.width, settings.height);
         let bytes = image_bytes(ctx, w, h)?;
-        let params = MrpnnParams {
+        self.network.check(weights)?;
+        let params = FrameParams {
             view: ViewUniform::new(settings, seed, true),
             lighting: LightingUniform::new(settings),
             frame: 0,
@@ -213,32 +283,68 @@ impl NeuralKernel {
             row_offset: 0,
             row_count: h,
         };
-        let uniform = ctx.uniform("mrpnn params", &params);
-        let (accum, evaluations) = ctx.checked("allocating the accumulation buffer", || {
-            (
-                ctx.storage_zeroed("mrpnn accumulation", bytes),
-                ctx.storage_zeroed("network evaluations", 4),
-            )
+        let uniform = ctx.uniform("frame params", &params);
+        let accum = ctx.checked("allocating the accumulation buffer", || {
+            ctx.storage_zeroed("mrpnn accumulation", bytes)
         })?;
-        let io = ctx.bind_group(
-            &RENDER_GROUP,
+        let queue = Queue::new(ctx, w * h)?;
+        let args = ChunkArgs::new(ctx, &queue, self.gather.kernel().workgroup_width());
+        debug_assert_eq!(
+            self.gather.kernel().workgroup_width(),
+            self.network.kernel().workgroup_width()
+        );
+        let track = ctx.bind_group(
+            &TRACK_GROUP,
             &[
                 uniform.as_entire_binding(),
                 accum.as_entire_binding(),
-                evaluations.as_entire_binding(),
+                queue.queries.as_entire_binding(),
+                queue.counters.as_entire_binding(),
             ],
         );
+        let gather = self.gather.groups(
+            ctx,
+            &queue,
+            &GatherParams::new(&FeatureInputs::of(settings), settings.albedo)?,
+        );
+        let network = self.network.groups(
+            ctx,
+            &queue,
+            &NetworkParams {
+                albedo: settings.albedo,
+                record_albedo: 0,
+            },
+        );
+        let chunks = gather
+            .into_iter()
+            .zip(network)
+            .zip(&queue.chunks)
+            .map(|((g, n), chunk)| {
+                let resolve = ctx.bind_group(
+                    &RESOLVE_GROUP,
+                    &[
+                        uniform.as_entire_binding(),
+                        chunk.as_entire_binding(),
+                        queue.counters.as_entire_binding(),
+                        queue.queries.as_entire_binding(),
+                        queue.s_ms.as_entire_binding(),
+                        accum.as_entire_binding(),
+                    ],
+                );
+                [g, n, resolve]
+            })
+            .collect();
         Ok(MrpnnProgress {
             params,
             uniform,
             accum,
-            evaluations,
-            groups: [
-                scene.medium_group(ctx, settings.density_scale),
-                scene.descriptor_group()?.clone(),
-                weights.group().clone(),
-                io,
-            ],
+            medium: scene.medium_group(ctx, settings.density_scale),
+            track,
+            descriptor: scene.descriptor_group()?.clone(),
+            weights: weights.group().clone(),
+            chunks,
+            queue,
+            args,
             bytes,
             next_row: 0,
         })
@@ -270,31 +376,168 @@ impl NeuralKernel {
         ctx.wait()
     }
 
+    /// Encodes and submits one band's passes (see the module docs).
     fn submit_rows(
         &self,
         ctx: &GpuContext,
         p: &mut MrpnnProgress,
         rows: u32,
     ) -> Result<(), RenderError> {
+        self.begin_band(ctx, p, rows);
+        let mut encoder = ctx.encoder();
+        self.encode_band(&mut encoder, p, &mut |encoder, _| {
+            let _ = encoder;
+            None
+        });
+        ctx.submit("the MRPNN frame", encoder)?;
+        self.end_band(p);
+        Ok(())
+    }
+
+    fn begin_band(&self, ctx: &GpuContext, p: &mut MrpnnProgress, rows: u32) {
         let h = p.params.view.height;
         p.params.row_offset = p.next_row;
         p.params.row_count = rows.clamp(1, h - p.next_row);
         ctx.queue
             .write_buffer(&p.uniform, 0, bytemuck::bytes_of(&p.params));
-        let mut encoder = ctx.encoder();
-        let [a, b, c, d] = &p.groups;
-        self.render.encode(
-            &mut encoder,
-            &[Some(a), Some(b), Some(c), Some(d)],
-            [p.params.view.width, p.params.row_count, 1],
-        );
-        ctx.submit("the MRPNN render pass", encoder)?;
+    }
+
+    fn end_band(&self, p: &mut MrpnnProgress) {
         p.next_row += p.params.row_count;
-        if p.next_row >= h {
+        if p.next_row >= p.params.view.height {
             p.next_row = 0;
             p.params.frame += 1;
         }
-        Ok(())
+    }
+
+    /// Encodes a band's passes; `time(encoder, part)` gives each pass its timestamp writes.
+    fn encode_band<'t>(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        p: &MrpnnProgress,
+        time: &mut dyn FnMut(
+            &mut wgpu::CommandEncoder,
+            Part,
+        ) -> Option<wgpu::ComputePassTimestampWrites<'t>>,
+    ) {
+        encoder.clear_buffer(&p.queue.counters, 0, Some(4));
+        let t = time(encoder, Part::Track);
+        self.track.encode_timed(
+            encoder,
+            &[Some(&p.medium), Some(&p.track)],
+            Dispatch::Covering([p.params.view.width, p.params.row_count, 1]),
+            t,
+        );
+        if p.params.network_enabled == 1 {
+            let t = time(encoder, Part::Chunks);
+            p.args.encode(&self.args, encoder, t);
+            for (c, [gather, network, resolve]) in p.chunks.iter().enumerate() {
+                let at = Dispatch::Indirect(&p.args.buffer, c as u64 * 12);
+                let t = time(encoder, Part::Gather);
+                self.gather.kernel().encode_timed(
+                    encoder,
+                    &[None, Some(&p.descriptor), None, Some(gather)],
+                    at,
+                    t,
+                );
+                let t = time(encoder, Part::Network);
+                self.network.kernel().encode_timed(
+                    encoder,
+                    &[None, None, Some(&p.weights), Some(network)],
+                    at,
+                    t,
+                );
+                let t = time(encoder, Part::Resolve);
+                self.resolve.encode_timed(encoder, &[Some(resolve)], at, t);
+            }
+        }
+    }
+
+    /// Renders one more whole frame of `p` and says where its time went: GPU timestamps around
+    /// every pass where the device has them, else wall clock around each pass in a submit of
+    /// its own (with a wait). The frame counts like any other.
+    pub fn profile_frame(
+        &self,
+        ctx: &GpuContext,
+        p: &mut MrpnnProgress,
+    ) -> Result<FrameBreakdown, RenderError> {
+        if p.next_row != 0 {
+            return Err(RenderError::InvalidParameter(
+                "profile_frame needs a frame boundary (a band is in progress)".into(),
+            ));
+        }
+        ctx.wait()?;
+        self.begin_band(ctx, p, p.params.view.height);
+        let mut out = FrameBreakdown::default();
+        if ctx
+            .device
+            .features()
+            .contains(wgpu::Features::TIMESTAMP_QUERY)
+        {
+            let passes = 2 + 3 * p.chunks.len() as u32;
+            let timer = Timer {
+                set: ctx.device.create_query_set(&wgpu::QuerySetDescriptor {
+                    label: Some("frame timestamps"),
+                    ty: wgpu::QueryType::Timestamp,
+                    count: 2 * passes,
+                }),
+                parts: Vec::new(),
+            };
+            let set = &timer.set;
+            let mut parts = timer.parts;
+            let mut encoder = ctx.encoder();
+            self.encode_band(&mut encoder, p, &mut |_, part| {
+                let i = 2 * parts.len() as u32;
+                parts.push(part);
+                Some(wgpu::ComputePassTimestampWrites {
+                    query_set: set,
+                    beginning_of_pass_write_index: Some(i),
+                    end_of_pass_write_index: Some(i + 1),
+                })
+            });
+            let resolved = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("frame timestamps"),
+                size: 16 * passes as u64,
+                usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            });
+            encoder.resolve_query_set(set, 0..2 * parts.len() as u32, &resolved, 0);
+            ctx.submit("the profiled MRPNN frame", encoder)?;
+            let ticks = readback::read_buffer_u32(ctx, &resolved, 16 * parts.len() as u64)?;
+            let period_ms = ctx.queue.get_timestamp_period() as f64 * 1e-6;
+            for (k, part) in parts.iter().enumerate() {
+                let at = |i: usize| ticks[2 * i] as u64 | (ticks[2 * i + 1] as u64) << 32;
+                let dt = at(2 * k + 1).saturating_sub(at(2 * k));
+                out.add(*part, dt as f64 * period_ms);
+            }
+            out.gpu_timestamps = true;
+        } else {
+            let mut pending: Option<Part> = None;
+            let mut clock = std::time::Instant::now();
+            let mut encoder = ctx.encoder();
+            let mut result = Ok(());
+            self.encode_band(&mut encoder, p, &mut |encoder, part| {
+                // Close the pass before this one: submit what is encoded, wait, time it.
+                let done = std::mem::replace(encoder, ctx.encoder());
+                if result.is_ok() {
+                    result = ctx.submit("a profiled pass", done).and_then(|_| ctx.wait());
+                }
+                if let Some(prev) = pending.replace(part) {
+                    out.add(prev, clock.elapsed().as_secs_f64() * 1e3);
+                }
+                clock = std::time::Instant::now();
+                None
+            });
+            result?;
+            ctx.submit("a profiled pass", encoder)?;
+            ctx.wait()?;
+            if let Some(prev) = pending {
+                out.add(prev, clock.elapsed().as_secs_f64() * 1e3);
+            }
+        }
+        out.queries = readback::read_buffer_u32(ctx, &p.queue.counters, 4)?[0];
+        self.end_band(p);
+        Ok(out)
     }
 
     /// The descriptor and the network's output at given points (point mode); `scene`'s
@@ -310,30 +553,54 @@ impl NeuralKernel {
         if queries.is_empty() {
             return Ok(Vec::new());
         }
+        self.network.check(weights)?;
         let inputs = FeatureInputs::of(settings);
-        let params = PointParams {
-            light: settings.sun_direction,
-            g: settings.g,
-            albedo: settings.albedo,
-            density_scale: settings.density_scale,
-            query_count: queries.len() as u32,
-            _pad: [0; 3],
-        };
-        let records = run_points(
+        let queue = Queue::new(ctx, queries.len() as u32)?;
+        queue.upload(ctx, queries);
+        let gather = self
+            .gather
+            .groups(ctx, &queue, &GatherParams::new(&inputs, settings.albedo)?);
+        let network = self.network.groups(
             ctx,
-            &self.points,
-            scene,
-            Some(weights.group()),
-            params,
-            queries,
-        )?;
-        Ok(records
-            .chunks_exact(super::RECORD_STRIDE)
-            .zip(queries)
-            .map(|(r, q)| PointResult {
-                descriptor: record_descriptor(r, &inputs, q.omega),
-                s_ms: [r[FEATURES], r[FEATURES + 1], r[FEATURES + 2]],
-            })
-            .collect())
+            &queue,
+            &NetworkParams {
+                albedo: settings.albedo,
+                record_albedo: 0,
+            },
+        );
+        let mut out = Vec::with_capacity(queries.len());
+        for (c, (g, n)) in gather.iter().zip(&network).enumerate() {
+            let len = queue.chunk_len(c, queries.len() as u32);
+            let mut encoder = ctx.encoder();
+            self.gather.kernel().encode(
+                &mut encoder,
+                &[None, Some(scene.descriptor_group()?), None, Some(g)],
+                [len, 1, 1],
+            );
+            self.network.kernel().encode(
+                &mut encoder,
+                &[None, None, Some(weights.group()), Some(n)],
+                [len, 1, 1],
+            );
+            ctx.submit("the point-mode passes", encoder)?;
+            let records = readback::read_buffer_f32(
+                ctx,
+                &queue.records,
+                len as u64 * super::RECORD_STRIDE as u64 * 4,
+            )?;
+            let s = readback::read_buffer_f32(ctx, &queue.s_ms, len as u64 * 16)?;
+            let first = c * queue.chunk_size as usize;
+            out.extend(
+                records
+                    .chunks_exact(super::RECORD_STRIDE)
+                    .zip(s.chunks_exact(4))
+                    .zip(&queries[first..])
+                    .map(|((r, s), q)| PointResult {
+                        descriptor: record_descriptor(r, &inputs, q.omega),
+                        s_ms: [s[0], s[1], s[2]],
+                    }),
+            );
+        }
+        Ok(out)
     }
 }

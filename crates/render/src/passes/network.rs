@@ -1,92 +1,243 @@
-//! The network of algorithm.md section 5 on the GPU (`shaders/network.wgsl`): its weights as a
-//! bind group that any MRPNN kernel takes ([`NetworkWeights`], swappable), and the network alone
-//! on given descriptors ([`NetworkEval`], `shaders/network_eval.wgsl`). The CPU twin is
-//! `mrpnn_nn::Network`.
+//! The network of algorithm.md section 5 on the GPU (the generated module `network`, see
+//! [`crate::network_code`]): its weights as the bind group every MRPNN pass takes
+//! ([`NetworkWeights`], swappable), and the network pass over descriptor records
+//! ([`NetworkPass`], `shaders/network_pass.wgsl`), which also evaluates given descriptors
+//! ([`NetworkPass::evaluate`]). The CPU twin is `mrpnn_nn::Network`.
 
+use super::queue::Queue;
 use crate::bind::{GroupLayout, Kernel, Slot};
-use crate::{GpuContext, RenderError, readback};
+use crate::network_code::{Shape, WEIGHT_BINDINGS, WeightPacking};
+use crate::{GpuContext, RenderError, readback, shader};
 use bytemuck::{Pod, Zeroable};
 use mrpnn_nn::{Descriptor, FEATURES, Weights};
 
-/// Group 2 of the MRPNN kernels (`network.wgsl`): the weights, the tensor table.
+/// Group 2 of the network pass (the generated `network` and `network_lanes`): the weights'
+/// uniform buffers.
 pub const NETWORK_GROUP: GroupLayout = GroupLayout {
     module: "network",
     group: 2,
-    slots: &[Slot::Storage, Slot::Storage],
+    slots: &[Slot::Uniform; WEIGHT_BINDINGS],
 };
 
-/// Group 3 of `network_eval.wgsl`: [`NetworkParams`], the descriptors, the outputs.
-pub const NETWORK_EVAL_GROUP: GroupLayout = GroupLayout {
-    module: "network_eval",
+/// Group 2 of the network pass with its weights in textures (`network_textures`).
+pub const NETWORK_TEXTURES_GROUP: GroupLayout = GroupLayout {
+    module: "network_textures",
+    group: 2,
+    slots: &[Slot::Texture1d; WEIGHT_BINDINGS],
+};
+
+/// The weights' bind group layout of a shape.
+fn weights_layout(shape: Shape) -> &'static GroupLayout {
+    if shape.texture {
+        &NETWORK_TEXTURES_GROUP
+    } else {
+        &NETWORK_GROUP
+    }
+}
+
+/// Group 3 of `network_pass.wgsl`: the chunk's records, [`NetworkParams`], the chunk, the
+/// records' count, the chunk's outputs.
+pub const NETWORK_PASS_GROUP: GroupLayout = GroupLayout {
+    module: "network_pass",
     group: 3,
-    slots: &[Slot::Uniform, Slot::Storage, Slot::StorageReadWrite],
+    slots: &[
+        Slot::Storage,
+        Slot::Uniform,
+        Slot::Uniform,
+        Slot::Storage,
+        Slot::StorageReadWrite,
+    ],
 };
 
-/// Uniforms of `network_eval.wgsl`.
+/// Uniforms of `network_pass.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct NetworkParams {
-    /// Descriptors in the dispatch.
-    pub query_count: u32,
-    /// Padding.
-    pub _pad: [u32; 3],
+    /// Single-scattering albedo (the output channels).
+    pub albedo: [f32; 3],
+    /// 1: each record's own grey albedo instead.
+    pub record_albedo: u32,
 }
 
 crate::gpu_struct!(
     NetworkParams,
-    "network_eval",
+    "network_pass",
     "NetworkParams",
-    [query_count]
+    [albedo, record_albedo]
 );
 
-/// A network's weights on the GPU, ready to bind at group 2 of any MRPNN kernel.
+/// A network's weights on the GPU, ready to bind at group 2 of the network pass: in the
+/// uniform buffers or the textures of [`WeightPacking`], as the device's shape wants.
 pub struct NetworkWeights {
+    shape: Shape,
     group: wgpu::BindGroup,
 }
 
 impl NetworkWeights {
-    /// Uploads checked weights: every tensor with its rows padded to whole vec4s, and the
-    /// table of (offset in vec4s, rows, columns, 0) per tensor that `network.wgsl` reads.
+    /// Uploads checked weights for the device's shape ([`Shape::for_device`]).
     pub fn upload(ctx: &GpuContext, weights: &Weights) -> NetworkWeights {
-        let (flat, offsets) = weights.gpu_layout();
-        let table: Vec<[u32; 4]> = offsets
-            .iter()
-            .map(|(spec, offset)| [*offset, spec.rows as u32, spec.cols as u32, 0])
-            .collect();
-        let weights = ctx.storage("network weights", bytemuck::cast_slice(&flat));
-        let tensors = ctx.storage("network tensor table", bytemuck::cast_slice(&table));
-        NetworkWeights {
-            group: ctx.bind_group(
-                &NETWORK_GROUP,
-                &[weights.as_entire_binding(), tensors.as_entire_binding()],
-            ),
-        }
+        Self::upload_for(
+            ctx,
+            weights,
+            Shape::for_device(&ctx.adapter_info, ctx.device.features()),
+        )
     }
 
-    /// The bind group ([`NETWORK_GROUP`]).
+    /// Uploads checked weights for `shape`.
+    pub fn upload_for(ctx: &GpuContext, weights: &Weights, shape: Shape) -> NetworkWeights {
+        use wgpu::util::DeviceExt;
+        let packed = WeightPacking::new().pack(weights);
+        let group = if shape.texture {
+            let views: Vec<wgpu::TextureView> = packed
+                .iter()
+                .map(|b| {
+                    ctx.device
+                        .create_texture_with_data(
+                            &ctx.queue,
+                            &wgpu::TextureDescriptor {
+                                label: Some("network weights"),
+                                size: wgpu::Extent3d {
+                                    width: b.len() as u32,
+                                    height: 1,
+                                    depth_or_array_layers: 1,
+                                },
+                                mip_level_count: 1,
+                                sample_count: 1,
+                                dimension: wgpu::TextureDimension::D1,
+                                format: wgpu::TextureFormat::Rgba32Float,
+                                usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                                view_formats: &[],
+                            },
+                            wgpu::util::TextureDataOrder::LayerMajor,
+                            bytemuck::cast_slice(b),
+                        )
+                        .create_view(&Default::default())
+                })
+                .collect();
+            let resources: Vec<wgpu::BindingResource> = views
+                .iter()
+                .map(wgpu::BindingResource::TextureView)
+                .collect();
+            ctx.bind_group(&NETWORK_TEXTURES_GROUP, &resources)
+        } else {
+            let buffers: Vec<wgpu::Buffer> = packed
+                .iter()
+                .map(|b| {
+                    ctx.device
+                        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                            label: Some("network weights"),
+                            contents: bytemuck::cast_slice(b),
+                            usage: wgpu::BufferUsages::UNIFORM,
+                        })
+                })
+                .collect();
+            let resources: Vec<wgpu::BindingResource> =
+                buffers.iter().map(|b| b.as_entire_binding()).collect();
+            ctx.bind_group(&NETWORK_GROUP, &resources)
+        };
+        NetworkWeights { shape, group }
+    }
+
+    /// The shape the weights were uploaded for.
+    pub fn shape(&self) -> Shape {
+        self.shape
+    }
+
+    /// The bind group (group 2 of the network pass).
     pub fn group(&self) -> &wgpu::BindGroup {
         &self.group
     }
 }
 
-/// The network alone on given descriptors.
-pub struct NetworkEval {
+/// The network pass.
+pub struct NetworkPass {
     kernel: Kernel,
+    shape: Shape,
 }
 
-impl NetworkEval {
-    /// Compiles the kernel.
-    pub fn new(ctx: &GpuContext) -> Result<NetworkEval, RenderError> {
-        Ok(NetworkEval {
-            kernel: ctx.kernel(
-                "network_eval",
+impl NetworkPass {
+    /// Compiles the kernel with the network shaped for the device ([`Shape::for_device`]).
+    pub fn new(ctx: &GpuContext) -> Result<NetworkPass, RenderError> {
+        Self::with_shape(
+            ctx,
+            Shape::for_device(&ctx.adapter_info, ctx.device.features()),
+        )
+    }
+
+    /// Compiles the kernel with the network's code shaped as `shape`.
+    pub fn with_shape(ctx: &GpuContext, shape: Shape) -> Result<NetworkPass, RenderError> {
+        let network = match (shape.lanes, shape.texture) {
+            (true, true) => shader::NETWORK_TEXTURES,
+            (true, false) => shader::NETWORK_LANES,
+            _ => shader::NETWORK,
+        };
+        Ok(NetworkPass {
+            kernel: ctx.kernel_with(
+                "network_pass",
                 "main",
-                &[None, None, Some(&NETWORK_GROUP), Some(&NETWORK_EVAL_GROUP)],
+                &[
+                    None,
+                    None,
+                    Some(weights_layout(shape)),
+                    Some(&NETWORK_PASS_GROUP),
+                ],
+                &[(shader::NETWORK, network)],
             )?,
+            shape,
         })
     }
 
-    /// S_ms for each (descriptor, grey albedo).
+    /// How the pass's network reads its weights.
+    pub fn shape(&self) -> Shape {
+        self.shape
+    }
+
+    /// Checks that `weights` were uploaded for this pass's shape.
+    pub fn check(&self, weights: &NetworkWeights) -> Result<(), RenderError> {
+        if weights.shape() == self.shape {
+            Ok(())
+        } else {
+            Err(RenderError::InvalidParameter(format!(
+                "the weights were uploaded for {:?}, the network pass reads {:?}",
+                weights.shape(),
+                self.shape
+            )))
+        }
+    }
+
+    /// The kernel (for indirect dispatches).
+    pub fn kernel(&self) -> &Kernel {
+        &self.kernel
+    }
+
+    /// One bind group per chunk of `queue`, with `params`.
+    pub fn groups(
+        &self,
+        ctx: &GpuContext,
+        queue: &Queue,
+        params: &NetworkParams,
+    ) -> Vec<wgpu::BindGroup> {
+        let params = ctx.uniform("network params", params);
+        queue
+            .chunks
+            .iter()
+            .map(|chunk| {
+                ctx.bind_group(
+                    &NETWORK_PASS_GROUP,
+                    &[
+                        queue.records.as_entire_binding(),
+                        params.as_entire_binding(),
+                        chunk.as_entire_binding(),
+                        queue.counters.as_entire_binding(),
+                        queue.s_ms.as_entire_binding(),
+                    ],
+                )
+            })
+            .collect()
+    }
+
+    /// S_ms for each (descriptor, grey albedo): the records uploaded, the pass run chunk by
+    /// chunk.
     pub fn evaluate(
         &self,
         ctx: &GpuContext,
@@ -96,39 +247,42 @@ impl NetworkEval {
         if inputs.is_empty() {
             return Ok(Vec::new());
         }
-        let mut flat = Vec::with_capacity(inputs.len() * super::RECORD_STRIDE);
-        for (d, a) in inputs {
-            flat.extend_from_slice(&d.density);
-            flat.extend_from_slice(&d.transmittance);
-            flat.extend_from_slice(&d.phase);
-            flat.extend_from_slice(&[d.g, d.gamma, *a]);
-            flat.resize(flat.len() + super::RECORD_STRIDE - FEATURES - 3, 0.0);
+        self.check(weights)?;
+        let queue = Queue::new(ctx, inputs.len() as u32)?;
+        ctx.queue.write_buffer(
+            &queue.counters,
+            0,
+            bytemuck::bytes_of(&(inputs.len() as u32)),
+        );
+        let params = NetworkParams {
+            albedo: [1.0; 3],
+            record_albedo: 1,
+        };
+        let groups = self.groups(ctx, &queue, &params);
+        let mut out = Vec::with_capacity(inputs.len());
+        for (c, group) in groups.iter().enumerate() {
+            let n = queue.chunk_len(c, inputs.len() as u32) as usize;
+            let first = c * queue.chunk_size as usize;
+            let mut flat = Vec::with_capacity(n * super::RECORD_STRIDE);
+            for (d, a) in &inputs[first..first + n] {
+                flat.extend_from_slice(&d.density);
+                flat.extend_from_slice(&d.transmittance);
+                flat.extend_from_slice(&d.phase);
+                flat.extend_from_slice(&[d.g, d.gamma, *a]);
+                flat.resize(flat.len() + super::RECORD_STRIDE - FEATURES - 3, 0.0);
+            }
+            ctx.queue
+                .write_buffer(&queue.records, 0, bytemuck::cast_slice(&flat));
+            let mut encoder = ctx.encoder();
+            self.kernel.encode(
+                &mut encoder,
+                &[None, None, Some(weights.group()), Some(group)],
+                [n as u32, 1, 1],
+            );
+            ctx.submit("the network pass", encoder)?;
+            let s = readback::read_buffer_f32(ctx, &queue.s_ms, n as u64 * 16)?;
+            out.extend(s.chunks_exact(4).map(|v| v[0]));
         }
-        let params = ctx.uniform(
-            "network params",
-            &NetworkParams {
-                query_count: inputs.len() as u32,
-                _pad: [0; 3],
-            },
-        );
-        let descriptors = ctx.storage("descriptors", bytemuck::cast_slice(&flat));
-        let bytes = inputs.len() as u64 * 4;
-        let out = ctx.storage_zeroed("network outputs", bytes);
-        let io = ctx.bind_group(
-            &NETWORK_EVAL_GROUP,
-            &[
-                params.as_entire_binding(),
-                descriptors.as_entire_binding(),
-                out.as_entire_binding(),
-            ],
-        );
-        let mut encoder = ctx.encoder();
-        self.kernel.encode(
-            &mut encoder,
-            &[None, None, Some(weights.group()), Some(&io)],
-            [inputs.len() as u32, 1, 1],
-        );
-        ctx.submit("the network pass", encoder)?;
-        readback::read_buffer_f32(ctx, &out, bytes)
+        Ok(out)
     }
 }
