@@ -1,11 +1,11 @@
 #import common
 #import network_layout
 
-// The descriptor of algorithm.md section 4 (group 1): at a collision u, for view direction
-// omega and the stencil frame (omega, Y, Z), the density, transmittance and phase features of
-// the 192 stencil points (algorithm.md section 3), gathered into private memory for the
-// network. Host side: crates/render/src/passes/descriptor.rs (`DESCRIPTOR_GROUP`); CPU twin:
-// the same file's `descriptor`.
+// What the descriptor of algorithm.md section 4 reads (group 1): the feature textures and the
+// stencil (algorithm.md section 3), and the two lookups it is made of besides the density
+// (transmittance toward the light, the phase LUT). descriptor_gather.wgsl gathers it. Host
+// side: crates/render/src/passes/descriptor.rs (`DESCRIPTOR_GROUP`); CPU twin: the same file's
+// `descriptor`.
 
 struct StencilPoint {
     // Unit-frame point (low-frequency layers) or (1, 0, 0) (layers along the light).
@@ -22,19 +22,7 @@ struct StencilPoint {
 @group(1) @binding(0) var mips: texture_3d<f32>;
 @group(1) @binding(1) var transmittance: texture_3d<f32>;
 @group(1) @binding(2) var phase_lut: texture_2d<f32>;
-@group(1) @binding(3) var<storage, read> stencil: array<StencilPoint, POINTS>;
-
-// The descriptor: stream s (0 density, 1 transmittance, 2 phase), point p at s * POINTS + p.
-var<private> feat: array<vec4<f32>, FEATURES / 4u>;
-
-fn feat_get(s: u32, p: u32) -> f32 {
-    let i = s * POINTS + p;
-    return feat[i / 4u][i % 4u];
-}
-fn feat_set(s: u32, p: u32, v: f32) {
-    let i = s * POINTS + p;
-    feat[i / 4u][i % 4u] = v;
-}
+@group(1) @binding(3) var<uniform> stencil: array<StencilPoint, POINTS>;
 
 // T_t at unit-cube point v for unit light direction l; outside the cube, at the point where the
 // ray toward the light enters it, or 1 if it never does.
@@ -70,32 +58,4 @@ fn lut(c: f32, a: f32) -> f32 {
     let x0 = c00 + w.x * (c10 - c00);
     let x1 = c01 + w.x * (c11 - c01);
     return x0 + w.y * (x1 - x0);
-}
-
-// Fills `feat` for the collision u, view direction omega and frame (omega, y_axis, z_axis),
-// with light direction l, density scale eps and asymmetry g.
-fn gather_descriptor(u: vec3<f32>, omega: vec3<f32>, y_axis: vec3<f32>, z_axis: vec3<f32>, l: vec3<f32>, eps: f32, g: f32) {
-    let cos_ol = dot(omega, l);
-    for (var p = 0u; p < POINTS; p = p + 1u) {
-        let sp = stencil[p];
-        var v = u + sp.radius * l;
-        if (sp.along_light == 0u) {
-            v = u + sp.radius * (omega * sp.point.x + y_axis * sp.point.y + z_axis * sp.point.z);
-        }
-        let m = i32(sp.mip);
-        let mip_res = f32(textureDimensions(mips, m).x);
-        let rho = trilinear_zero(mips, m, (v + vec3<f32>(0.5f)) * mip_res);
-        feat_set(0u, p, log(1.0f + eps * rho / 64.0f));
-        feat_set(1u, p, transmittance_at(v, max(m - 1i, 0i), l));
-        if (p == 0u) {
-            feat_set(2u, p, log(1.0f + hg_pi(cos_ol, g)));
-        } else {
-            var dhat = l;
-            if (sp.along_light == 0u) {
-                dhat = normalize(v - u);
-            }
-            let a = atan2_accurate(0.5f * exp2(f32(m)) / 256.0f, sp.radius);
-            feat_set(2u, p, log(1.0f + lut(dot(omega, dhat), a) * lut(dot(l, dhat), a)));
-        }
-    }
 }

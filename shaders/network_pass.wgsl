@@ -24,13 +24,12 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_
     // Past the last record, the last one again rather than a return: the network's `lanes`
     // shape needs every lane of a subgroup.
     let i = min(id.x, count - 1u);
-    let q4 = i * (RECORD_STRIDE / 4u);
-    let scalars = descriptors[q4 + FEATURES / 4u];
+    let scalars = textureLoad(descriptors, record_texel(i, FEATURES / 4u), 0i);
     var albedo = params.albedo;
     if (params.record_albedo == 1u) {
         albedo = vec3<f32>(scalars.z);
     }
-    let out = network(q4, scalars.x, scalars.y, albedo, local % LANES);
+    let out = network(i, scalars.x, scalars.y, albedo, local % LANES);
     if (id.x < count) {
         s_ms[id.x] = vec4<f32>(out, 0.0f);
     }

@@ -25,6 +25,8 @@ pub enum Slot {
     StorageTexture2dR32,
     /// `texture_storage_2d<rgba8unorm, write>`.
     StorageTexture2dRgba8,
+    /// `texture_storage_2d<rgba32float, write>`.
+    StorageTexture2dRgba32,
     /// `var<uniform>`.
     Uniform,
     /// `var<storage, read>`.
@@ -76,6 +78,9 @@ impl Slot {
             }
             Slot::StorageTexture2dRgba8 => {
                 storage_texture(TextureViewDimension::D2, TextureFormat::Rgba8Unorm)
+            }
+            Slot::StorageTexture2dRgba32 => {
+                storage_texture(TextureViewDimension::D2, TextureFormat::Rgba32Float)
             }
             Slot::Uniform => buffer(wgpu::BufferBindingType::Uniform),
             Slot::Storage => buffer(wgpu::BufferBindingType::Storage { read_only: true }),
@@ -289,7 +294,7 @@ impl GpuContext {
                 cache: None,
             });
         match pollster::block_on(scope.pop()) {
-            Some(e) => Err(RenderError::Gpu(format!("{label}: {e}"))),
+            Some(e) => Err(RenderError::Gpu(format!("{label}: {e:?}"))),
             None => Ok(Kernel {
                 pipeline,
                 workgroup_size,
@@ -389,6 +394,13 @@ pub(crate) mod tests {
                             ..
                         },
                     ) => Slot::StorageTexture2dRgba8,
+                    (
+                        naga::ImageDimension::D2,
+                        naga::ImageClass::Storage {
+                            format: naga::StorageFormat::Rgba32Float,
+                            ..
+                        },
+                    ) => Slot::StorageTexture2dRgba32,
                     other => return Err(format!("{name}: unhandled image {other:?}")),
                 },
                 (naga::TypeInner::Sampler { .. }, _) => Slot::Sampler,

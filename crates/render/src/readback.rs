@@ -8,9 +8,20 @@ pub(crate) fn read_r32f_level(
     texture: &wgpu::Texture,
     level: u32,
 ) -> Result<Vec<f32>, RenderError> {
+    read_f32_level(ctx, texture, level, 1)
+}
+
+/// Reads one mip level of a texture of `channels` f32 per texel (r32float: 1, rgba32float: 4)
+/// as x-fastest f32 values, channels interleaved.
+pub(crate) fn read_f32_level(
+    ctx: &GpuContext,
+    texture: &wgpu::Texture,
+    level: u32,
+    channels: u32,
+) -> Result<Vec<f32>, RenderError> {
     let size = texture.size().mip_level_size(level, texture.dimension());
     let (w, h, d) = (size.width, size.height, size.depth_or_array_layers);
-    let unpadded = w * 4;
+    let unpadded = w * 4 * channels;
     let padded =
         unpadded.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
     let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
@@ -44,7 +55,7 @@ pub(crate) fn read_r32f_level(
     let mapped = slice
         .get_mapped_range()
         .map_err(|e| RenderError::Gpu(format!("map readback buffer: {e}")))?;
-    let mut out = Vec::with_capacity((w * h * d) as usize);
+    let mut out = Vec::with_capacity((w * h * d * channels) as usize);
     for row in mapped.chunks_exact(padded as usize) {
         out.extend(bytemuck::cast_slice::<u8, f32>(&row[..unpadded as usize]));
     }

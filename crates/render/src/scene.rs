@@ -180,10 +180,17 @@ impl Features {
                         sizes::TRANSMITTANCE_LEVELS,
                     ),
                     feature_texture(ctx, "phase LUT", wgpu::TextureDimension::D2, [n, n, 1], 1),
-                    ctx.storage(
-                        "stencil",
-                        bytemuck::cast_slice(&stencil_points(&mrpnn_nn::Stencil::mrpnn())),
-                    ),
+                    {
+                        use wgpu::util::DeviceExt;
+                        ctx.device
+                            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                                label: Some("stencil"),
+                                contents: bytemuck::cast_slice(&stencil_points(
+                                    &mrpnn_nn::Stencil::mrpnn(),
+                                )),
+                                usage: wgpu::BufferUsages::UNIFORM,
+                            })
+                    },
                 )
             })?;
         let descriptor_group = ctx.bind_group(

@@ -154,6 +154,7 @@ fn module_source(name: &str) -> Option<String> {
         let shape = crate::network_code::Shape {
             lanes: name != NETWORK,
             texture: name == NETWORK_TEXTURES,
+            streams_unrolled: name == NETWORK_TEXTURES,
         };
         return Some(crate::network_code::network_module(shape));
     }
@@ -367,11 +368,19 @@ pub fn network_layout() -> String {
          const FEATURES: u32 = {}u;\n\
          const RECORD_STRIDE: u32 = {}u;\n\
          // Lanes of a subgroup the network's `lanes` shape reads its weights across.\n\
-         const LANES: u32 = {}u;\n",
+         const LANES: u32 = {}u;\n\
+         // The records texture: RECORD_VEC4S texels a record, RECORDS_PER_ROW records a row.\n\
+         const RECORD_VEC4S: u32 = {}u;\n\
+         const RECORDS_PER_ROW: u32 = {}u;\n\
+         fn record_texel(q: u32, i: u32) -> vec2<u32> {{\n\
+         \x20   return vec2<u32>((q % RECORDS_PER_ROW) * RECORD_VEC4S + i, q / RECORDS_PER_ROW);\n\
+         }}\n",
         mrpnn_nn::POINTS,
         mrpnn_nn::FEATURES,
         crate::passes::RECORD_STRIDE,
-        crate::network_code::LANES
+        crate::network_code::LANES,
+        crate::passes::queue::RECORD_VEC4S,
+        crate::passes::queue::RECORDS_PER_ROW
     )
 }
 

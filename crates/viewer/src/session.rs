@@ -15,8 +15,8 @@ pub enum Mode {
 }
 
 enum Progress {
-    Mrpnn(MrpnnProgress),
-    Reference(PathTraceProgress),
+    Mrpnn(Box<MrpnnProgress>),
+    Reference(Box<PathTraceProgress>),
 }
 
 impl Progress {
@@ -138,16 +138,16 @@ impl Session {
     pub fn restart(&mut self, settings: &RenderSettings) -> Result<String, String> {
         let t = Instant::now();
         self.progress = Some(match self.mode {
-            Mode::Mrpnn => Progress::Mrpnn(
+            Mode::Mrpnn => Progress::Mrpnn(Box::new(
                 self.renderer
                     .start_mrpnn(&self.ctx, settings, 1)
                     .map_err(|e| e.to_string())?,
-            ),
-            Mode::Reference => Progress::Reference(
+            )),
+            Mode::Reference => Progress::Reference(Box::new(
                 self.renderer
                     .start_reference(&self.ctx, settings, 1)
                     .map_err(|e| e.to_string())?,
-            ),
+            )),
         });
         self.evaluations_per_frame = None;
         let rebuilt = if self.mode == Mode::Mrpnn {

@@ -9,7 +9,7 @@ use crate::bind::{GroupLayout, Kernel, Slot};
 use crate::twin::{
     acos_accurate, atan2_accurate, hg_pi, lerp, trilinear_clamp_cube, trilinear_zero,
 };
-use crate::{FeatureInputs, GpuContext, GpuScene, RenderError, readback, sizes};
+use crate::{FeatureInputs, GpuContext, GpuScene, RenderError, sizes};
 use bytemuck::{Pod, Zeroable};
 use mrpnn_nn::{Descriptor, POINTS, Stencil};
 
@@ -22,7 +22,7 @@ pub const DESCRIPTOR_GROUP: GroupLayout = GroupLayout {
         Slot::Texture3d,
         Slot::Texture3d,
         Slot::Texture2d,
-        Slot::Storage,
+        Slot::Uniform,
     ],
 };
 
@@ -36,7 +36,7 @@ pub const GATHER_GROUP: GroupLayout = GroupLayout {
         Slot::Uniform,
         Slot::Storage,
         Slot::Storage,
-        Slot::StorageReadWrite,
+        Slot::StorageTexture2dRgba32,
     ],
 };
 
@@ -178,7 +178,7 @@ impl Gather {
                         chunk.as_entire_binding(),
                         queue.queries.as_entire_binding(),
                         queue.counters.as_entire_binding(),
-                        queue.records.as_entire_binding(),
+                        wgpu::BindingResource::TextureView(&queue.records_view),
                     ],
                 )
             })
@@ -225,11 +225,7 @@ impl DescriptorPass {
                 [n, 1, 1],
             );
             ctx.submit("the descriptor pass", encoder)?;
-            let records = readback::read_buffer_f32(
-                ctx,
-                &queue.records,
-                n as u64 * super::RECORD_STRIDE as u64 * 4,
-            )?;
+            let records = queue.read_records(ctx, n)?;
             let first = c * queue.chunk_size as usize;
             out.extend(
                 records

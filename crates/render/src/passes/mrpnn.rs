@@ -454,8 +454,9 @@ impl NeuralKernel {
     }
 
     /// Renders one more whole frame of `p` and says where its time went: GPU timestamps around
-    /// every pass where the device has them, else wall clock around each pass in a submit of
-    /// its own (with a wait). The frame counts like any other.
+    /// every pass on a GPU that has them; else (and on lavapipe, whose timestamps do not wait for
+    /// a dispatch to finish) wall clock around each pass in a submit of its own, with its wait.
+    /// The frame counts like any other.
     pub fn profile_frame(
         &self,
         ctx: &GpuContext,
@@ -469,11 +470,12 @@ impl NeuralKernel {
         ctx.wait()?;
         self.begin_band(ctx, p, p.params.view.height);
         let mut out = FrameBreakdown::default();
-        if ctx
+        let timestamps = ctx
             .device
             .features()
             .contains(wgpu::Features::TIMESTAMP_QUERY)
-        {
+            && ctx.adapter_info.device_type != wgpu::DeviceType::Cpu;
+        if timestamps {
             let passes = 2 + 3 * p.chunks.len() as u32;
             let timer = Timer {
                 set: ctx.device.create_query_set(&wgpu::QuerySetDescriptor {
@@ -583,11 +585,7 @@ impl NeuralKernel {
                 [len, 1, 1],
             );
             ctx.submit("the point-mode passes", encoder)?;
-            let records = readback::read_buffer_f32(
-                ctx,
-                &queue.records,
-                len as u64 * super::RECORD_STRIDE as u64 * 4,
-            )?;
+            let records = queue.read_records(ctx, len)?;
             let s = readback::read_buffer_f32(ctx, &queue.s_ms, len as u64 * 16)?;
             let first = c * queue.chunk_size as usize;
             out.extend(

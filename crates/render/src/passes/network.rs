@@ -41,7 +41,7 @@ pub const NETWORK_PASS_GROUP: GroupLayout = GroupLayout {
     module: "network_pass",
     group: 3,
     slots: &[
-        Slot::Storage,
+        Slot::Texture2d,
         Slot::Uniform,
         Slot::Uniform,
         Slot::Storage,
@@ -225,7 +225,7 @@ impl NetworkPass {
                 ctx.bind_group(
                     &NETWORK_PASS_GROUP,
                     &[
-                        queue.records.as_entire_binding(),
+                        wgpu::BindingResource::TextureView(&queue.records_view),
                         params.as_entire_binding(),
                         chunk.as_entire_binding(),
                         queue.counters.as_entire_binding(),
@@ -271,8 +271,7 @@ impl NetworkPass {
                 flat.extend_from_slice(&[d.g, d.gamma, *a]);
                 flat.resize(flat.len() + super::RECORD_STRIDE - FEATURES - 3, 0.0);
             }
-            ctx.queue
-                .write_buffer(&queue.records, 0, bytemuck::cast_slice(&flat));
+            queue.write_records(ctx, &flat);
             let mut encoder = ctx.encoder();
             self.kernel.encode(
                 &mut encoder,

@@ -12,6 +12,21 @@ use bytemuck::{Pod, Zeroable};
 /// 76 MB).
 pub const CHUNK_QUERIES: u32 = 1 << 15;
 
+/// Texels (`vec4`s) of one descriptor record.
+pub const RECORD_VEC4S: u32 = (super::RECORD_STRIDE / 4) as u32;
+
+/// Records per row of the records texture (the row stays within WebGPU's 8192 texels).
+pub const RECORDS_PER_ROW: u32 = 8192 / RECORD_VEC4S;
+
+/// Where texel `i` of record `q` is in the records texture (`record_texel` of
+/// `network_layout`).
+pub fn record_texel(q: u32, i: u32) -> (u32, u32) {
+    (
+        (q % RECORDS_PER_ROW) * RECORD_VEC4S + i,
+        q / RECORDS_PER_ROW,
+    )
+}
+
 /// Group 0 of `dispatch_args.wgsl`: [`ArgsParams`], the queue's length, the arguments.
 pub const ARGS_GROUP: GroupLayout = GroupLayout {
     module: "dispatch_args",
@@ -100,8 +115,12 @@ pub struct Queue {
     pub queries: wgpu::Buffer,
     /// `[count, evaluations]` (u32).
     pub counters: wgpu::Buffer,
-    /// One chunk's descriptor records (`RECORD_STRIDE` floats each).
-    pub records: wgpu::Buffer,
+    /// One chunk's descriptor records: `RECORD_VEC4S` texels each, [`RECORDS_PER_ROW`] records
+    /// per row of an `rgba32float` texture (lavapipe reads and writes a storage buffer one lane at
+    /// a time, a texture a vector at a time).
+    pub records: wgpu::Texture,
+    /// Its view.
+    pub records_view: wgpu::TextureView,
     /// One chunk's network outputs (vec4 each).
     pub s_ms: wgpu::Buffer,
     /// Per chunk, its [`ChunkParams`] uniform.
@@ -116,32 +135,50 @@ impl Queue {
         let capacity = capacity.max(1);
         let chunk_size = capacity.min(CHUNK_QUERIES);
         let n_chunks = capacity.div_ceil(chunk_size);
-        let record_bytes = chunk_size as u64 * super::RECORD_STRIDE as u64 * 4;
         let query_bytes = capacity as u64 * std::mem::size_of::<PointQuery>() as u64;
         let limit = ctx.device.limits().max_storage_buffer_binding_size;
-        if query_bytes.max(record_bytes) > limit {
+        if query_bytes > limit {
             return Err(RenderError::InvalidParameter(format!(
-                "{capacity} queries need {} bytes of queue; this adapter allows {limit}",
-                query_bytes.max(record_bytes)
+                "{capacity} queries need {query_bytes} bytes of queue; this adapter allows {limit}"
             )));
         }
-        ctx.checked("allocating the query queue", || Queue {
-            queries: ctx.storage_zeroed("queries", query_bytes),
-            counters: ctx.storage_zeroed("query counters", 8),
-            records: ctx.storage_zeroed("descriptor records", record_bytes),
-            s_ms: ctx.storage_zeroed("network outputs", chunk_size as u64 * 16),
-            chunks: (0..n_chunks)
-                .map(|c| {
-                    ctx.uniform(
-                        "chunk",
-                        &ChunkParams {
-                            base: c * chunk_size,
-                            _pad: [0; 3],
-                        },
-                    )
-                })
-                .collect(),
-            chunk_size,
+        ctx.checked("allocating the query queue", || {
+            let records = ctx.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("descriptor records"),
+                size: wgpu::Extent3d {
+                    width: RECORDS_PER_ROW * RECORD_VEC4S,
+                    height: chunk_size.div_ceil(RECORDS_PER_ROW),
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: wgpu::TextureFormat::Rgba32Float,
+                usage: wgpu::TextureUsages::STORAGE_BINDING
+                    | wgpu::TextureUsages::TEXTURE_BINDING
+                    | wgpu::TextureUsages::COPY_SRC
+                    | wgpu::TextureUsages::COPY_DST,
+                view_formats: &[],
+            });
+            Queue {
+                queries: ctx.storage_zeroed("queries", query_bytes),
+                counters: ctx.storage_zeroed("query counters", 8),
+                records_view: records.create_view(&Default::default()),
+                records,
+                s_ms: ctx.storage_zeroed("network outputs", chunk_size as u64 * 16),
+                chunks: (0..n_chunks)
+                    .map(|c| {
+                        ctx.uniform(
+                            "chunk",
+                            &ChunkParams {
+                                base: c * chunk_size,
+                                _pad: [0; 3],
+                            },
+                        )
+                    })
+                    .collect(),
+                chunk_size,
+            }
         })
     }
 
@@ -150,6 +187,48 @@ impl Queue {
         count
             .saturating_sub(c as u32 * self.chunk_size)
             .min(self.chunk_size)
+    }
+
+    /// Uploads host records (`RECORD_STRIDE` floats each) into the chunk's records.
+    pub fn write_records(&self, ctx: &GpuContext, flat: &[f32]) {
+        let stride = super::RECORD_STRIDE;
+        let n = flat.len() / stride;
+        let row_texels = (RECORDS_PER_ROW * RECORD_VEC4S) as usize;
+        let rows = n.div_ceil(RECORDS_PER_ROW as usize);
+        let mut texels = vec![0f32; rows * row_texels * 4];
+        for (r, rec) in flat.chunks_exact(stride).enumerate() {
+            let (x, y) = record_texel(r as u32, 0);
+            let at = (y as usize * row_texels + x as usize) * 4;
+            texels[at..at + stride].copy_from_slice(rec);
+        }
+        ctx.queue.write_texture(
+            self.records.as_image_copy(),
+            bytemuck::cast_slice(&texels),
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(row_texels as u32 * 16),
+                rows_per_image: Some(rows as u32),
+            },
+            wgpu::Extent3d {
+                width: row_texels as u32,
+                height: rows as u32,
+                depth_or_array_layers: 1,
+            },
+        );
+    }
+
+    /// The chunk's first `n` records, read back (`RECORD_STRIDE` floats each).
+    pub fn read_records(&self, ctx: &GpuContext, n: u32) -> Result<Vec<f32>, RenderError> {
+        let texels = crate::readback::read_f32_level(ctx, &self.records, 0, 4)?;
+        let row_floats = (RECORDS_PER_ROW * RECORD_VEC4S * 4) as usize;
+        let stride = super::RECORD_STRIDE;
+        let mut out = Vec::with_capacity(n as usize * stride);
+        for r in 0..n {
+            let (x, y) = record_texel(r, 0);
+            let at = y as usize * row_floats + x as usize * 4;
+            out.extend_from_slice(&texels[at..at + stride]);
+        }
+        Ok(out)
     }
 
     /// Uploads host queries (their count into `counters[0]`).
