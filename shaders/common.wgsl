@@ -98,7 +98,11 @@ fn trilerp(c000: f32, c100: f32, c010: f32, c110: f32, c001: f32, c101: f32, c01
 // textureLoad rather than a sampler so that it is full f32 precision on every GPU and matches
 // the CPU twin (crates/render/src/twin.rs, `trilinear_zero`).
 fn trilinear_zero(t: texture_3d<f32>, level: i32, q: vec3<f32>) -> f32 {
-    let dims = vec3<i32>(textureDimensions(t, level));
+    return trilinear_zero_sized(t, level, q, vec3<i32>(textureDimensions(t, level)));
+}
+
+// trilinear_zero for a level whose size `dims` the caller knows (saves the size query).
+fn trilinear_zero_sized(t: texture_3d<f32>, level: i32, q: vec3<f32>, dims: vec3<i32>) -> f32 {
     let f = q - vec3<f32>(0.5f);
     let fl = floor(f);
     let w = f - fl;
@@ -116,7 +120,11 @@ fn trilinear_zero(t: texture_3d<f32>, level: i32, q: vec3<f32>) -> f32 {
 
 // Trilinear interpolation as above but clamping to the edge texels instead of reading zero.
 fn trilinear_clamp(t: texture_3d<f32>, level: i32, q: vec3<f32>) -> f32 {
-    let dims = vec3<i32>(textureDimensions(t, level));
+    return trilinear_clamp_sized(t, level, q, vec3<i32>(textureDimensions(t, level)));
+}
+
+// trilinear_clamp for a level whose size `dims` the caller knows.
+fn trilinear_clamp_sized(t: texture_3d<f32>, level: i32, q: vec3<f32>, dims: vec3<i32>) -> f32 {
     let f = q - vec3<f32>(0.5f);
     let fl = floor(f);
     let w = f - fl;

@@ -1,5 +1,6 @@
 #import common
 #import descriptor
+#import descriptor_exact
 #import mrpnn_frame
 #import network_layout
 
@@ -25,11 +26,32 @@ struct GatherParams {
 @group(3) @binding(3) var<storage, read> query_count: array<u32>;
 @group(3) @binding(4) var records: texture_storage_2d<rgba32float, write>;
 
+// The transmittance field `level` at unit-cube point v for unit light direction l; outside the cube, at the point where the
+// ray toward the light enters it, or 1 if it never does.
+// `inv` = 1 / l, `texels` the level's size.
+fn transmittance_at(v: vec3<f32>, level: u32, texels: u32, l: vec3<f32>, inv: vec3<f32>) -> f32 {
+    let a = (vec3<f32>(-0.5f) - v) * inv;
+    let b = (vec3<f32>(0.5f) - v) * inv;
+    let lo = min(a, b);
+    let hi = max(a, b);
+    let t_in = max(max(lo.x, lo.y), lo.z);
+    let t_out = min(min(hi.x, hi.y), hi.z);
+    let outside = any(abs(v) > vec3<f32>(0.5f));
+    // Branch-free (see mrpnn_render.wgsl on uniform control flow): always one texture read.
+    let p = select(v, v + max(t_in, 0.0f) * l, outside);
+    let tr = transmittance_lookup(level, texels, p + vec3<f32>(0.5f));
+    return select(tr, 1.0f, outside && t_out < max(t_in, 0.0f));
+}
+
 // Writes the descriptor of the collision u, view direction omega and frame (omega, y_axis,
 // z_axis), for light l, density scale eps and asymmetry g, into record q (if `write`: the
 // textureLoads run either way, see `main`), four points at a time.
 fn gather_descriptor(u: vec3<f32>, omega: vec3<f32>, y_axis: vec3<f32>, z_axis: vec3<f32>, l: vec3<f32>, eps: f32, g: f32, q: u32, write: bool) {
     let cos_ol = dot(omega, l);
+    let inv_l = vec3<f32>(1.0f) / l;
+    // The light in the view frame: l . dhat for a direction given in that frame.
+    let l_frame = vec3<f32>(cos_ol, dot(y_axis, l), dot(z_axis, l));
+    let centre_phase = log(1.0f + hg_pi(cos_ol, g));
     for (var p4 = 0u; p4 < POINTS / 4u; p4 = p4 + 1u) {
         var density = vec4<f32>(0.0f);
         var trans = vec4<f32>(0.0f);
@@ -37,25 +59,17 @@ fn gather_descriptor(u: vec3<f32>, omega: vec3<f32>, y_axis: vec3<f32>, z_axis: 
         for (var c = 0u; c < 4u; c = c + 1u) {
             let p = 4u * p4 + c;
             let sp = stencil[p];
-            var v = u + sp.radius * l;
-            if (sp.along_light == 0u) {
-                v = u + sp.radius * (omega * sp.point.x + y_axis * sp.point.y + z_axis * sp.point.z);
-            }
-            let m = i32(sp.mip);
-            let mip_res = f32(textureDimensions(mips, m).x);
-            let rho = trilinear_zero(mips, m, (v + vec3<f32>(0.5f)) * mip_res);
+            let o = sp.offset;
+            let along_light = sp.along_light != 0u;
+            let v = u + select(omega * o.x + y_axis * o.y + z_axis * o.z, o.x * l, along_light);
+            let rho = density_lookup(sp.mip, sp.mip_texels, v + vec3<f32>(0.5f));
             density[c] = log(1.0f + eps * rho / 64.0f);
-            trans[c] = transmittance_at(v, max(m - 1i, 0i), l);
-            var ph = log(1.0f + hg_pi(cos_ol, g));
-            if (p != 0u) {
-                var dhat = l;
-                if (sp.along_light == 0u) {
-                    dhat = normalize(v - u);
-                }
-                let a = atan2_accurate(0.5f * exp2(f32(m)) / 256.0f, sp.radius);
-                ph = log(1.0f + lut(dot(omega, dhat), a) * lut(dot(l, dhat), a));
-            }
-            phase[c] = ph;
+            trans[c] = transmittance_at(v, sp.transmittance_level, sp.transmittance_texels, l, inv_l);
+            // dhat = normalize(v - u) is `direction` in the view frame (l on the light ray).
+            let to_camera = select(sp.direction.x, cos_ol, along_light);
+            let to_light = select(dot(sp.direction, l_frame), 1.0f, along_light);
+            let a = sp.half_angle;
+            phase[c] = select(log(1.0f + lut(to_camera, a) * lut(to_light, a)), centre_phase, p == 0u);
         }
         if (write) {
             textureStore(records, record_texel(q, p4), density);

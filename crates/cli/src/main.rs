@@ -3,6 +3,7 @@
 mod bench;
 mod gen_data;
 mod info;
+mod kernel_args;
 mod output;
 mod plot;
 mod progress;

@@ -111,10 +111,10 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
     let adapter = ctx.describe();
     eprintln!("adapter: {adapter}");
     let kernel = NeuralKernel::new(&ctx)?;
-    let net_ours = NetworkWeights::upload(&ctx, &ours);
+    let net_ours = kernel.upload_weights(&ctx, &ours);
     let net_base = baseline
         .as_ref()
-        .map(|(_, w)| NetworkWeights::upload(&ctx, w));
+        .map(|(_, w)| kernel.upload_weights(&ctx, w));
     let tracer = PathTracer::new(&ctx)?;
     let total = (specs.len() * LIGHTS.len() * GS.len() * ALBEDOS.len()) as u64;
     let bar = crate::progress::bar(total, "configurations");

@@ -24,6 +24,8 @@ pub struct RenderArgs {
     /// Leave the network out (single scattering only), for comparison.
     #[arg(long)]
     pub single_scatter_only: bool,
+    #[command(flatten)]
+    pub kernel: crate::kernel_args::KernelArgs,
 }
 
 pub fn run(a: &RenderArgs) -> Result<(), Box<dyn std::error::Error>> {
@@ -34,7 +36,7 @@ pub fn run(a: &RenderArgs) -> Result<(), Box<dyn std::error::Error>> {
     let ctx = GpuContext::new()?;
     eprintln!("adapter: {}", ctx.describe());
     let settings = RenderSettings::from_scene(&scene);
-    let mut renderer = Renderer::new(&ctx, &weights)?;
+    let mut renderer = Renderer::with_options(&ctx, &weights, a.kernel.options())?;
     let t0 = std::time::Instant::now();
     renderer.set_volume(&ctx, &grid)?;
     let mode = if a.single_scatter_only {

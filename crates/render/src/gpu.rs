@@ -69,12 +69,19 @@ fn rank(t: wgpu::DeviceType) -> u32 {
 pub const REQUIRED_FEATURES: wgpu::Features = wgpu::Features::FLOAT32_FILTERABLE;
 
 /// The features it uses where the adapter has them: timestamps for benchmarks, subgroups for the
-/// network's `lanes` shape on lavapipe, f16 for the half-precision network.
+/// network's `lanes` shape on lavapipe, f16 for the half-precision network, clamp-to-border
+/// addressing for the filtered descriptor lookups.
 pub const OPTIONAL_FEATURES: wgpu::Features = wgpu::Features::TIMESTAMP_QUERY
     .union(wgpu::Features::SUBGROUP)
-    .union(wgpu::Features::SHADER_F16);
+    .union(wgpu::Features::SHADER_F16)
+    .union(wgpu::Features::ADDRESS_MODE_CLAMP_TO_BORDER);
 
 impl GpuContext {
+    /// Whether the device has shader f16 (`SHADER_F16`, for [`crate::Precision::F16`]).
+    pub fn has_f16(&self) -> bool {
+        self.device.features().contains(wgpu::Features::SHADER_F16)
+    }
+
     /// Opens the adapter chosen by `MRPNN_ADAPTER` (see [`AdapterChoice`]).
     pub fn new() -> Result<GpuContext, RenderError> {
         Self::with_choice(&AdapterChoice::from_env())

@@ -24,12 +24,12 @@ pub mod volume;
 
 pub use error::RenderError;
 pub use gpu::{AdapterChoice, GpuContext};
-pub use passes::descriptor::DescriptorPass;
+pub use passes::descriptor::{DescriptorPass, Lookups};
 pub use passes::label_walks::{
     CollisionRay, LabelWalker, PointLabel, WalkQuery, WalkSettings, WalkStats,
 };
-pub use passes::mrpnn::{MrpnnProgress, NetworkMode, NeuralKernel, PointResult};
-pub use passes::network::{NetworkPass, NetworkWeights};
+pub use passes::mrpnn::{KernelOptions, MrpnnProgress, NetworkMode, NeuralKernel, PointResult};
+pub use passes::network::{NetworkPass, NetworkWeights, Precision};
 pub use passes::path_trace::{
     PathTraceProgress, PathTraceStats, PathTracer, ReferenceEstimate, Sampling,
 };

@@ -239,7 +239,40 @@ pub struct Shape {
     /// The three streams' code written out three times (every descriptor value read once, into
     /// a register, and every weight offset constant) instead of a loop over the streams.
     pub streams_unrolled: bool,
+    /// Weights and activations in f16 (`enable f16;`, the adapter's `SHADER_F16`): each
+    /// row's products accumulated in f16 `vec4`s, their sum, the bias and the activation
+    /// function in f32, the descriptor's pooling and the output in f32. Uniform weights become
+    /// a storage buffer of `vec4<f16>` (a uniform array's stride must be 16 bytes) or
+    /// `rgba16float` textures.
+    pub half: bool,
 }
+
+/// The shapes the renderer compiles, each a generated module (see [`crate::shader`]).
+pub const SHAPES: [(&str, Shape); 5] = [
+    (crate::shader::NETWORK, Shape::PLAIN),
+    (
+        crate::shader::NETWORK_LANES,
+        Shape {
+            lanes: true,
+            ..Shape::PLAIN
+        },
+    ),
+    (crate::shader::NETWORK_TEXTURES, Shape::TEXTURES),
+    (
+        crate::shader::NETWORK_HALF,
+        Shape {
+            half: true,
+            ..Shape::PLAIN
+        },
+    ),
+    (
+        crate::shader::NETWORK_TEXTURES_HALF,
+        Shape {
+            half: true,
+            ..Shape::TEXTURES
+        },
+    ),
+];
 
 /// Rows of a dense layer whose sums are accumulated together.
 const ROWS_LIVE: usize = 1;
@@ -248,17 +281,68 @@ const ROWS_LIVE: usize = 1;
 pub const LANES: u32 = 8;
 
 impl Shape {
-    /// The shape for a device: `lanes` where it has subgroups of exactly [`LANES`] on a CPU
-    /// (lavapipe), plain loads on a GPU.
+    /// Every lane reads every weight from uniform buffers, in f32 (GPUs).
+    pub const PLAIN: Shape = Shape {
+        lanes: false,
+        texture: false,
+        streams_unrolled: false,
+        half: false,
+    };
+
+    /// Weights fetched from textures across the lanes of a subgroup, streams unrolled, f32
+    /// (lavapipe).
+    pub const TEXTURES: Shape = Shape {
+        lanes: true,
+        texture: true,
+        streams_unrolled: true,
+        half: false,
+    };
+
+    /// The f32 shape for a device: [`Shape::TEXTURES`] where it has subgroups of exactly
+    /// [`LANES`] on a CPU (lavapipe), [`Shape::PLAIN`] on a GPU.
     pub fn for_device(info: &wgpu::AdapterInfo, features: wgpu::Features) -> Shape {
         let lanes = info.device_type == wgpu::DeviceType::Cpu
             && features.contains(wgpu::Features::SUBGROUP)
             && info.subgroup_min_size == LANES
             && info.subgroup_max_size == LANES;
-        Shape {
-            lanes,
-            texture: lanes,
-            streams_unrolled: lanes,
+        if lanes { Shape::TEXTURES } else { Shape::PLAIN }
+    }
+
+    /// This shape in f16 (`half`) or f32.
+    pub fn with_half(self, half: bool) -> Shape {
+        Shape { half, ..self }
+    }
+
+    /// The generated module of this shape.
+    pub fn module(self) -> &'static str {
+        SHAPES
+            .iter()
+            .find(|(_, s)| *s == self)
+            .map(|(m, _)| *m)
+            .unwrap_or_else(|| panic!("no module is generated for {self:?}"))
+    }
+
+    /// The shape of generated module `module`, if it is one.
+    pub fn of_module(module: &str) -> Option<Shape> {
+        SHAPES.iter().find(|(m, _)| *m == module).map(|(_, s)| *s)
+    }
+
+    /// The activations' WGSL type.
+    fn vec4(self) -> &'static str {
+        if self.half { "vec4<f16>" } else { "vec4<f32>" }
+    }
+
+    /// A WGSL literal of the activations' scalar type.
+    fn literal(self, v: &str) -> String {
+        format!("{v}{}", if self.half { "h" } else { "f" })
+    }
+
+    /// `e` (an f32 `vec4` expression) as an activation.
+    fn to_act(self, e: &str) -> String {
+        if self.half {
+            format!("vec4<f16>({e})")
+        } else {
+            e.to_string()
         }
     }
 }
@@ -274,9 +358,10 @@ fn dense(
     shape: Shape,
 ) -> Vec<String> {
     let lanes = shape.lanes;
+    // A weight vec4 as an activation-typed expression.
     let load = |b: usize, at: String| {
         if shape.texture {
-            format!("textureLoad(w{b}, i32({at}), 0i)")
+            shape.to_act(&format!("textureLoad(w{b}, i32({at}), 0i)"))
         } else {
             format!("w{b}[{at}]")
         }
@@ -331,7 +416,16 @@ fn dense(
             }
         }
         accs.iter()
-            .map(|a| format!("(({a}.x + {a}.y) + ({a}.z + {a}.w))"))
+            .map(|a| {
+                let a = if shape.half {
+                    let f = c.fresh("accf");
+                    c.line(ind, &format!("let {f} = vec4<f32>({a});"));
+                    f
+                } else {
+                    a.clone()
+                };
+                format!("(({a}.x + {a}.y) + ({a}.z + {a}.w))")
+            })
             .collect::<Vec<String>>()
     };
     let finish = |c: &mut Code, ind: usize, sums: Vec<String>, block: Index| -> String {
@@ -342,13 +436,18 @@ fn dense(
                 Index::Const(j) => b.offset.plus(j),
                 Index::Var(j) => format!("{} + {j}", b.offset.plus(0)),
             };
-            e = format!("{e} + {}", load(b.binding, at));
+            let bias = load(b.binding, at);
+            e = if shape.half {
+                format!("{e} + vec4<f32>({bias})")
+            } else {
+                format!("{e} + {bias}")
+            };
         }
         e = match act {
             Act::Relu => format!("max({e}, vec4<f32>(0.0f))"),
             Act::Sigmoid => format!("vec4<f32>(1.0f) / (vec4<f32>(1.0f) + exp(-({e})))"),
         };
-        c.line(ind, &format!("let {v} = {e};"));
+        c.line(ind, &format!("let {v} = {};", shape.to_act(&e)));
         v
     };
     // Padding rows stay exactly 0 (the activation of 0 is not 0 for a sigmoid).
@@ -356,10 +455,10 @@ fn dense(
         if rows == 4 {
             return v;
         }
-        let m: Vec<&str> = (0..4)
-            .map(|i| if i < rows { "1.0f" } else { "0.0f" })
+        let m: Vec<String> = (0..4)
+            .map(|i| shape.literal(if i < rows { "1.0" } else { "0.0" }))
             .collect();
-        format!("{v} * vec4<f32>({})", m.join(", "))
+        format!("{v} * {}({})", shape.vec4(), m.join(", "))
     };
     if full <= 1 {
         return (0..blocks)
@@ -378,7 +477,10 @@ fn dense(
     // Full blocks in a loop, their outputs rotated through registers; then the tail.
     let ys: Vec<String> = (0..blocks).map(|_| c.fresh("act")).collect();
     for y in &ys {
-        c.line(ind, &format!("var {y} = vec4<f32>(0.0f);"));
+        c.line(
+            ind,
+            &format!("var {y} = {}({});", shape.vec4(), shape.literal("0.0")),
+        );
     }
     let j = c.fresh("blkidx");
     c.line(
@@ -447,20 +549,31 @@ pub fn network_module(shape: Shape) -> String {
             cols,
         }
     };
-    let mut m = String::from("#import network_layout\n\n");
+    let mut m = String::new();
+    if shape.half {
+        m.push_str("enable f16;\n");
+    }
+    m.push_str("#import network_layout\n\n");
     let _ = writeln!(
         m,
         "// The network (algorithm.md section 5), generated by crates/render/src/network_code.rs from\n\
-         // crates/nn ({}): the weights in uniform buffers, the activations in registers.\n",
+         // crates/nn ({}, {}): the activations in registers.\n",
         match (shape.lanes, shape.texture) {
             (true, true) => "weights fetched from textures across the lanes of a subgroup",
             (true, false) => "weights read across the lanes of a subgroup",
             _ => "weights read by every lane",
-        }
+        },
+        if shape.half { "f16" } else { "f32" }
     );
     for (b, n) in p.sizes.iter().enumerate() {
         if shape.texture {
             let _ = writeln!(m, "@group(2) @binding({b}) var w{b}: texture_1d<f32>;");
+        } else if shape.half {
+            let _ = writeln!(
+                m,
+                "@group(2) @binding({b}) var<storage, read> w{b}: array<vec4<f16>, {}u>;",
+                n.max(&1)
+            );
         } else {
             let _ = writeln!(
                 m,
@@ -480,7 +593,8 @@ pub fn network_module(shape: Shape) -> String {
         m,
         "// The global pool (layer means, then maxes) and the albedo-independent features.\n\
          var<private> pool: array<vec4<f32>, {pool4}u>;\n\
-         var<private> features: array<vec4<f32>, {features4}u>;\n"
+         var<private> features: array<{}, {features4}u>;\n",
+        shape.vec4()
     );
 
     // ---- Feature stage: per-layer SE, then the two branches per stream. ----
@@ -535,13 +649,20 @@ pub fn network_module(shape: Shape) -> String {
             means.push(mean);
             maxes.push(max);
         }
-        let x = vec![
+        let x: Vec<String> = [
             format!(
                 "vec4<f32>({}, {}, {}, {})",
                 means[0], means[1], means[2], maxes[0]
             ),
             format!("vec4<f32>({}, {}, g, gamma)", maxes[1], maxes[2]),
-        ];
+        ]
+        .iter()
+        .map(|e| {
+            let v = c.fresh("sein");
+            c.line(1, &format!("let {v} = {};", shape.to_act(e)));
+            v
+        })
+        .collect();
         let name = if k < LOW_LAYERS {
             format!("low.se{k}")
         } else {
@@ -572,7 +693,8 @@ pub fn network_module(shape: Shape) -> String {
             (0..(starts[k + 1] - starts[k]) / 4)
                 .map(|i| {
                     let r = c.fresh("raw");
-                    c.line(ind, &format!("let {r} = {};", read(starts[k] / 4 + i)));
+                    let e = shape.to_act(&read(starts[k] / 4 + i));
+                    c.line(ind, &format!("let {r} = {e};"));
                     r
                 })
                 .collect()
@@ -677,7 +799,11 @@ pub fn network_module(shape: Shape) -> String {
         next: 0,
     };
     c.line(1, "let a2 = albedo * albedo;");
-    c.line(1, "let scalars = vec4<f32>(g, gamma, a2 * a2, 0.0f);");
+    c.line(1, "let scalars_f32 = vec4<f32>(g, gamma, a2 * a2, 0.0f);");
+    c.line(
+        1,
+        &format!("let scalars = {};", shape.to_act("scalars_f32")),
+    );
     let embed = fixed("albedo.embed.weight");
     let embed_b = fixed("albedo.embed.bias");
     let e = dense(
@@ -689,7 +815,16 @@ pub fn network_module(shape: Shape) -> String {
         Act::Relu,
         shape,
     );
-    let mut pool_in: Vec<String> = (0..pool4).map(|j| format!("pool[{j}u]")).collect();
+    let mut pool_in: Vec<String> = (0..pool4)
+        .map(|j| {
+            let v = c.fresh("poolin");
+            c.line(
+                1,
+                &format!("let {v} = {};", shape.to_act(&format!("pool[{j}u]"))),
+            );
+            v
+        })
+        .collect();
     pool_in.push("scalars".into());
     let fc1 = fixed("albedo.se.fc1.weight");
     let h = dense(&mut c, 1, &pool_in, &fc1, None, Act::Relu, shape);
@@ -761,7 +896,7 @@ pub fn network_module(shape: Shape) -> String {
     let out_w = fixed("albedo.output.weight");
     let out_b = fixed("albedo.output.bias");
     let out = dense(&mut c, 1, &y, &out_w, Some(&out_b), Act::Relu, shape);
-    c.line(1, &format!("return {}.x;", out[0]));
+    c.line(1, &format!("return f32({}.x);", out[0]));
     let _ = writeln!(
         m,
         "// yhat for one albedo channel value (after feature_stage).\n\

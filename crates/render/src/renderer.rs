@@ -16,7 +16,7 @@
 //! For more control (several weights on one scene, the descriptor pass, the label walks),
 //! compose a [`GpuScene`] with the kernels in [`crate::passes`] directly, as `Renderer` does.
 
-use crate::passes::mrpnn::{MrpnnProgress, NetworkMode, NeuralKernel, PointResult};
+use crate::passes::mrpnn::{KernelOptions, MrpnnProgress, NetworkMode, NeuralKernel, PointResult};
 use crate::passes::network::NetworkWeights;
 use crate::passes::path_trace::{PathTraceProgress, PathTracer, ReferenceEstimate, Sampling};
 use crate::{
@@ -38,10 +38,20 @@ pub struct Renderer {
 impl Renderer {
     /// Compiles the kernels and uploads the network weights.
     pub fn new(ctx: &GpuContext, weights: &Weights) -> Result<Renderer, RenderError> {
+        Self::with_options(ctx, weights, KernelOptions::default())
+    }
+
+    /// [`Self::new`] with the MRPNN kernels compiled with `options`.
+    pub fn with_options(
+        ctx: &GpuContext,
+        weights: &Weights,
+        options: KernelOptions,
+    ) -> Result<Renderer, RenderError> {
+        let neural = NeuralKernel::with_options(ctx, options)?;
         Ok(Renderer {
             scene: None,
-            neural: NeuralKernel::new(ctx)?,
-            weights: NetworkWeights::upload(ctx, weights),
+            weights: neural.upload_weights(ctx, weights),
+            neural,
             tracer: PathTracer::new(ctx)?,
             last_rebuild: Rebuilt::default(),
         })
@@ -59,9 +69,14 @@ impl Renderer {
         Ok(())
     }
 
+    /// The MRPNN kernels (e.g. for [`NeuralKernel::describe`]).
+    pub fn neural(&self) -> &NeuralKernel {
+        &self.neural
+    }
+
     /// Replaces the network's weights.
     pub fn set_weights(&mut self, ctx: &GpuContext, weights: &Weights) {
-        self.weights = NetworkWeights::upload(ctx, weights);
+        self.weights = self.neural.upload_weights(ctx, weights);
     }
 
     /// The scene (an error before [`Self::set_volume`]).

@@ -159,6 +159,44 @@ fn feature_texture(
     })
 }
 
+/// The samplers of the filtered descriptor lookups: linear within a level, the nearest level,
+/// zero outside (clamped to the edge where the adapter has no border addressing: the filtered
+/// gather then refuses to compile) and clamped to the edge.
+fn descriptor_samplers(ctx: &GpuContext) -> (wgpu::Sampler, wgpu::Sampler) {
+    let sampler = |label, address_mode, border_color| {
+        ctx.device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some(label),
+            address_mode_u: address_mode,
+            address_mode_v: address_mode,
+            address_mode_w: address_mode,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Nearest,
+            border_color,
+            ..Default::default()
+        })
+    };
+    let border = ctx
+        .device
+        .features()
+        .contains(wgpu::Features::ADDRESS_MODE_CLAMP_TO_BORDER);
+    let zero_border = if border {
+        sampler(
+            "zero border",
+            wgpu::AddressMode::ClampToBorder,
+            Some(wgpu::SamplerBorderColor::TransparentBlack),
+        )
+    } else {
+        sampler(
+            "zero border (unsupported)",
+            wgpu::AddressMode::ClampToEdge,
+            None,
+        )
+    };
+    let clamp_edge = sampler("clamp to edge", wgpu::AddressMode::ClampToEdge, None);
+    (zero_border, clamp_edge)
+}
+
 impl Features {
     fn new(ctx: &GpuContext) -> Result<Features, RenderError> {
         let (mips_pass, transmittance_pass, lut_pass) = (
@@ -193,6 +231,7 @@ impl Features {
                     },
                 )
             })?;
+        let (zero_border, clamp_edge) = descriptor_samplers(ctx);
         let descriptor_group = ctx.bind_group(
             &DESCRIPTOR_GROUP,
             &[
@@ -200,6 +239,8 @@ impl Features {
                 wgpu::BindingResource::TextureView(&transmittance.create_view(&Default::default())),
                 wgpu::BindingResource::TextureView(&phase_lut.create_view(&Default::default())),
                 stencil.as_entire_binding(),
+                wgpu::BindingResource::Sampler(&zero_border),
+                wgpu::BindingResource::Sampler(&clamp_edge),
             ],
         );
         Ok(Features {

@@ -28,8 +28,21 @@ pub const NETWORK_LANES: &str = "network_lanes";
 /// The `lanes` network with its weights in textures (see [`crate::network_code::Shape`]).
 pub const NETWORK_TEXTURES: &str = "network_textures";
 
+/// The plain network in f16, its weights in storage buffers.
+pub const NETWORK_HALF: &str = "network_half";
+
+/// The `textures` network in f16.
+pub const NETWORK_TEXTURES_HALF: &str = "network_textures_half";
+
 /// The modules generated here rather than read from `shaders/`.
-pub const GENERATED: [&str; 4] = [NETWORK_LAYOUT, NETWORK, NETWORK_LANES, NETWORK_TEXTURES];
+pub const GENERATED: [&str; 6] = [
+    NETWORK_LAYOUT,
+    NETWORK,
+    NETWORK_LANES,
+    NETWORK_TEXTURES,
+    NETWORK_HALF,
+    NETWORK_TEXTURES_HALF,
+];
 
 /// Every WGSL file of `shaders/`, by stem.
 pub const FILES: &[(&str, &str)] = &[
@@ -42,6 +55,14 @@ pub const FILES: &[(&str, &str)] = &[
     (
         "descriptor",
         include_str!("../../../shaders/descriptor.wgsl"),
+    ),
+    (
+        "descriptor_exact",
+        include_str!("../../../shaders/descriptor_exact.wgsl"),
+    ),
+    (
+        "descriptor_filtered",
+        include_str!("../../../shaders/descriptor_filtered.wgsl"),
     ),
     (
         "descriptor_gather",
@@ -150,12 +171,7 @@ fn module_source(name: &str) -> Option<String> {
     if name == NETWORK_LAYOUT {
         return Some(network_layout());
     }
-    if [NETWORK, NETWORK_LANES, NETWORK_TEXTURES].contains(&name) {
-        let shape = crate::network_code::Shape {
-            lanes: name != NETWORK,
-            texture: name == NETWORK_TEXTURES,
-            streams_unrolled: name == NETWORK_TEXTURES,
-        };
+    if let Some(shape) = crate::network_code::Shape::of_module(name) {
         return Some(crate::network_code::network_module(shape));
     }
     FILES
@@ -322,13 +338,17 @@ impl Composed {
     }
 
     /// The capabilities the text needs: subgroups where it uses them (naga 30 takes subgroup
-    /// operations without WGSL's `enable subgroups;`), else none (plain WebGPU).
+    /// operations without WGSL's `enable subgroups;`), f16 where it enables it, else none
+    /// (plain WebGPU).
     pub fn capabilities(&self) -> naga::valid::Capabilities {
+        let mut c = naga::valid::Capabilities::empty();
         if self.text.contains("subgroup") {
-            naga::valid::Capabilities::SUBGROUP
-        } else {
-            naga::valid::Capabilities::empty()
+            c |= naga::valid::Capabilities::SUBGROUP;
         }
+        if self.text.lines().any(|l| l.trim() == "enable f16;") {
+            c |= naga::valid::Capabilities::SHADER_FLOAT16;
+        }
+        c
     }
 
     /// Parses and validates the composed text with naga (`capabilities`: what the device may
@@ -357,8 +377,8 @@ impl Composed {
     }
 }
 
-/// The generated module [`NETWORK_LAYOUT`]: the sizes of the descriptor and of its records and
-/// the network's subgroup width, written from `mrpnn_nn`, [`crate::passes::RECORD_STRIDE`] and
+/// The generated module [`NETWORK_LAYOUT`]: the sizes of the descriptor, of its records and of
+/// the phase LUT, and the network's subgroup width, written from `mrpnn_nn`, [`crate::passes::RECORD_STRIDE`] and
 /// [`crate::network_code::LANES`], so that none is typed twice.
 pub fn network_layout() -> String {
     format!(
@@ -372,6 +392,8 @@ pub fn network_layout() -> String {
          // The records texture: RECORD_VEC4S texels a record, RECORDS_PER_ROW records a row.\n\
          const RECORD_VEC4S: u32 = {}u;\n\
          const RECORDS_PER_ROW: u32 = {}u;\n\
+         // Texels per side of the phase LUT (crates/render/src/sizes.rs).\n\
+         const PHASE_LUT_TEXELS: u32 = {}u;\n\
          fn record_texel(q: u32, i: u32) -> vec2<u32> {{\n\
          \x20   return vec2<u32>((q % RECORDS_PER_ROW) * RECORD_VEC4S + i, q / RECORDS_PER_ROW);\n\
          }}\n",
@@ -380,7 +402,8 @@ pub fn network_layout() -> String {
         crate::passes::RECORD_STRIDE,
         crate::network_code::LANES,
         crate::passes::queue::RECORD_VEC4S,
-        crate::passes::queue::RECORDS_PER_ROW
+        crate::passes::queue::RECORDS_PER_ROW,
+        crate::sizes::PHASE_LUT_RESOLUTION
     )
 }
 

@@ -2,10 +2,12 @@
 //! weights on the reference vectors) and the descriptor.
 
 use mrpnn_nn::{Descriptor, Network, Stencil, Weights};
+use mrpnn_render::network_code::Shape;
 use mrpnn_render::passes::descriptor;
 use mrpnn_render::{
-    CollisionRay, FeatureInputs, GpuContext, GpuScene, LabelWalker, NetworkMode, NetworkPass,
-    NetworkWeights, NeuralKernel, PointQuery, RenderSettings, Renderer,
+    CollisionRay, FeatureInputs, GpuContext, GpuScene, KernelOptions, LabelWalker, Lookups,
+    NetworkMode, NetworkPass, NetworkWeights, NeuralKernel, PointQuery, Precision, RenderSettings,
+    Renderer,
 };
 use mrpnn_scene::Scene;
 use mrpnn_volume::procedural;
@@ -76,6 +78,51 @@ fn gpu_network_matches_cpu_on_random_weights_and_descriptors() {
         "random weights: max relative |GPU - CPU| network difference over 96 descriptors = {worst:e}"
     );
     assert!(worst <= 1e-4, "{worst}");
+    let test = "gpu_network_matches_cpu_on_random_weights_and_descriptors (f16)";
+    if !ctx.device.features().contains(wgpu::Features::SHADER_F16) {
+        mrpnn_testkit::skip(test, "the adapter has no SHADER_F16", "MRPNN_REQUIRE_GPU");
+        return;
+    }
+    // The device's shape in f16 and the plain one (weights in storage buffers).
+    let device = Shape::for_device(&ctx.adapter_info, ctx.device.features()).with_half(true);
+    let plain = Shape::PLAIN.with_half(true);
+    for shape in if device == plain {
+        vec![plain]
+    } else {
+        vec![device, plain]
+    } {
+        let gpu = NetworkPass::with_shape(&ctx, shape)
+            .unwrap()
+            .evaluate(
+                &ctx,
+                &NetworkWeights::upload_for(&ctx, &weights, shape),
+                &inputs,
+            )
+            .unwrap();
+        let (worst, mean) = relative_errors(&gpu, &cpu, 1e-2);
+        eprintln!(
+            "random weights, {}: relative |GPU - CPU| over 96 descriptors: max {worst:e}, mean {mean:e}",
+            shape.module()
+        );
+        // f16 keeps 11 significant bits (a relative step of 4.9e-4 per rounding); through the
+        // network's ~30 layers, with sums of up to 144 products per row accumulated in f16,
+        // lavapipe measures a max of 3.6e-3 and a mean of 7e-4 (IEEE f16 there as on GPUs);
+        // the bounds leave 5x.
+        assert!(worst <= 2e-2 && mean <= 4e-3, "max {worst}, mean {mean}");
+    }
+}
+
+/// Max and mean of |gpu - cpu| / max(|cpu|, floor).
+fn relative_errors(gpu: &[f32], cpu: &[f32], floor: f32) -> (f32, f32) {
+    let e: Vec<f32> = gpu
+        .iter()
+        .zip(cpu)
+        .map(|(a, b)| (a - b).abs() / b.abs().max(floor))
+        .collect();
+    (
+        e.iter().copied().fold(0.0, f32::max),
+        e.iter().sum::<f32>() / e.len() as f32,
+    )
 }
 
 #[test]
@@ -137,10 +184,9 @@ fn gpu_descriptor_and_output_match_the_cpu_twins() {
     let data = features.read_features(&ctx).unwrap();
     let weights = Weights::random(11, 0.2);
     let net = Network::new(weights.clone());
-    let kernel = NeuralKernel::new(&ctx).unwrap();
-    let gpu_weights = NetworkWeights::upload(&ctx, &weights);
-    let mut rng = Rng(17);
+
     // Points inside the cloud, at its edge, and near a cube face (stencil partly outside).
+    let mut rng = Rng(17);
     let mut queries = Vec::new();
     for k in 0..24 {
         let u = if k < 20 {
@@ -155,40 +201,75 @@ fn gpu_descriptor_and_output_match_the_cpu_twins() {
         let omega = rng.unit();
         queries.push(PointQuery::new(u, omega, orthogonal(omega, rng.unit())));
     }
-    let results = kernel
-        .evaluate_points(&ctx, &features, &gpu_weights, &settings, &queries)
-        .unwrap();
     let stencil = Stencil::mrpnn();
     let inputs = FeatureInputs {
         light,
         density_scale: settings.density_scale,
         g: settings.g,
     };
-    let (mut worst_d, mut worst_s) = (0f32, 0f32);
-    for (q, r) in queries.iter().zip(&results) {
-        let want = descriptor::descriptor(&data, &stencil, &inputs, q.u, q.omega, q.y_axis);
-        for (a, b) in [
-            (&r.descriptor.density, &want.density),
-            (&r.descriptor.transmittance, &want.transmittance),
-            (&r.descriptor.phase, &want.phase),
-        ] {
-            for (x, y) in a.iter().zip(b.iter()) {
-                worst_d = worst_d.max((x - y).abs() / y.abs().max(1.0));
+    let wants: Vec<Descriptor> = queries
+        .iter()
+        .map(|q| descriptor::descriptor(&data, &stencil, &inputs, q.u, q.omega, q.y_axis))
+        .collect();
+    // Worst |GPU - CPU| / max(1, |CPU|) over the features, and worst S_ms relative error.
+    let compare = |lookups: Lookups| {
+        let kernel = NeuralKernel::with_options(
+            &ctx,
+            KernelOptions {
+                lookups,
+                precision: Precision::F32,
+            },
+        )
+        .unwrap();
+        let gpu_weights = kernel.upload_weights(&ctx, &weights);
+        let results = kernel
+            .evaluate_points(&ctx, &features, &gpu_weights, &settings, &queries)
+            .unwrap();
+        let (mut worst_d, mut worst_s) = (0f32, 0f32);
+        for (r, want) in results.iter().zip(&wants) {
+            for (a, b) in [
+                (&r.descriptor.density, &want.density),
+                (&r.descriptor.transmittance, &want.transmittance),
+                (&r.descriptor.phase, &want.phase),
+            ] {
+                for (x, y) in a.iter().zip(b.iter()) {
+                    worst_d = worst_d.max((x - y).abs() / y.abs().max(1.0));
+                }
             }
+            let s = net.s_ms(want, settings.albedo);
+            worst_s = worst_s.max(max_relative(&r.s_ms, &s, 1e-3));
         }
-        let s = net.s_ms(&want, settings.albedo);
-        worst_s = worst_s.max(max_relative(&r.s_ms, &s, 1e-3));
-    }
-    eprintln!(
-        "descriptor: max |GPU - CPU| / max(1, |CPU|) over 24 points x 576 features = {worst_d:e}; S_ms max relative = {worst_s:e}"
-    );
+        eprintln!(
+            "{lookups} lookups: max |GPU - CPU| / max(1, |CPU|) over 24 points x 576 features = {worst_d:e}; S_ms max relative = {worst_s:e}"
+        );
+        let dens: f32 = results
+            .iter()
+            .map(|r| r.descriptor.density.iter().sum::<f32>())
+            .sum();
+        assert!(dens > 1.0, "the points must see the cloud");
+        (worst_d, worst_s)
+    };
+    let (worst_d, worst_s) = compare(Lookups::Exact);
     assert!(worst_d <= 1e-5, "{worst_d}");
     assert!(worst_s <= 1e-4, "{worst_s}");
-    let dens: f32 = results
-        .iter()
-        .map(|r| r.descriptor.density.iter().sum::<f32>())
-        .sum();
-    assert!(dens > 1.0, "the points must see the cloud");
+    // The sampler's interpolation weights have the texture unit's precision (Vulkan guarantees
+    // 4 sub-texel bits, lavapipe and most GPUs have 8: a weight off by up to 2^-9), so the
+    // filtered features may differ by a few thousandths of a neighbouring texels' difference.
+    if ctx
+        .device
+        .features()
+        .contains(wgpu::Features::ADDRESS_MODE_CLAMP_TO_BORDER)
+    {
+        let (worst_d, worst_s) = compare(Lookups::Filtered);
+        assert!(worst_d <= 2e-2, "{worst_d}");
+        assert!(worst_s <= 2e-2, "{worst_s}");
+    } else {
+        mrpnn_testkit::skip(
+            "gpu_descriptor_and_output_match_the_cpu_twins (filtered part)",
+            "the adapter has no ADDRESS_MODE_CLAMP_TO_BORDER",
+            "MRPNN_REQUIRE_GPU",
+        );
+    }
 }
 
 /// The render kernel's network term, at its own collisions, against point mode at collisions

@@ -18,8 +18,8 @@
 use glam::Vec3;
 use mrpnn_nn::Weights;
 use mrpnn_render::{
-    CollisionRay, GpuContext, GpuScene, LabelWalker, NetworkWeights, NeuralKernel, PointQuery,
-    RenderSettings, WalkQuery, WalkSettings,
+    CollisionRay, GpuContext, GpuScene, LabelWalker, NeuralKernel, PointQuery, RenderSettings,
+    WalkQuery, WalkSettings,
 };
 use mrpnn_scene::Scene;
 
@@ -94,7 +94,7 @@ fn shipped_weights_predict_the_labels_at_the_default_scenes_collisions() {
             .evaluate_points(
                 &ctx,
                 &volume,
-                &NetworkWeights::upload(&ctx, weights),
+                &kernel.upload_weights(&ctx, weights),
                 &s,
                 &points,
             )

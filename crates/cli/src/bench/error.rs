@@ -49,6 +49,8 @@ pub struct BenchErrorArgs {
     /// Overwrite existing outputs.
     #[arg(long)]
     pub force: bool,
+    #[command(flatten)]
+    pub kernel: crate::kernel_args::KernelArgs,
 }
 
 /// One measurement.
@@ -360,16 +362,18 @@ pub fn run(a: &BenchErrorArgs) -> Result<(), Box<dyn std::error::Error>> {
     let ctx = GpuContext::new()?;
     let adapter = ctx.describe();
     println!("adapter: {adapter}");
-    let mut renderer = Renderer::new(&ctx, &weights)?;
+    let mut renderer = Renderer::with_options(&ctx, &weights, a.kernel.options())?;
+    let kernel = renderer.neural().describe();
+    println!("kernel: {kernel}");
     let scenes: Vec<Option<&Path>> = if a.scenes.is_empty() {
         vec![None]
     } else {
         a.scenes.iter().map(|p| Some(p.as_path())).collect()
     };
     let mut report = format!(
-        "# Error against run time\n\nAdapter: {adapter}. Reference: {} spp path tracing; MRPNN: \
-         {} frames of 1 sample per pixel; path tracer up to {} spp. Error: the paper's \
-         tone-mapped RMSE x100. Made by `mrpnn bench-error`.\n\n",
+        "# Error against run time\n\nAdapter: {adapter}. Reference: {} spp path tracing; MRPNN \
+         ({kernel}): {} frames of 1 sample per pixel; path tracer up to {} spp. Error: the \
+         paper's tone-mapped RMSE x100. Made by `mrpnn bench-error`.\n\n",
         a.reference_spp, a.frames, a.max_spp
     );
     let mut speedups = Vec::new();

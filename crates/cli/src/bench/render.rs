@@ -17,6 +17,8 @@ pub struct BenchRenderArgs {
     /// Timed runs (after a warm-up).
     #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=1000))]
     pub runs: u32,
+    #[command(flatten)]
+    pub kernel: crate::kernel_args::KernelArgs,
 }
 
 pub fn run(a: &BenchRenderArgs) -> Result<()> {
@@ -27,8 +29,9 @@ pub fn run(a: &BenchRenderArgs) -> Result<()> {
     let ctx = GpuContext::new()?;
     println!("adapter: {}", ctx.describe());
     let settings = RenderSettings::from_scene(&scene);
-    let mut renderer = Renderer::new(&ctx, &weights)?;
+    let mut renderer = Renderer::with_options(&ctx, &weights, a.kernel.options())?;
     renderer.set_volume(&ctx, &grid)?;
+    println!("kernel: {}", renderer.neural().describe());
     println!(
         "scene: {} at {} x {}, median of {runs} runs after a warm-up",
         scene.volume.path, settings.width, settings.height

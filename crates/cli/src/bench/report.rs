@@ -5,7 +5,7 @@
 
 use super::{Result, after_warm_up, median};
 use mrpnn_render::passes::mrpnn::FrameBreakdown;
-use mrpnn_render::{GpuScene, Renderer};
+use mrpnn_render::{GpuScene, KernelOptions, Precision, Renderer};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -28,6 +28,8 @@ pub struct BenchReportArgs {
     /// Overwrite --out.
     #[arg(long)]
     pub force: bool,
+    #[command(flatten)]
+    pub kernel: crate::kernel_args::KernelArgs,
 }
 
 /// Multiply-adds of one network evaluation with one distinct albedo channel: every weight
@@ -59,8 +61,13 @@ pub fn run(a: &BenchReportArgs) -> Result<()> {
     let scene = mrpnn_scene::Scene::default_scene();
     let grid = mrpnn_volume::procedural::default_cloud();
     let runs = a.runs;
-    let total =
-        3 * (runs + 1) as u64 + a.sizes.len() as u64 * 2 * (runs + 1) as u64 + runs as u64 + 1;
+    let f16 = ctx.has_f16();
+    let precisions = if f16 { 2 } else { 1 };
+    let total = 3 * (runs + 1) as u64
+        + a.sizes.len() as u64 * 2 * (runs + 1) as u64
+        + precisions * (runs + 1) as u64
+        + runs as u64
+        + 1;
     let bar = crate::progress::bar(total, "timed runs");
 
     // Per-pass times, every input changed each run.
@@ -73,8 +80,9 @@ pub fn run(a: &BenchReportArgs) -> Result<()> {
     drop(gpu);
 
     // Frames at each size: wall time of a frame, then one more frame profiled pass by pass.
-    let mut renderer = Renderer::new(&ctx, &weights)?;
+    let mut renderer = Renderer::with_options(&ctx, &weights, a.kernel.options())?;
     renderer.set_volume(&ctx, &grid)?;
+    let kernel = renderer.neural().describe();
     let mut frames = Vec::new();
     for &size in &a.sizes {
         let s = super::square_settings(&scene, size);
@@ -107,6 +115,31 @@ pub fn run(a: &BenchReportArgs) -> Result<()> {
         frames.push((size, med(&|r| r.0), med(&|r| r.1), parts));
     }
 
+    // The network stage per precision, on a frame of the first size.
+    let mut per_precision = Vec::new();
+    for precision in [Precision::F32, Precision::F16]
+        .into_iter()
+        .take(precisions as usize)
+    {
+        let options = KernelOptions {
+            precision,
+            ..a.kernel.options()
+        };
+        let mut r = Renderer::with_options(&ctx, &weights, options)?;
+        r.set_volume(&ctx, &grid)?;
+        let s = super::square_settings(&scene, a.sizes[0]);
+        let parts = after_warm_up(runs, |run| {
+            let mut prog = r.start_mrpnn(&ctx, &s, run)?;
+            r.advance_mrpnn(&ctx, &mut prog, 1)?;
+            let parts = r.profile_mrpnn(&ctx, &mut prog)?;
+            bar.inc(1);
+            Ok(parts)
+        })?;
+        let network_ms = median(parts.iter().map(|p| p.network_ms).collect());
+        let queries = median(parts.iter().map(|p| p.queries as f64).collect());
+        per_precision.push((precision, r.neural().describe(), network_ms, queries));
+    }
+
     // The adapter's FMA peak.
     let peak = mrpnn_render::passes::fma_peak::FmaPeak::new(&ctx, 1 << 16, 4096)?;
     let fma = peak.fmas() / median(after_warm_up(runs, |_| Ok(peak.run(&ctx)?))?);
@@ -120,8 +153,8 @@ pub fn run(a: &BenchReportArgs) -> Result<()> {
     writeln!(
         md,
         "Made by `mrpnn bench-report` (median of {runs} runs after a warm-up; wall time around \
-         each dispatch and its wait). Adapter: **{adapter}**. Scene: the embedded default cloud \
-         (128^3, density 128, g 0.857, grey albedo 1, side sun).\n"
+         each dispatch and its wait). Adapter: **{adapter}**; kernel: {kernel}. Scene: the embedded \
+         default cloud (128^3, density 128, g 0.857, grey albedo 1, side sun).\n"
     )?;
     writeln!(md, "## Precomputed passes\n")?;
     writeln!(md, "| pass | ms |\n|---|---|")?;
@@ -141,7 +174,11 @@ pub fn run(a: &BenchReportArgs) -> Result<()> {
         "| size | MRPNN ms/frame | path tracer ms/frame | collisions (network evaluations) | network evaluations/s (network stage) | network multiply-adds/s | fraction of FMA peak |"
     )?;
     writeln!(md, "|---|---|---|---|---|---|---|")?;
-    let precision = "f32";
+    let precision = if renderer.neural().network_shape().half {
+        "f16"
+    } else {
+        "f32"
+    };
     let mut last_fraction = 0.0;
     for (size, m, p, parts) in &frames {
         let evals = parts.queries as f64 / (parts.network_ms * 1e-3);
@@ -181,6 +218,27 @@ pub fn run(a: &BenchReportArgs) -> Result<()> {
             parts.resolve_ms,
             parts.total_ms()
         )?;
+    }
+    writeln!(
+        md,
+        "\nThe network stage per precision ({}^2 frame; the fraction is of the f32 FMA peak):\n",
+        a.sizes[0]
+    )?;
+    writeln!(
+        md,
+        "| precision | kernel | network ms | network evaluations/s | fraction of FMA peak |"
+    )?;
+    writeln!(md, "|---|---|---|---|---|")?;
+    for (p, described, network_ms, queries) in &per_precision {
+        let evals = queries / (network_ms * 1e-3);
+        writeln!(
+            md,
+            "| {p} | {described} | {network_ms:.1} | {evals:.3e} | {:.1}% |",
+            100.0 * evals * macs / fma
+        )?;
+    }
+    if !f16 {
+        writeln!(md, "\n(f16: this adapter has no SHADER_F16.)")?;
     }
     writeln!(
         md,

@@ -7,8 +7,8 @@
 
 use super::{Result, median_seconds};
 use mrpnn_render::{
-    FeatureInputs, GpuScene, Majorant, NetworkMode, NetworkWeights, NeuralKernel, PathTracer,
-    RenderSettings, Sampling,
+    FeatureInputs, GpuScene, Majorant, NetworkMode, NeuralKernel, PathTracer, RenderSettings,
+    Sampling,
 };
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -48,7 +48,7 @@ pub fn run(a: &BenchSkipArgs) -> Result<()> {
     let grid = mrpnn_volume::procedural::default_cloud();
     let s = super::square_settings(&scene, a.size);
     let neural = NeuralKernel::new(&ctx)?;
-    let weights = NetworkWeights::upload(&ctx, &weights);
+    let weights = neural.upload_weights(&ctx, &weights);
     let tracer = PathTracer::new(&ctx)?;
     let mut grid_scene = GpuScene::with_majorant(&ctx, &grid, Majorant::Grid(8))?;
     let mut global_scene = GpuScene::with_majorant(&ctx, &grid, Majorant::Global)?;

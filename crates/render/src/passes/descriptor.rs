@@ -14,7 +14,7 @@ use bytemuck::{Pod, Zeroable};
 use mrpnn_nn::{Descriptor, POINTS, Stencil};
 
 /// Group 1 of the MRPNN kernels (`descriptor.wgsl`): density mips, transmittance fields, phase
-/// LUT, the stencil.
+/// LUT, the stencil, the zero-border and clamp-to-edge samplers.
 pub const DESCRIPTOR_GROUP: GroupLayout = GroupLayout {
     module: "descriptor",
     group: 1,
@@ -23,8 +23,54 @@ pub const DESCRIPTOR_GROUP: GroupLayout = GroupLayout {
         Slot::Texture3d,
         Slot::Texture2d,
         Slot::Uniform,
+        Slot::Sampler,
+        Slot::Sampler,
     ],
 };
+
+/// How the gather reads the feature textures.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Lookups {
+    /// Texel loads interpolated in f32 (`descriptor_exact.wgsl`), as the CPU twin: the
+    /// reference, and the default.
+    #[default]
+    Exact,
+    /// One filtered sampler read per feature (`descriptor_filtered.wgsl`): fewer instructions
+    /// where the texture unit interpolates, at the unit's weight precision (see
+    /// docs/performance.md for its error against [`Lookups::Exact`]). Needs
+    /// `ADDRESS_MODE_CLAMP_TO_BORDER` (the density reads zero outside the grid).
+    Filtered,
+}
+
+impl Lookups {
+    /// The import that provides the lookups.
+    fn module(self) -> &'static str {
+        match self {
+            Lookups::Exact => "descriptor_exact",
+            Lookups::Filtered => "descriptor_filtered",
+        }
+    }
+}
+
+impl std::str::FromStr for Lookups {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Lookups, String> {
+        match s {
+            "exact" => Ok(Lookups::Exact),
+            "filtered" => Ok(Lookups::Filtered),
+            _ => Err(format!("unknown lookups {s:?}: exact or filtered")),
+        }
+    }
+}
+
+impl std::fmt::Display for Lookups {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str(match self {
+            Lookups::Exact => "exact",
+            Lookups::Filtered => "filtered",
+        })
+    }
+}
 
 /// Group 3 of `descriptor_gather.wgsl`: [`GatherParams`], the chunk, the queries, their
 /// count, the chunk's records.
@@ -40,53 +86,87 @@ pub const GATHER_GROUP: GroupLayout = GroupLayout {
     ],
 };
 
-/// One stencil point as the shader reads it.
+/// One stencil point as the shader reads it, with what the gather would otherwise recompute for
+/// every query: the point's footprint half-angle, its direction and its textures' sizes.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct StencilPoint {
-    /// Unit-frame point (low-frequency layers) or (1, 0, 0) (along the light).
-    pub point: [f32; 3],
-    /// Layer radius, or distance along the light.
-    pub radius: f32,
-    /// Density mip level.
-    pub mip: u32,
+    /// Offset from the collision in the view frame, `radius * point` (low-frequency layers),
+    /// or `(radius, 0, 0)` along the light; unit-cube lengths.
+    pub offset: [f32; 3],
+    /// Angular half-size of the point's footprint, `atan(0.5 * 2^mip / 256 / radius)`, radians.
+    pub half_angle: f32,
+    /// Unit direction of the offset in the view frame (`(1, 0, 0)` along the light and for
+    /// the centre point).
+    pub direction: [f32; 3],
     /// 1 for the layers along the light.
     pub along_light: u32,
-    /// Padding.
-    pub _pad: [u32; 2],
+    /// Density mip level.
+    pub mip: u32,
+    /// Texels per side of that mip level.
+    pub mip_texels: u32,
+    /// Transmittance level read there, `max(mip - 1, 0)`.
+    pub transmittance_level: u32,
+    /// Texels per side of that transmittance level.
+    pub transmittance_texels: u32,
 }
 
 crate::gpu_struct!(
     StencilPoint,
     "descriptor",
     "StencilPoint",
-    [point, radius, mip, along_light]
+    [
+        offset,
+        half_angle,
+        direction,
+        along_light,
+        mip,
+        mip_texels,
+        transmittance_level,
+        transmittance_texels
+    ]
 );
 
 /// The stencil's points in order, as the shader reads them.
 pub fn stencil_points(stencil: &Stencil) -> Vec<StencilPoint> {
     let mut points = Vec::with_capacity(POINTS);
+    let mut point = |offset: [f32; 3], radius: f32, mip: u32, along_light: bool| {
+        let norm = dot3(offset, offset).sqrt();
+        let direction = if along_light || norm == 0.0 {
+            [1.0, 0.0, 0.0]
+        } else {
+            offset.map(|c| c / norm)
+        };
+        let transmittance_level = mip.saturating_sub(1);
+        points.push(StencilPoint {
+            offset,
+            half_angle: half_angle(mip, radius),
+            direction,
+            along_light: along_light as u32,
+            mip,
+            mip_texels: sizes::level_resolution(sizes::MIP0_RESOLUTION, mip),
+            transmittance_level,
+            transmittance_texels: sizes::level_resolution(
+                sizes::TRANSMITTANCE_RESOLUTION,
+                transmittance_level,
+            ),
+        });
+    };
     for layer in &stencil.layers {
         for p in &layer.points {
-            points.push(StencilPoint {
-                point: *p,
-                radius: layer.radius,
-                mip: layer.mip,
-                along_light: 0,
-                _pad: [0; 2],
-            });
+            point(p.map(|c| layer.radius * c), layer.radius, layer.mip, false);
         }
         for d in &layer.distances {
-            points.push(StencilPoint {
-                point: [1.0, 0.0, 0.0],
-                radius: *d,
-                mip: layer.mip,
-                along_light: 1,
-                _pad: [0; 2],
-            });
+            point([*d, 0.0, 0.0], *d, layer.mip, true);
         }
     }
     points
+}
+
+/// Angular half-size of a stencil point of mip level `mip` at distance `radius`, radians
+/// (algorithm.md section 4).
+fn half_angle(mip: u32, radius: f32) -> f32 {
+    atan2_accurate(0.5 * (mip as f32).exp2() / 256.0, radius)
 }
 
 /// Uniforms of `descriptor_gather.wgsl`.
@@ -143,13 +223,30 @@ pub struct Gather {
 }
 
 impl Gather {
-    /// Compiles the kernel.
+    /// Compiles the kernel with exact lookups.
     pub fn new(ctx: &GpuContext) -> Result<Gather, RenderError> {
+        Self::with_lookups(ctx, Lookups::Exact)
+    }
+
+    /// Compiles the kernel with `lookups`; [`Lookups::Filtered`] fails with
+    /// [`RenderError::Unsupported`] on an adapter without clamp-to-border addressing.
+    pub fn with_lookups(ctx: &GpuContext, lookups: Lookups) -> Result<Gather, RenderError> {
+        let border = wgpu::Features::ADDRESS_MODE_CLAMP_TO_BORDER;
+        if lookups == Lookups::Filtered && !ctx.device.features().contains(border) {
+            return Err(RenderError::Unsupported {
+                adapter: ctx.adapter_info.name.clone(),
+                problem: format!(
+                    "filtered lookups need {border:?} (the density reads zero outside the grid); \
+                     use the exact lookups"
+                ),
+            });
+        }
         Ok(Gather {
-            kernel: ctx.kernel(
+            kernel: ctx.kernel_with(
                 "descriptor_gather",
                 "main",
                 &[None, Some(&DESCRIPTOR_GROUP), None, Some(&GATHER_GROUP)],
+                &[("descriptor_exact", lookups.module())],
             )?,
         })
     }
@@ -314,50 +411,33 @@ pub fn descriptor(
         omega[0] * y_axis[1] - omega[1] * y_axis[0],
     ];
     let cos_ol = dot3(omega, l);
+    // The light in the view frame: l . dhat for a direction given in that frame.
+    let l_frame = [cos_ol, dot3(y_axis, l), dot3(z_axis, l)];
     let (mut density, mut transmittance, mut phase) = (Vec::new(), Vec::new(), Vec::new());
-    let mut index = 0;
-    for layer in &stencil.layers {
-        let m = layer.mip as usize;
-        let offsets: Vec<([f32; 3], f32, bool)> = if layer.points.is_empty() {
-            layer
-                .distances
-                .iter()
-                .map(|&d| ([0.0; 3], d, true))
-                .collect()
+    for (index, sp) in stencil_points(stencil).iter().enumerate() {
+        let o = sp.offset;
+        let v: [f32; 3] = if sp.along_light == 1 {
+            [0, 1, 2].map(|a| u[a] + o[0] * l[a])
         } else {
-            layer
-                .points
-                .iter()
-                .map(|&p| (p, layer.radius, false))
-                .collect()
+            [0, 1, 2].map(|a| u[a] + (omega[a] * o[0] + y_axis[a] * o[1] + z_axis[a] * o[2]))
         };
-        for (p, r, along_light) in offsets {
-            let v: [f32; 3] = if along_light {
-                [0, 1, 2].map(|a| u[a] + r * l[a])
+        let data = &f.mips[sp.mip as usize];
+        let res = sp.mip_texels as usize;
+        let rho = trilinear_zero(data, res, v.map(|c| (c + 0.5) * res as f32));
+        density.push((1.0 + inputs.density_scale * rho / 64.0).ln());
+        transmittance.push(transmittance_at(f, v, sp.transmittance_level as usize, l));
+        phase.push(if index == 0 {
+            (1.0 + hg_pi(cos_ol, inputs.g)).ln()
+        } else {
+            // dhat = normalize(v - u), in the view frame `direction` (or l on the light ray).
+            let (to_camera, to_light) = if sp.along_light == 1 {
+                (cos_ol, 1.0)
             } else {
-                [0, 1, 2]
-                    .map(|a| u[a] + r * (omega[a] * p[0] + y_axis[a] * p[1] + z_axis[a] * p[2]))
+                (sp.direction[0], dot3(sp.direction, l_frame))
             };
-            let data = &f.mips[m];
-            let res = cube_res(data);
-            let rho = trilinear_zero(data, res, v.map(|c| (c + 0.5) * res as f32));
-            density.push((1.0 + inputs.density_scale * rho / 64.0).ln());
-            transmittance.push(transmittance_at(f, v, m.saturating_sub(1), l));
-            phase.push(if index == 0 {
-                (1.0 + hg_pi(cos_ol, inputs.g)).ln()
-            } else {
-                let dhat = if along_light {
-                    l
-                } else {
-                    let d = [v[0] - u[0], v[1] - u[1], v[2] - u[2]];
-                    let n = dot3(d, d).sqrt();
-                    d.map(|c| c / n)
-                };
-                let a = atan2_accurate(0.5 * (m as f32).exp2() / 256.0, r);
-                (1.0 + lut(f, dot3(omega, dhat), a) * lut(f, dot3(l, dhat), a)).ln()
-            });
-            index += 1;
-        }
+            let a = sp.half_angle;
+            (1.0 + lut(f, to_camera, a) * lut(f, to_light, a)).ln()
+        });
     }
     mrpnn_nn::Descriptor {
         density,

@@ -30,6 +30,8 @@ pub const GROUP_LAYOUTS: &[GroupLayout] = &[
     descriptor::GATHER_GROUP,
     network::NETWORK_GROUP,
     network::NETWORK_TEXTURES_GROUP,
+    network::NETWORK_HALF_GROUP,
+    network::NETWORK_TEXTURES_HALF_GROUP,
     network::NETWORK_PASS_GROUP,
     mrpnn::TRACK_GROUP,
     mrpnn::RESOLVE_GROUP,

@@ -6,8 +6,8 @@
 //! collisions evaluate the network together. Point mode runs the same gather and network passes
 //! on given points. Stateless: a render takes a [`GpuScene`] and the [`NetworkWeights`].
 
-use super::descriptor::{Gather, GatherParams, record_descriptor};
-use super::network::{NetworkParams, NetworkPass, NetworkWeights};
+use super::descriptor::{Gather, GatherParams, Lookups, record_descriptor};
+use super::network::{NetworkParams, NetworkPass, NetworkWeights, Precision};
 use super::queue::{ChunkArgs, PointQuery, Queue, args_kernel};
 use crate::bind::{Dispatch, GroupLayout, Kernel, Slot};
 use crate::camera::{LightingUniform, ViewUniform};
@@ -195,6 +195,7 @@ impl MrpnnProgress {
 
 /// The compiled MRPNN kernels (render and point mode).
 pub struct NeuralKernel {
+    lookups: Lookups,
     track: Kernel,
     args: Kernel,
     gather: Gather,
@@ -219,20 +220,59 @@ pub(crate) fn image_bytes(ctx: &GpuContext, w: u32, h: u32) -> Result<u64, Rende
     Ok(bytes)
 }
 
+/// What the MRPNN kernels are compiled with.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct KernelOptions {
+    /// How the descriptor gather reads the feature textures.
+    pub lookups: Lookups,
+    /// The network's arithmetic.
+    pub precision: Precision,
+}
+
 impl NeuralKernel {
-    /// Compiles the kernels.
+    /// Compiles the kernels with the default options.
     pub fn new(ctx: &GpuContext) -> Result<NeuralKernel, RenderError> {
+        Self::with_options(ctx, KernelOptions::default())
+    }
+
+    /// Compiles the kernels with `options`.
+    pub fn with_options(
+        ctx: &GpuContext,
+        options: KernelOptions,
+    ) -> Result<NeuralKernel, RenderError> {
         Ok(NeuralKernel {
+            lookups: options.lookups,
             track: ctx.kernel(
                 "mrpnn_track",
                 "main",
                 &[Some(&MEDIUM_GROUP), Some(&TRACK_GROUP)],
             )?,
             args: args_kernel(ctx)?,
-            gather: Gather::new(ctx)?,
-            network: NetworkPass::new(ctx)?,
+            gather: Gather::with_lookups(ctx, options.lookups)?,
+            network: NetworkPass::with_shape(ctx, options.precision.shape_on(ctx))?,
             resolve: ctx.kernel("mrpnn_resolve", "main", &[Some(&RESOLVE_GROUP)])?,
         })
+    }
+
+    /// Uploads checked `weights` in the form this kernel's network reads.
+    pub fn upload_weights(&self, ctx: &GpuContext, weights: &mrpnn_nn::Weights) -> NetworkWeights {
+        NetworkWeights::upload_for(ctx, weights, self.network.shape())
+    }
+
+    /// The network's shape (whether it runs in f16, how it reads its weights).
+    pub fn network_shape(&self) -> crate::network_code::Shape {
+        self.network.shape()
+    }
+
+    /// What the kernels were compiled with, e.g. "exact lookups, f32 network_textures".
+    pub fn describe(&self) -> String {
+        let shape = self.network.shape();
+        format!(
+            "{} lookups, {} {}",
+            self.lookups,
+            if shape.half { "f16" } else { "f32" },
+            shape.module()
+        )
     }
 
     /// Renders `frames` frames of 1 sample per pixel and returns their mean. `scene`'s

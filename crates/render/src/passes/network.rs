@@ -26,12 +26,81 @@ pub const NETWORK_TEXTURES_GROUP: GroupLayout = GroupLayout {
     slots: &[Slot::Texture1d; WEIGHT_BINDINGS],
 };
 
+/// Group 2 of the f16 network (`network_half`): the weights' storage buffers.
+pub const NETWORK_HALF_GROUP: GroupLayout = GroupLayout {
+    module: "network_half",
+    group: 2,
+    slots: &[Slot::Storage; WEIGHT_BINDINGS],
+};
+
+/// Group 2 of the f16 network with its weights in textures (`network_textures_half`).
+pub const NETWORK_TEXTURES_HALF_GROUP: GroupLayout = GroupLayout {
+    module: "network_textures_half",
+    group: 2,
+    slots: &[Slot::Texture1d; WEIGHT_BINDINGS],
+};
+
 /// The weights' bind group layout of a shape.
 fn weights_layout(shape: Shape) -> &'static GroupLayout {
-    if shape.texture {
-        &NETWORK_TEXTURES_GROUP
-    } else {
-        &NETWORK_GROUP
+    match (shape.texture, shape.half) {
+        (true, false) => &NETWORK_TEXTURES_GROUP,
+        (true, true) => &NETWORK_TEXTURES_HALF_GROUP,
+        (false, false) => &NETWORK_GROUP,
+        (false, true) => &NETWORK_HALF_GROUP,
+    }
+}
+
+/// The network's arithmetic precision.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Precision {
+    /// f16 where the adapter has `SHADER_F16` and is not a CPU (lavapipe converts every f16
+    /// operation to f32 and back, which measures slower: docs/performance.md), else f32.
+    #[default]
+    Auto,
+    /// f32 everywhere: the reference.
+    F32,
+    /// Weights and activations in f16 (see [`Shape::half`]); an error without `SHADER_F16`.
+    F16,
+}
+
+impl Precision {
+    /// Whether the network runs in f16 on `ctx`'s adapter.
+    pub fn half_on(self, ctx: &GpuContext) -> bool {
+        match self {
+            Precision::F32 => false,
+            Precision::F16 => true,
+            Precision::Auto => {
+                ctx.device.features().contains(wgpu::Features::SHADER_F16)
+                    && ctx.adapter_info.device_type != wgpu::DeviceType::Cpu
+            }
+        }
+    }
+
+    /// The network shape for `ctx`'s adapter at this precision.
+    pub fn shape_on(self, ctx: &GpuContext) -> Shape {
+        Shape::for_device(&ctx.adapter_info, ctx.device.features()).with_half(self.half_on(ctx))
+    }
+}
+
+impl std::str::FromStr for Precision {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Precision, String> {
+        match s {
+            "auto" => Ok(Precision::Auto),
+            "f32" => Ok(Precision::F32),
+            "f16" => Ok(Precision::F16),
+            _ => Err(format!("unknown precision {s:?}: auto, f32 or f16")),
+        }
+    }
+}
+
+impl std::fmt::Display for Precision {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str(match self {
+            Precision::Auto => "auto",
+            Precision::F32 => "f32",
+            Precision::F16 => "f16",
+        })
     }
 }
 
@@ -74,7 +143,7 @@ pub struct NetworkWeights {
 }
 
 impl NetworkWeights {
-    /// Uploads checked weights for the device's shape ([`Shape::for_device`]).
+    /// Uploads checked weights for the device's f32 shape ([`Shape::for_device`]).
     pub fn upload(ctx: &GpuContext, weights: &Weights) -> NetworkWeights {
         Self::upload_for(
             ctx,
@@ -87,6 +156,19 @@ impl NetworkWeights {
     pub fn upload_for(ctx: &GpuContext, weights: &Weights, shape: Shape) -> NetworkWeights {
         use wgpu::util::DeviceExt;
         let packed = WeightPacking::new().pack(weights);
+        // The bytes of one binding: f32 vec4s, or their f16 conversions.
+        let bytes = |b: &Vec<[f32; 4]>| -> Vec<u8> {
+            if shape.half {
+                let h: Vec<u16> = b
+                    .iter()
+                    .flatten()
+                    .map(|&x| half::f16::from_f32(x).to_bits())
+                    .collect();
+                bytemuck::cast_slice(&h).to_vec()
+            } else {
+                bytemuck::cast_slice(b).to_vec()
+            }
+        };
         let group = if shape.texture {
             let views: Vec<wgpu::TextureView> = packed
                 .iter()
@@ -104,12 +186,16 @@ impl NetworkWeights {
                                 mip_level_count: 1,
                                 sample_count: 1,
                                 dimension: wgpu::TextureDimension::D1,
-                                format: wgpu::TextureFormat::Rgba32Float,
+                                format: if shape.half {
+                                    wgpu::TextureFormat::Rgba16Float
+                                } else {
+                                    wgpu::TextureFormat::Rgba32Float
+                                },
                                 usage: wgpu::TextureUsages::TEXTURE_BINDING,
                                 view_formats: &[],
                             },
                             wgpu::util::TextureDataOrder::LayerMajor,
-                            bytemuck::cast_slice(b),
+                            &bytes(b),
                         )
                         .create_view(&Default::default())
                 })
@@ -118,7 +204,7 @@ impl NetworkWeights {
                 .iter()
                 .map(wgpu::BindingResource::TextureView)
                 .collect();
-            ctx.bind_group(&NETWORK_TEXTURES_GROUP, &resources)
+            ctx.bind_group(weights_layout(shape), &resources)
         } else {
             let buffers: Vec<wgpu::Buffer> = packed
                 .iter()
@@ -126,14 +212,18 @@ impl NetworkWeights {
                     ctx.device
                         .create_buffer_init(&wgpu::util::BufferInitDescriptor {
                             label: Some("network weights"),
-                            contents: bytemuck::cast_slice(b),
-                            usage: wgpu::BufferUsages::UNIFORM,
+                            contents: &bytes(b),
+                            usage: if shape.half {
+                                wgpu::BufferUsages::STORAGE
+                            } else {
+                                wgpu::BufferUsages::UNIFORM
+                            },
                         })
                 })
                 .collect();
             let resources: Vec<wgpu::BindingResource> =
                 buffers.iter().map(|b| b.as_entire_binding()).collect();
-            ctx.bind_group(&NETWORK_GROUP, &resources)
+            ctx.bind_group(weights_layout(shape), &resources)
         };
         NetworkWeights { shape, group }
     }
@@ -164,13 +254,16 @@ impl NetworkPass {
         )
     }
 
-    /// Compiles the kernel with the network's code shaped as `shape`.
+    /// Compiles the kernel with the network's code shaped as `shape`; an f16 shape on an
+    /// adapter without `SHADER_F16` is [`RenderError::Unsupported`].
     pub fn with_shape(ctx: &GpuContext, shape: Shape) -> Result<NetworkPass, RenderError> {
-        let network = match (shape.lanes, shape.texture) {
-            (true, true) => shader::NETWORK_TEXTURES,
-            (true, false) => shader::NETWORK_LANES,
-            _ => shader::NETWORK,
-        };
+        if shape.half && !ctx.device.features().contains(wgpu::Features::SHADER_F16) {
+            return Err(RenderError::Unsupported {
+                adapter: ctx.adapter_info.name.clone(),
+                problem: "the f16 network needs SHADER_F16; use --precision f32".into(),
+            });
+        }
+        let network = shape.module();
         Ok(NetworkPass {
             kernel: ctx.kernel_with(
                 "network_pass",

@@ -1,0 +1,27 @@
+//! The options every command that runs the MRPNN kernel takes: how the descriptor is gathered
+//! and the network's precision.
+
+use mrpnn_render::{KernelOptions, Lookups, Precision};
+
+/// `--lookups` and `--precision`.
+#[derive(clap::Args, Debug, Clone, Copy)]
+pub struct KernelArgs {
+    /// How the descriptor gather reads the feature textures: exact (texel loads in f32, the
+    /// reference) or filtered (one sampler read each; needs clamp-to-border addressing).
+    #[arg(long, default_value_t = Lookups::Exact)]
+    pub lookups: Lookups,
+    /// The network's arithmetic: auto (f16 on GPUs with SHADER_F16, f32 on CPU adapters, where
+    /// f16 measures slower), f32 (the reference) or f16.
+    #[arg(long, default_value_t = Precision::Auto)]
+    pub precision: Precision,
+}
+
+impl KernelArgs {
+    /// The kernel options these arguments ask for.
+    pub fn options(&self) -> KernelOptions {
+        KernelOptions {
+            lookups: self.lookups,
+            precision: self.precision,
+        }
+    }
+}

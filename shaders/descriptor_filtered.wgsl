@@ -1,0 +1,22 @@
+#import common
+#import descriptor
+
+// The descriptor's texture lookups through the samplers: one filtered read each, the texture
+// unit's interpolation (a GPU's is fixed point, a few bits of weight precision) instead of
+// descriptor_exact.wgsl's f32 arithmetic. Same functions and arguments as there; `texels` is
+// unused (the sampler knows the level's size).
+
+// Density mip `level` at uvw, trilinear, zero outside the grid.
+fn density_lookup(level: u32, texels: u32, uvw: vec3<f32>) -> f32 {
+    return textureSampleLevel(mips, zero_border, uvw, f32(level)).x;
+}
+
+// Transmittance field `level` at uvw, trilinear, clamped to the edge.
+fn transmittance_lookup(level: u32, texels: u32, uvw: vec3<f32>) -> f32 {
+    return textureSampleLevel(transmittance, clamp_edge, uvw, f32(level)).x;
+}
+
+// Bilinear phase LUT lookup, clamped: x = cosine, y = half-angle / 60 degrees.
+fn lut(c: f32, a: f32) -> f32 {
+    return textureSampleLevel(phase_lut, clamp_edge, vec2<f32>(c * 0.5f + 0.5f, a / (PI / 3.0f)), 0.0f).x;
+}
