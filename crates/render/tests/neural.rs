@@ -140,7 +140,8 @@ fn gpu_network_reproduces_the_reference_vectors() {
     ) else {
         return;
     };
-    let weights = NetworkWeights::upload(&ctx, &Weights::load(&wp).unwrap());
+    let reference = Weights::load(&wp).unwrap();
+    let weights = NetworkWeights::upload(&ctx, &reference);
     let (mut inputs, mut want) = (Vec::new(), Vec::new());
     for v in mrpnn_nn::reference_vectors(&std::fs::read_to_string(vp).unwrap()).unwrap() {
         inputs.push((v.descriptor, v.albedo));
@@ -153,6 +154,27 @@ fn gpu_network_reproduces_the_reference_vectors() {
     let worst = max_relative(&gpu, &want, 1e-2);
     eprintln!("reference weights: max relative |GPU - reference| over 48 vectors = {worst:e}");
     assert!(worst <= 1e-4, "{worst}");
+    if !ctx.has_f16() {
+        let why = "the adapter has no SHADER_F16 (f16 part)";
+        return mrpnn_testkit::skip(test, why, "MRPNN_REQUIRE_GPU");
+    }
+    let shape = Shape::for_device(&ctx.adapter_info, ctx.device.features()).with_half(true);
+    let gpu = NetworkPass::with_shape(&ctx, shape)
+        .unwrap()
+        .evaluate(
+            &ctx,
+            &NetworkWeights::upload_for(&ctx, &reference, shape),
+            &inputs,
+        )
+        .unwrap();
+    let (worst, mean) = relative_errors(&gpu, &want, 1e-2);
+    eprintln!(
+        "reference weights, {}: relative |GPU - reference| over 48 vectors: max {worst:e}, mean {mean:e}",
+        shape.module()
+    );
+    // The bounds of the random-weights test (see there); lavapipe measures a max of 7.8e-3 and
+    // a mean of 1.9e-3 here.
+    assert!(worst <= 2e-2 && mean <= 4e-3, "max {worst}, mean {mean}");
 }
 
 #[test]

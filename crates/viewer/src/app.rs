@@ -20,9 +20,52 @@ struct Screenshot {
     exit_code: Arc<Mutex<u8>>,
 }
 
+/// How many pixels the render has: a fraction of the viewport panel's, fixed or adapted to
+/// hold a frame time.
+pub(crate) struct Resolution {
+    /// Render pixels per screen pixel, along each axis (0.1 ..= 1).
+    pub(crate) scale: f32,
+    /// Adapt `scale` after each restart so that a frame takes about `target_ms`.
+    pub(crate) auto: bool,
+    pub(crate) target_ms: f32,
+    /// The viewport panel in screen pixels, at the last layout.
+    panel: (u32, u32),
+    /// Whether `auto` has looked at the frame time since the last restart.
+    checked: bool,
+}
+
+impl Resolution {
+    /// The render size for the panel (or `fixed` x `fixed`).
+    fn render_size(&self, fixed: Option<u32>) -> (u32, u32) {
+        match fixed {
+            Some(s) => (s, s),
+            None => {
+                let side = |p: u32| ((p as f32 * self.scale).round() as u32).clamp(8, 4096);
+                (side(self.panel.0), side(self.panel.1))
+            }
+        }
+    }
+
+    /// With `auto`, once per restart: rescales when a frame took more than 15% off the target
+    /// (the frame time goes with the pixel count), by at most 2x per step, so that a frame
+    /// dominated by fixed costs (a tiny first layout) does not throw the scale to an end.
+    fn adapt(&mut self, frame_ms: f64) {
+        if !self.auto || self.checked || frame_ms <= 0.0 {
+            return;
+        }
+        self.checked = true;
+        let factor = (self.target_ms as f64 / frame_ms).sqrt().clamp(0.5, 2.0) as f32;
+        let want = (self.scale * factor).clamp(0.1, 1.0);
+        if (want / self.scale - 1.0).abs() > 0.15 {
+            self.scale = want;
+        }
+    }
+}
+
 pub(crate) struct App {
     pub(crate) args: Args,
     pub(crate) session: Session,
+    pub(crate) resolution: Resolution,
     pub(crate) look: Look,
     pub(crate) display: Display,
     texture_id: egui::TextureId,
@@ -57,10 +100,10 @@ pub fn run(args: Args) -> Result<std::process::ExitCode, String> {
         renderer: eframe::Renderer::Wgpu,
         wgpu_options,
         viewport: egui::ViewportBuilder::default()
-            .with_inner_size([
-                args.size as f32 + 340.0,
-                (args.size as f32 + 90.0).max(640.0),
-            ])
+            .with_inner_size(match args.size {
+                Some(s) => [s as f32 + 340.0, (s as f32 + 90.0).max(640.0)],
+                None => [1100.0, 720.0],
+            })
             .with_title("mrpnn viewer"),
         ..Default::default()
     };
@@ -117,17 +160,25 @@ impl App {
         } else {
             Mode::Mrpnn
         };
-        let session = Session::new(ctx, renderer, args.size, mode)?;
+        let resolution = Resolution {
+            scale: 0.5,
+            auto: true,
+            target_ms: 100.0,
+            panel: (512, 512),
+            checked: false,
+        };
+        let size = resolution.render_size(args.size);
+        let session = Session::new(ctx, renderer, size, mode)?;
         let texture_id = rs.renderer.write().register_native_texture(
             &rs.device,
             &session.texture_view,
             wgpu::FilterMode::Linear,
         );
-        scene.camera.width = args.size;
-        scene.camera.height = args.size;
+        (scene.camera.width, scene.camera.height) = size;
         Ok(App {
             args,
             session,
+            resolution,
             look: Look::new(scene),
             display: Display {
                 exposure: 0.0,
@@ -146,14 +197,39 @@ impl App {
         })
     }
 
+    /// Resizes the render to the panel and resolution scale (if not fixed by `--size`), and
+    /// points egui's texture at the new viewport texture.
+    fn follow_panel(&mut self, frame: &eframe::Frame) {
+        let size = self.resolution.render_size(self.args.size);
+        if size == self.session.size() {
+            return;
+        }
+        self.session.resize(size);
+        if let Some(rs) = frame.wgpu_render_state() {
+            rs.renderer.write().update_egui_texture_from_wgpu_texture(
+                &rs.device,
+                &self.session.texture_view,
+                wgpu::FilterMode::Linear,
+                self.texture_id,
+            );
+        }
+        self.dirty = true;
+    }
+
     /// Restarts the accumulation if anything changed, then renders this refresh's share.
     fn render_step(&mut self) -> Result<(), String> {
         if self.dirty || !self.session.started() {
+            (self.look.scene.camera.width, self.look.scene.camera.height) = self.session.size();
             let settings = self.look.settings()?;
             self.status = self.session.restart(&settings)?;
             self.dirty = false;
+            self.resolution.checked = false;
         }
-        self.session.step(self.args.target_spp, &self.display)
+        self.session.step(self.args.target_spp, &self.display)?;
+        if self.args.size.is_none() && self.session.samples() >= 1 {
+            self.resolution.adapt(self.session.last_frame_ms);
+        }
+        Ok(())
     }
 
     fn screenshot_flow(&mut self, ui: &egui::Ui) {
@@ -226,10 +302,20 @@ impl App {
     }
 
     fn viewport(&mut self, ui: &mut egui::Ui) {
-        let size = self.args.size as f32;
-        let response = ui.add(
-            egui::Image::new((self.texture_id, egui::vec2(size, size))).sense(egui::Sense::drag()),
-        );
+        let shown = match self.args.size {
+            Some(s) => egui::vec2(s as f32, s as f32),
+            None => {
+                let avail = ui.available_size().max(egui::vec2(8.0, 8.0));
+                let ppp = ui.ctx().pixels_per_point();
+                self.resolution.panel = (
+                    (avail.x * ppp).round() as u32,
+                    (avail.y * ppp).round() as u32,
+                );
+                avail
+            }
+        };
+        let response =
+            ui.add(egui::Image::new((self.texture_id, shown)).sense(egui::Sense::drag()));
         let delta = response.drag_delta();
         let pan =
             ui.input(|i| i.modifiers.shift) || response.dragged_by(egui::PointerButton::Secondary);
@@ -260,7 +346,7 @@ impl App {
 }
 
 impl eframe::App for App {
-    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         if ui.input(|i| i.key_pressed(egui::Key::R)) {
             self.toggle_mode();
         }
@@ -278,6 +364,7 @@ impl eframe::App for App {
                 Err(e) => format!("could not open {}: {e}", path.display()),
             };
         }
+        self.follow_panel(frame);
         if let Err(e) = self.render_step() {
             self.status = format!("error: {e}");
         }
@@ -288,18 +375,24 @@ impl eframe::App for App {
             .resizable(false)
             .show(ui, |ui| {
                 let s = &self.session;
-                ui.label(format!(
-                    "{} | {:?} | {}/{} frames | {:.1} ms/frame{} | {}",
-                    s.ctx.adapter_info.name,
-                    s.mode,
-                    s.samples(),
-                    self.args.target_spp,
-                    s.last_frame_ms,
-                    s.evaluations_per_second()
-                        .map(|e| format!(" | {e:.0} network evals/s"))
-                        .unwrap_or_default(),
-                    self.status
-                ));
+                let (w, h) = s.size();
+                // One line whatever its length: a wrapping status would change the viewport's
+                // height, and so the render's size, at every restart.
+                ui.add(
+                    egui::Label::new(format!(
+                        "{} | {:?} | {w} x {h} px | {}/{} frames | {:.1} ms/frame{} | {}",
+                        s.ctx.adapter_info.name,
+                        s.mode,
+                        s.samples(),
+                        self.args.target_spp,
+                        s.last_frame_ms,
+                        s.evaluations_per_second()
+                            .map(|e| format!(" | {e:.0} network evals/s"))
+                            .unwrap_or_default(),
+                        self.status
+                    ))
+                    .truncate(),
+                );
             });
         egui::CentralPanel::default_margins().show(ui, |ui| self.viewport(ui));
         self.file_browser(&ui.ctx().clone());

@@ -170,6 +170,21 @@ impl App {
         })
         .response
         .on_disabled_hover_text("render the reference (R) once to compare against it");
+        if self.args.size.is_none() {
+            ui.heading("Resolution");
+            let r = &mut self.resolution;
+            ui.add_enabled(
+                !r.auto,
+                egui::Slider::new(&mut r.scale, 0.1..=1.0).text("scale (of the panel)"),
+            );
+            ui.checkbox(&mut r.auto, "automatic: hold a frame time");
+            ui.add_enabled(
+                r.auto,
+                egui::Slider::new(&mut r.target_ms, 10.0..=1000.0)
+                    .logarithmic(true)
+                    .text("target ms/frame"),
+            );
+        }
         ui.heading("View");
         ui.horizontal(|ui| {
             let label = if self.session.mode == Mode::Mrpnn {

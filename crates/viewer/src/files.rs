@@ -55,8 +55,7 @@ impl App {
             .renderer
             .set_volume(&self.session.ctx, &grid)
             .map_err(|e| e.to_string())?;
-        scene.camera.width = self.args.size;
-        scene.camera.height = self.args.size;
+        (scene.camera.width, scene.camera.height) = self.session.size();
         self.look = Look::new(scene);
         self.dirty = true;
         Ok(())

@@ -18,9 +18,10 @@ pub struct Args {
     /// Network weights (safetensors); default: the shipped weights.
     #[arg(long)]
     pub weights: Option<PathBuf>,
-    /// Render resolution (square), pixels.
-    #[arg(long, default_value_t = 192, value_parser = clap::value_parser!(u32).range(8..=4096))]
-    pub size: u32,
+    /// A fixed square render size, pixels; default: the image fills the viewport panel, at the
+    /// resolution scale of the controls (or the automatic one that holds a frame time).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(8..=4096))]
+    pub size: Option<u32>,
     /// Frames to accumulate before idling.
     #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..))]
     pub target_spp: u32,

@@ -49,8 +49,8 @@ pub struct Session {
     pub ctx: GpuContext,
     pub renderer: Renderer,
     tonemapper: Tonemapper,
-    /// Square image side, pixels.
-    size: u32,
+    /// Image width and height, pixels.
+    size: (u32, u32),
     pub mode: Mode,
     progress: Option<Progress>,
     // Owns the viewport texture that `texture_view` (and egui's texture id) refer to.
@@ -64,39 +64,51 @@ pub struct Session {
     rows_per_refresh: u32,
     // Network evaluations per MRPNN frame (read back once per restart).
     evaluations_per_frame: Option<u64>,
+    /// Wall time of the last whole frame, ms.
     pub last_frame_ms: f64,
+    // Time spent on the bands of the MRPNN frame in progress, ms.
+    band_ms: f64,
+}
+
+/// The viewport texture and the last reference image of a `size` image.
+fn viewport_targets(
+    ctx: &GpuContext,
+    (width, height): (u32, u32),
+) -> (wgpu::Texture, wgpu::TextureView, wgpu::Buffer) {
+    let texture = ctx.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("viewport"),
+        size: wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba8Unorm,
+        usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING,
+        view_formats: &[],
+    });
+    let view = texture.create_view(&Default::default());
+    let last_reference = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("last reference"),
+        size: width as u64 * height as u64 * 16,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    (texture, view, last_reference)
 }
 
 impl Session {
-    /// A session of `size`^2 pixels on `ctx` (the renderer holds no volume yet).
+    /// A session of `size` (width, height) pixels on `ctx` (the renderer holds no volume yet).
     pub fn new(
         ctx: GpuContext,
         renderer: Renderer,
-        size: u32,
+        size: (u32, u32),
         mode: Mode,
     ) -> Result<Session, String> {
         let tonemapper = Tonemapper::new(&ctx).map_err(|e| e.to_string())?;
-        let texture = ctx.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("viewport"),
-            size: wgpu::Extent3d {
-                width: size,
-                height: size,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba8Unorm,
-            usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        });
-        let texture_view = texture.create_view(&Default::default());
-        let last_reference = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("last reference"),
-            size: size as u64 * size as u64 * 16,
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
+        let (texture, texture_view, last_reference) = viewport_targets(&ctx, size);
         Ok(Session {
             ctx,
             renderer,
@@ -111,7 +123,26 @@ impl Session {
             rows_per_refresh: 8,
             evaluations_per_frame: None,
             last_frame_ms: 0.0,
+            band_ms: 0.0,
         })
+    }
+
+    /// Image width and height, pixels.
+    pub fn size(&self) -> (u32, u32) {
+        self.size
+    }
+
+    /// Changes the image size: new viewport texture (re-register [`Self::texture_view`] with
+    /// egui) and no accumulation until the next [`Self::restart`].
+    pub fn resize(&mut self, size: (u32, u32)) {
+        let (texture, view, last_reference) = viewport_targets(&self.ctx, size);
+        self.size = size;
+        self._texture = texture;
+        self.texture_view = view;
+        self.last_reference = last_reference;
+        self.has_reference = false;
+        self.progress = None;
+        self.rows_per_refresh = self.rows_per_refresh.min(size.1);
     }
 
     /// Frames (or samples per pixel) accumulated so far.
@@ -150,6 +181,7 @@ impl Session {
             )),
         });
         self.evaluations_per_frame = None;
+        self.band_ms = 0.0;
         let rebuilt = if self.mode == Mode::Mrpnn {
             self.renderer.last_rebuild().describe()
         } else {
@@ -174,13 +206,20 @@ impl Session {
                 // on slow adapters; changes restart at the next refresh.
                 Progress::Mrpnn(p) => {
                     let rows = self.rows_per_refresh;
+                    let frames = p.frames();
                     self.renderer
                         .advance_mrpnn_rows(&self.ctx, p, rows)
                         .map_err(|e| e.to_string())?;
                     let ms = t.elapsed().as_secs_f64() * 1e3;
-                    self.last_frame_ms = ms * self.size as f64 / rows as f64;
+                    // A frame's time is the sum of its bands' (the last band of a frame may
+                    // be shorter than asked for, so one band's time does not scale up).
+                    self.band_ms += ms;
+                    if p.frames() > frames {
+                        self.last_frame_ms = self.band_ms;
+                        self.band_ms = 0.0;
+                    }
                     let next = (rows as f64 * 50.0 / ms.max(1.0)).round() as u32;
-                    self.rows_per_refresh = next.clamp(1, self.size);
+                    self.rows_per_refresh = next.clamp(1, self.size.1);
                     if p.frames() == 1 && self.evaluations_per_frame.is_none() {
                         self.evaluations_per_frame = p.network_evaluations(&self.ctx).ok();
                     }
@@ -201,7 +240,7 @@ impl Session {
                 0,
                 &self.last_reference,
                 0,
-                size as u64 * size as u64 * 16,
+                size.0 as u64 * size.1 as u64 * 16,
             );
             self.has_reference = true;
         }
@@ -216,7 +255,7 @@ impl Session {
             progress.buffer(),
             &self.last_reference,
             view,
-            (size, size),
+            size,
             display.exposure,
             display.tone_map,
             &self.texture_view,
