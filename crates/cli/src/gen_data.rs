@@ -34,7 +34,8 @@ pub struct GenDataArgs {
     /// Master seed.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Comma-separated volume names (default: every training and validation volume).
+    /// Comma-separated volume names (default: every training and validation volume);
+    /// `first-data-sets`: the 17 volumes the model card's first data sets (v1, v2) sampled.
     #[arg(long, value_delimiter = ',')]
     pub volumes: Option<Vec<String>>,
     /// This run's part, K/N: units i with i % N == K (independent, mergeable pieces).
@@ -80,7 +81,14 @@ pub fn run(a: &GenDataArgs) -> Result<(), Box<dyn std::error::Error>> {
         ..DatasetConfig::default()
     };
     if let Some(v) = &a.volumes {
-        config.volumes = v.clone();
+        config.volumes = if v == &["first-data-sets"] {
+            mrpnn_datagen::volumes::FIRST_DATA_SETS
+                .iter()
+                .map(|s| s.to_string())
+                .collect()
+        } else {
+            v.clone()
+        };
     }
     config.validate()?;
     crate::output::check_dir(&a.out)?;

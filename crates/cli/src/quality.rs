@@ -25,7 +25,7 @@ pub struct QualityArgs {
     #[arg(
         long,
         value_delimiter = ',',
-        default_value = "cumulus-1,stratus-9,model"
+        default_value = "cumulus-1,stratus-9,model,cellular-1,plume-1"
     )]
     pub volumes: Vec<String>,
     /// Image side, pixels.
@@ -69,9 +69,18 @@ const ALBEDOS: [[f32; 3]; 2] = [[1.0; 3], [0.8, 0.9, 1.0]];
 /// The reference's seed: fixed, so every run of the table renders the same references.
 const REFERENCE_SEED: u32 = 17;
 
+/// The summary lines: clouds of the families trained on, clouds of the held-out families (no
+/// training volume comes from their generators), analytic shapes.
+const GROUPS: [&str; 3] = [
+    "clouds of the trained families",
+    "clouds of the held-out families",
+    "other shapes",
+];
+
 /// One configuration's errors.
 struct Row {
-    cloud: bool,
+    /// Which summary line it counts toward (see `GROUPS`).
+    group: usize,
     single: f64,
     base: Option<f64>,
     ours: f64,
@@ -211,7 +220,13 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
                         fmt(base.map(|b| ours / b))
                     )?;
                     rows.push(Row {
-                        cloud: spec.is_cloud(),
+                        group: if spec.is_held_out_family() {
+                            1
+                        } else if spec.is_cloud() {
+                            0
+                        } else {
+                            2
+                        },
                         single,
                         base,
                         ours,
@@ -222,8 +237,8 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     bar.finish_and_clear();
-    let summary = |cloud: bool| {
-        let r: Vec<&Row> = rows.iter().filter(|r| r.cloud == cloud).collect();
+    let summary = |group: usize| {
+        let r: Vec<&Row> = rows.iter().filter(|r| r.group == group).collect();
         if r.is_empty() {
             return None;
         }
@@ -235,8 +250,8 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
         Some((single, base, ours, wide, r.len()))
     };
     writeln!(md)?;
-    for (cloud, what) in [(true, "clouds"), (false, "other shapes")] {
-        if let Some((s, b, o, wide, n)) = summary(cloud) {
+    for (group, what) in GROUPS.iter().enumerate() {
+        if let Some((s, b, o, wide, n)) = summary(group) {
             writeln!(
                 md,
                 "Mean over {what}: single {s:.2}, baseline {}, ours {o:.2}{}; ours below half of \

@@ -1,6 +1,8 @@
-//! The volumes of the data set, by name: the training family (procedural clouds of four kinds,
-//! augmented clouds and analytic shapes), the validation volumes the trainer holds out, and the
-//! test volumes, which gen-data never samples (the quality table uses them).
+//! The volumes of the data set, by name: the training families (procedural clouds of several
+//! generators, augmented clouds and analytic shapes), the validation volumes the trainer holds
+//! out (from the training families), and the test volumes, which gen-data never samples (the
+//! quality table uses them): test volumes of the training families, and whole families no
+//! training volume comes from (held-out families: cellular cumulus and plumes).
 
 use mrpnn_volume::DenseGrid;
 use mrpnn_volume::procedural::{self, Shape};
@@ -33,6 +35,14 @@ enum Kind {
     Stratus(u64),
     Wispy(u64),
     DenseCore(u64),
+    Ridged(u64),
+    Deck(u64),
+    Fragments(u64),
+    Eroded(u64),
+    /// Held-out family.
+    Cellular(u64),
+    /// Held-out family.
+    Plume(u64),
     /// Cumulus with blur passes and noise mixing (the paper's augmentation).
     Augmented(u64, u32, f32),
     Shape(Shape),
@@ -66,6 +76,50 @@ pub const ALL: &[VolumeSpec] = &[
     spec("cumulus-2", Split::Test, Kind::Cumulus(2)),
     spec("stratus-9", Split::Test, Kind::Stratus(9)),
     spec("model", Split::Test, Kind::Shape(Shape::Model)),
+    // Generators made differently (after the first data sets, which sample the volumes above:
+    // the model card names them).
+    spec("ridged-601", Split::Train, Kind::Ridged(601)),
+    spec("ridged-602", Split::Train, Kind::Ridged(602)),
+    spec("deck-701", Split::Train, Kind::Deck(701)),
+    spec("deck-702", Split::Train, Kind::Deck(702)),
+    spec("fragments-801", Split::Train, Kind::Fragments(801)),
+    spec("fragments-802", Split::Train, Kind::Fragments(802)),
+    spec("eroded-901", Split::Train, Kind::Eroded(901)),
+    spec("eroded-902", Split::Train, Kind::Eroded(902)),
+    // Validation from every training family (with cumulus-104 and wispy-303 above).
+    spec("stratus-203", Split::Validation, Kind::Stratus(203)),
+    spec("dense-core-403", Split::Validation, Kind::DenseCore(403)),
+    spec("ridged-603", Split::Validation, Kind::Ridged(603)),
+    spec("deck-703", Split::Validation, Kind::Deck(703)),
+    spec("fragments-803", Split::Validation, Kind::Fragments(803)),
+    spec("eroded-903", Split::Validation, Kind::Eroded(903)),
+    // Held-out families: no training or validation volume comes from these generators.
+    spec("cellular-1", Split::Test, Kind::Cellular(1)),
+    spec("cellular-2", Split::Test, Kind::Cellular(2)),
+    spec("plume-1", Split::Test, Kind::Plume(1)),
+    spec("plume-2", Split::Test, Kind::Plume(2)),
+];
+
+/// The volumes the first data sets (v1, v2 of the model card) sampled, in their order: what
+/// `sampled()` gave before the generators made differently were added.
+pub const FIRST_DATA_SETS: &[&str] = &[
+    "cumulus-101",
+    "cumulus-102",
+    "cumulus-103",
+    "stratus-201",
+    "stratus-202",
+    "wispy-301",
+    "wispy-302",
+    "dense-core-401",
+    "dense-core-402",
+    "blurred-501",
+    "noisy-502",
+    "sphere",
+    "box",
+    "torus",
+    "shell",
+    "cumulus-104",
+    "wispy-303",
 ];
 
 impl VolumeSpec {
@@ -76,6 +130,12 @@ impl VolumeSpec {
             Kind::Stratus(s) => procedural::stratus(res, s),
             Kind::Wispy(s) => procedural::wispy(res, s),
             Kind::DenseCore(s) => procedural::dense_core(res, s),
+            Kind::Ridged(s) => procedural::ridged(res, s),
+            Kind::Deck(s) => procedural::deck(res, s),
+            Kind::Fragments(s) => procedural::fragments(res, s),
+            Kind::Eroded(s) => procedural::eroded(res, s),
+            Kind::Cellular(s) => procedural::cellular(res, s),
+            Kind::Plume(s) => procedural::plume(res, s),
             Kind::Augmented(s, blur, noise) => {
                 procedural::augment(&procedural::cumulus(res, s), blur, noise, s)
             }
@@ -86,6 +146,29 @@ impl VolumeSpec {
     /// Whether it is a cloud (the quality target differs for clouds and shapes).
     pub fn is_cloud(&self) -> bool {
         !matches!(self.kind, Kind::Shape(_))
+    }
+
+    /// Whether its generator is a held-out family: no volume gen-data samples comes from it.
+    pub fn is_held_out_family(&self) -> bool {
+        matches!(self.kind, Kind::Cellular(_) | Kind::Plume(_))
+    }
+
+    /// The generator family (the name without its seed).
+    pub fn family(&self) -> &'static str {
+        match self.kind {
+            Kind::Cumulus(_) => "cumulus",
+            Kind::Stratus(_) => "stratus",
+            Kind::Wispy(_) => "wispy",
+            Kind::DenseCore(_) => "dense-core",
+            Kind::Ridged(_) => "ridged",
+            Kind::Deck(_) => "deck",
+            Kind::Fragments(_) => "fragments",
+            Kind::Eroded(_) => "eroded",
+            Kind::Cellular(_) => "cellular",
+            Kind::Plume(_) => "plume",
+            Kind::Augmented(..) => "augmented",
+            Kind::Shape(_) => "shapes",
+        }
     }
 }
 
@@ -110,5 +193,60 @@ mod tests {
         }
         assert!(sampled().iter().all(|v| v.split != Split::Test));
         assert!(ALL.iter().filter(|v| v.split == Split::Validation).count() >= 2);
+    }
+
+    #[test]
+    fn held_out_families_are_never_sampled_and_every_training_family_has_validation() {
+        let held_out: Vec<&str> = ALL
+            .iter()
+            .filter(|v| v.is_held_out_family())
+            .map(|v| v.family())
+            .collect();
+        assert!(
+            held_out
+                .iter()
+                .collect::<std::collections::HashSet<_>>()
+                .len()
+                >= 2
+        );
+        for v in sampled() {
+            assert!(!held_out.contains(&v.family()), "{} is sampled", v.name);
+        }
+        // Every cloud family trained on has a validation volume (augmented and shapes are
+        // variations of the cumulus and analytic, validated through it and the test table).
+        for v in ALL
+            .iter()
+            .filter(|v| v.split == Split::Train && v.is_cloud())
+        {
+            let family = v.family();
+            if family == "augmented" {
+                continue;
+            }
+            assert!(
+                ALL.iter()
+                    .any(|w| w.split == Split::Validation && w.family() == family),
+                "no validation volume of {family}"
+            );
+        }
+        for name in FIRST_DATA_SETS {
+            assert!(
+                by_name(name).is_some_and(|v| v.split != Split::Test),
+                "{name}"
+            );
+        }
+    }
+
+    #[test]
+    fn every_volume_builds_with_density_in_it() {
+        for v in ALL {
+            let g = v.build(32);
+            let filled = g.data().iter().filter(|d| **d > 0.01).count();
+            assert!(filled > 32, "{}: {filled} voxels above 0.01", v.name);
+            assert!(
+                g.data()
+                    .iter()
+                    .all(|d| d.is_finite() && *d >= 0.0 && *d <= 1.0)
+            );
+        }
     }
 }

@@ -1,5 +1,6 @@
 //! Seeded, deterministic procedural volumes: a cumulus-like cloud (the embedded default scene),
-//! stratus, wispy and dense-core clouds and analytic shapes (the training family), and the
+//! stratus, wispy and dense-core clouds, generators made differently (cellular Worley cumulus,
+//! ridged fBm, layered decks, plumes, fragments, eroded cumulus), analytic shapes, and the
 //! paper's blur / noise-mixing augmentations.
 //!
 //! Only `+`, `*`, `floor` and comparisons are used on `f32`, so the same seed gives the same
@@ -224,6 +225,209 @@ pub fn dense_core(res: usize, seed: u64) -> DenseGrid {
                 .sum::<f32>()
                 .sqrt();
             v * (0.15 + 0.85 * smoothstep(0.8, 0.1, r))
+        })
+        .collect();
+    DenseGrid::new([res; 3], data).expect("finite")
+}
+
+/// Squared distance to the nearest feature point (one jittered point per unit cell), Worley's
+/// F1 squared, for p in cell units: 0 at a cell's point, about 0.3 and more between points.
+fn worley2(p: [f32; 3], seed: u64) -> f32 {
+    let c = p.map(|v| v.floor());
+    let mut best = f32::MAX;
+    for dz in -1..=1 {
+        for dy in -1..=1 {
+            for dx in -1..=1 {
+                let cell = [c[0] as i32 + dx, c[1] as i32 + dy, c[2] as i32 + dz];
+                let mut d2 = 0.0;
+                for (a, &k) in cell.iter().enumerate() {
+                    let jitter = hash3(cell[0], cell[1], cell[2], seed.wrapping_add(a as u64 * 31));
+                    let q = k as f32 + jitter;
+                    d2 += (p[a] - q) * (p[a] - q);
+                }
+                best = best.min(d2);
+            }
+        }
+    }
+    best
+}
+
+/// Billows in [0, 1]: 1 at the feature points, falling off toward the cell borders (rounded
+/// lumps, the cauliflower look of Worley-based cloud modelling).
+fn billows(p: [f32; 3], seed: u64) -> f32 {
+    (1.0 - worley2(p, seed) * 1.6).max(0.0)
+}
+
+/// A cellular (Worley) cumulus: a few large lobes whose surface is made of rounded billows at
+/// two scales (cauliflower tops), over a sharp flat base, with a sharper edge than [`cumulus`].
+pub fn cellular(res: usize, seed: u64) -> DenseGrid {
+    let mut rng = SplitMix(seed ^ 0x4345_4C4C);
+    let mut lobes = vec![([0.5, 0.42, 0.5], rng.range(0.24, 0.3))];
+    for _ in 0..2 + (rng.next_u64() % 3) as usize {
+        let c = [
+            rng.range(0.3, 0.7),
+            rng.range(0.42, 0.6),
+            rng.range(0.3, 0.7),
+        ];
+        lobes.push((c, rng.range(0.12, 0.2)));
+    }
+    let base = rng.range(0.22, 0.32);
+    let (coarse, fine) = (rng.next_u64(), rng.next_u64());
+    field(res, |p| {
+        let shape = lobes
+            .iter()
+            .map(|(c, r)| {
+                let d2 = (0..3).map(|a| (p[a] - c[a]) * (p[a] - c[a])).sum::<f32>();
+                1.0 - d2 / (r * r)
+            })
+            .fold(f32::NEG_INFINITY, f32::max);
+        if shape < -0.8 {
+            return 0.0;
+        }
+        let b =
+            0.7 * billows(p.map(|v| v * 7.0), coarse) + 0.3 * billows(p.map(|v| v * 17.0), fine);
+        let d = shape + 0.9 * (b - 0.45);
+        smoothstep(0.0, 0.12, d) * smoothstep(base, base + 0.015, p[1]) * face_margin(p)
+    })
+}
+
+/// Ridged multifractal fBm (sharp crests where a noise octave crosses its middle) inside a
+/// flattened ellipsoid, thresholded: a spectrum and a threshold unlike [`cumulus`]'s.
+pub fn ridged(res: usize, seed: u64) -> DenseGrid {
+    let mut rng = SplitMix(seed ^ 0x5249_4447);
+    let threshold = rng.range(0.5, 0.62);
+    let axes = [
+        rng.range(0.3, 0.4),
+        rng.range(0.16, 0.24),
+        rng.range(0.3, 0.4),
+    ];
+    let noise_seed = rng.next_u64();
+    field(res, |p| {
+        let e = (0..3)
+            .map(|a| ((p[a] - 0.5) / axes[a]) * ((p[a] - 0.5) / axes[a]))
+            .sum::<f32>();
+        if e > 1.0 {
+            return 0.0;
+        }
+        let (mut sum, mut amp, mut weight, mut freq) = (0.0, 0.5, 1.0, 5.0);
+        for o in 0..4u64 {
+            let n = value_noise(p.map(|v| v * freq), noise_seed.wrapping_add(o * 104_729));
+            let ridge = 1.0 - (2.0 * n - 1.0).abs();
+            let r = ridge * ridge * weight;
+            sum += amp * r;
+            weight = (r * 2.0).min(1.0);
+            amp *= 0.5;
+            freq *= 2.1;
+        }
+        smoothstep(threshold, threshold + 0.12, sum + 0.35 * (1.0 - e)) * face_margin(p)
+    })
+}
+
+/// Layered stratus decks: two to four thin sheets at different heights with gaps between,
+/// each broken by holes where a 2D noise falls below a threshold.
+pub fn deck(res: usize, seed: u64) -> DenseGrid {
+    let mut rng = SplitMix(seed ^ 0x4445_434B);
+    let n = 2 + (rng.next_u64() % 3) as usize;
+    let layers: Vec<(f32, f32, f32, u64)> = (0..n)
+        .map(|i| {
+            let centre = 0.2 + 0.6 * (i as f32 + rng.range(0.3, 0.7)) / n as f32;
+            (
+                centre,
+                rng.range(0.025, 0.05),
+                rng.range(0.3, 0.9),
+                rng.next_u64(),
+            )
+        })
+        .collect();
+    let holes = rng.range(0.4, 0.55);
+    field(res, |p| {
+        let mut v: f32 = 0.0;
+        for &(centre, half, density, s) in &layers {
+            let n = fbm([p[0] * 5.0, centre * 9.0, p[2] * 5.0], 4, s);
+            let t = half * (0.6 + 0.8 * n);
+            let d = 1.0 - (p[1] - centre).abs() / t;
+            v = v.max(density * smoothstep(0.0, 0.5, d) * smoothstep(holes, holes + 0.1, n));
+        }
+        v * face_margin(p)
+    })
+}
+
+/// A smoke-like plume: a column rising from near the bottom, widening and bending as it rises,
+/// its radius and density modulated by domain-warped turbulence, thinning toward the top.
+pub fn plume(res: usize, seed: u64) -> DenseGrid {
+    let mut rng = SplitMix(seed ^ 0x504C_554D);
+    let foot = [rng.range(0.4, 0.6), rng.range(0.4, 0.6)];
+    let drift = [rng.range(-0.5, 0.5), rng.range(-0.5, 0.5)];
+    let (warp_seed, noise_seed) = (rng.next_u64(), rng.next_u64());
+    field(res, |p| {
+        let h = ((p[1] - 0.08) / 0.84).clamp(0.0, 1.0);
+        if p[1] < 0.08 || p[1] > 0.92 {
+            return 0.0;
+        }
+        let w = fbm(p.map(|v| v * 3.0), 3, warp_seed) - 0.5;
+        let c = [
+            foot[0] + drift[0] * h * h + 0.12 * w,
+            foot[1] + drift[1] * h * h - 0.1 * w,
+        ];
+        let radius = 0.04 + 0.22 * h;
+        let r2 =
+            ((p[0] - c[0]) * (p[0] - c[0]) + (p[2] - c[1]) * (p[2] - c[1])) / (radius * radius);
+        let turbulence = fbm(p.map(|v| v * 9.0), 4, noise_seed);
+        let d = 1.0 - r2 + 0.8 * (turbulence - 0.5);
+        smoothstep(0.0, 0.5, d) * (1.0 - 0.7 * h) * face_margin(p)
+    })
+}
+
+/// Fragments: 20 to 40 small eroded puffs scattered through a wide region (broken cumulus,
+/// much empty space between dense bits).
+pub fn fragments(res: usize, seed: u64) -> DenseGrid {
+    let mut rng = SplitMix(seed ^ 0x4652_4147);
+    let n = 20 + (rng.next_u64() % 21) as usize;
+    let puffs: Vec<([f32; 3], f32)> = (0..n)
+        .map(|_| {
+            let c = [
+                rng.range(0.15, 0.85),
+                rng.range(0.3, 0.7),
+                rng.range(0.15, 0.85),
+            ];
+            (c, rng.range(0.03, 0.08))
+        })
+        .collect();
+    let noise_seed = rng.next_u64();
+    field(res, |p| {
+        let shape = puffs
+            .iter()
+            .map(|(c, r)| {
+                let d2 = (0..3).map(|a| (p[a] - c[a]) * (p[a] - c[a])).sum::<f32>();
+                1.0 - d2 / (r * r)
+            })
+            .fold(f32::NEG_INFINITY, f32::max);
+        if shape < -1.0 {
+            return 0.0;
+        }
+        let n = fbm(p.map(|v| v * 14.0), 3, noise_seed);
+        smoothstep(0.0, 0.3, shape + 0.9 * (n - 0.5)) * face_margin(p)
+    })
+}
+
+/// A [`cumulus`] eroded from its surface inward by high-frequency Worley cells: the density
+/// falls to zero in the cells' gaps near the surface, leaving a pitted, crumbling edge.
+pub fn eroded(res: usize, seed: u64) -> DenseGrid {
+    let base = cumulus(res, seed ^ 0xE40D);
+    let erosion_seed = seed ^ 0x5EED;
+    let inv = 1.0 / res as f32;
+    let data = base
+        .data()
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| {
+            if v <= 0.0 {
+                return 0.0;
+            }
+            let p = [i % res, (i / res) % res, i / (res * res)].map(|a| (a as f32 + 0.5) * inv);
+            let cells = billows(p.map(|c| c * 16.0), erosion_seed);
+            // Thin density (the surface) is eroded most; the core keeps most of its density.
+            (v - 0.7 * (1.0 - cells) * (1.0 - v)).max(0.0)
         })
         .collect();
     DenseGrid::new([res; 3], data).expect("finite")
