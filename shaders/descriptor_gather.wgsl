@@ -37,7 +37,7 @@ fn transmittance_at(v: vec3<f32>, level: u32, texels: u32, l: vec3<f32>, inv: ve
     let t_in = max(max(lo.x, lo.y), lo.z);
     let t_out = min(min(hi.x, hi.y), hi.z);
     let outside = any(abs(v) > vec3<f32>(0.5f));
-    // Branch-free (see mrpnn_render.wgsl on uniform control flow): always one texture read.
+    // Branch-free (see `main` below on uniform control flow): always one texture read.
     let p = select(v, v + max(t_in, 0.0f) * l, outside);
     let tr = transmittance_lookup(level, texels, p + vec3<f32>(0.5f));
     return select(tr, 1.0f, outside && t_out < max(t_in, 0.0f));
