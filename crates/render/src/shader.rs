@@ -478,10 +478,11 @@ mod tests {
         );
     }
 
-    /// f32 everywhere: no float literal without its `f` suffix (e.g. `1.0` instead of `1.0f`).
+    /// f32 everywhere: no float literal without its `f` suffix (e.g. `1.0` instead of `1.0f`);
+    /// `h` (f16) only in a module that enables f16.
     #[test]
     fn float_literals_are_f32() {
-        let untyped = |line: &str| {
+        let untyped = |line: &str, f16: bool| {
             let b = line.as_bytes();
             let mut i = 0;
             while i < b.len() {
@@ -499,12 +500,14 @@ mod tests {
                     }
                     let lit = &line[start..i];
                     let suffix = b.get(i).copied();
-                    if (lit.contains('.') || lit.contains('e')) && suffix != Some(b'f') {
+                    let float_suffix = suffix == Some(b'f') || f16 && suffix == Some(b'h');
+                    if (lit.contains('.') || lit.contains('e')) && !float_suffix {
                         return Some(lit.to_string());
                     }
                     if !lit.contains('.')
                         && !lit.contains('e')
-                        && !matches!(suffix, Some(b'u' | b'i' | b'f'))
+                        && !matches!(suffix, Some(b'u' | b'i'))
+                        && !float_suffix
                     {
                         return Some(lit.to_string());
                     }
@@ -516,12 +519,13 @@ mod tests {
         };
         for name in all_modules() {
             let src = module_source(&name).unwrap();
+            let f16 = src.lines().any(|l| l.trim() == "enable f16;");
             for (n, line) in src.lines().enumerate() {
                 let code = line.split("//").next().unwrap();
                 if code.trim_start().starts_with('@') || code.trim_start().starts_with('#') {
                     continue; // attributes (@binding(0)) and imports
                 }
-                if let Some(lit) = untyped(code) {
+                if let Some(lit) = untyped(code, f16) {
                     panic!(
                         "{}:{}: untyped literal {lit:?} in `{}`",
                         file_label(&name),
