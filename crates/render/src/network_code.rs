@@ -67,10 +67,33 @@ fn code_site(t: &TensorSpec) -> String {
     n.trim_end_matches(".weight").to_string()
 }
 
+/// The tensors whose f16 rounding residual is packed too (`NAME.lo`, see [`packed_layout`]):
+/// the output layer. Its 16 weights sum activations into `yhat` with much cancellation, so
+/// rounding them to f16 alone made images 2.3% brighter (model-side, 64^2); as `hi + lo` pairs
+/// of f16 they keep about 22 bits.
+const SPLIT_IN_F16: [&str; 2] = ["albedo.output.weight", "albedo.output.bias"];
+
+/// crates/nn's layout plus the residual tensors of [`SPLIT_IN_F16`].
+fn packed_layout() -> Vec<TensorSpec> {
+    let mut layout = mrpnn_nn::layout();
+    for name in SPLIT_IN_F16 {
+        let t = layout
+            .iter()
+            .find(|t| t.name == name)
+            .unwrap_or_else(|| panic!("{name}"))
+            .clone();
+        layout.push(TensorSpec {
+            name: format!("{name}.lo"),
+            ..t
+        });
+    }
+    layout
+}
+
 impl WeightPacking {
     /// The packing of crates/nn's layout: code sites first-fit by decreasing size.
     pub fn new() -> WeightPacking {
-        let layout = mrpnn_nn::layout();
+        let layout = packed_layout();
         let mut sites: Vec<(String, Vec<&TensorSpec>)> = Vec::new();
         for t in &layout {
             let s = code_site(t);
@@ -132,9 +155,20 @@ impl WeightPacking {
             .iter()
             .map(|&n| vec![[0.0; 4]; n.max(1)])
             .collect();
-        for t in mrpnn_nn::layout() {
+        for t in packed_layout() {
             let (b, off) = self.at(&t.name);
-            let v = weights.get(&t.name);
+            let residual: Vec<f32>;
+            let v = match t.name.strip_suffix(".lo") {
+                Some(base) => {
+                    residual = weights
+                        .get(base)
+                        .iter()
+                        .map(|&w| w - half::f16::from_f32(w).to_f32())
+                        .collect();
+                    &residual[..]
+                }
+                None => weights.get(&t.name),
+            };
             let (rows, cols) = if t.bias {
                 (1, t.rows)
             } else {
@@ -241,7 +275,8 @@ pub struct Shape {
     pub streams_unrolled: bool,
     /// Weights and activations in f16 (`enable f16;`, the adapter's `SHADER_F16`): each
     /// row's products accumulated in f16 `vec4`s, their sum, the bias and the activation
-    /// function in f32, the descriptor's pooling and the output in f32. Uniform weights become
+    /// function in f32, the descriptor's pooling in f32, and the output layer in f32 from
+    /// hi + lo f16 pairs of its weights (see `SPLIT_IN_F16`). Uniform weights become
     /// a storage buffer of `vec4<f16>` (a uniform array's stride must be 16 bytes) or
     /// `rgba16float` textures.
     pub half: bool,
@@ -895,8 +930,47 @@ pub fn network_module(shape: Shape) -> String {
     y = carried;
     let out_w = fixed("albedo.output.weight");
     let out_b = fixed("albedo.output.bias");
-    let out = dense(&mut c, 1, &y, &out_w, Some(&out_b), Act::Relu, shape);
-    c.line(1, &format!("return f32({}.x);", out[0]));
+    if shape.half {
+        // In f32, from the hi + lo f16 pairs of SPLIT_IN_F16 (constant offsets: one load for
+        // all lanes, no broadcast needed).
+        let load = |name: &str, k: usize| {
+            let (b, off) = p.at(name);
+            if shape.texture {
+                format!("textureLoad(w{b}, i32({}u), 0i)", off + k)
+            } else {
+                format!("vec4<f32>(w{b}[{}u])", off + k)
+            }
+        };
+        assert_eq!(
+            y.len(),
+            out_w.cols.div_ceil(4),
+            "inputs of the output layer"
+        );
+        c.line(1, "var out_acc = vec4<f32>(0.0f);");
+        for (k, yk) in y.iter().enumerate() {
+            let w = format!(
+                "{} + {}",
+                load("albedo.output.weight", k),
+                load("albedo.output.weight.lo", k)
+            );
+            c.line(1, &format!("out_acc = fma({w}, vec4<f32>({yk}), out_acc);"));
+        }
+        c.line(
+            1,
+            &format!(
+                "let out_bias = {} + {};",
+                load("albedo.output.bias", 0),
+                load("albedo.output.bias.lo", 0)
+            ),
+        );
+        c.line(
+            1,
+            "return max(((out_acc.x + out_acc.y) + (out_acc.z + out_acc.w)) + out_bias.x, 0.0f);",
+        );
+    } else {
+        let out = dense(&mut c, 1, &y, &out_w, Some(&out_b), Act::Relu, shape);
+        c.line(1, &format!("return f32({}.x);", out[0]));
+    }
     let _ = writeln!(
         m,
         "// yhat for one albedo channel value (after feature_stage).\n\

@@ -106,8 +106,8 @@ fn gpu_network_matches_cpu_on_random_weights_and_descriptors() {
         );
         // f16 keeps 11 significant bits (a relative step of 4.9e-4 per rounding); through the
         // network's ~30 layers, with sums of up to 144 products per row accumulated in f16,
-        // lavapipe measures a max of 3.6e-3 and a mean of 7e-4 (IEEE f16 there as on GPUs);
-        // the bounds leave 5x.
+        // lavapipe measures a max of 2.5e-3 and a mean of 6.2e-4 (IEEE f16 there as on GPUs);
+        // the bounds leave 6x.
         assert!(worst <= 2e-2 && mean <= 4e-3, "max {worst}, mean {mean}");
     }
 }
@@ -172,8 +172,8 @@ fn gpu_network_reproduces_the_reference_vectors() {
         "reference weights, {}: relative |GPU - reference| over 48 vectors: max {worst:e}, mean {mean:e}",
         shape.module()
     );
-    // The bounds of the random-weights test (see there); lavapipe measures a max of 7.8e-3 and
-    // a mean of 1.9e-3 here.
+    // The bounds of the random-weights test (see there); lavapipe measures a max of 8.0e-3 and
+    // a mean of 1.3e-3 here.
     assert!(worst <= 2e-2 && mean <= 4e-3, "max {worst}, mean {mean}");
 }
 
