@@ -5,7 +5,7 @@
 
 use super::{Result, after_warm_up, median};
 use mrpnn_render::passes::mrpnn::FrameBreakdown;
-use mrpnn_render::{GpuScene, KernelOptions, Precision, Renderer};
+use mrpnn_render::{GpuScene, KernelOptions, NetworkMode, NeuralKernel, Precision, Renderer};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -117,6 +117,7 @@ pub fn run(a: &BenchReportArgs) -> Result<()> {
 
     // The network stage per precision, on a frame of the first size.
     let mut per_precision = Vec::new();
+    let s = super::square_settings(&scene, a.sizes[0]);
     for precision in [Precision::F32, Precision::F16]
         .into_iter()
         .take(precisions as usize)
@@ -125,19 +126,21 @@ pub fn run(a: &BenchReportArgs) -> Result<()> {
             precision,
             ..a.kernel.options()
         };
-        let mut r = Renderer::with_options(&ctx, &weights, options)?;
-        r.set_volume(&ctx, &grid)?;
-        let s = super::square_settings(&scene, a.sizes[0]);
+        // The renderer's scene, its features already built for these settings.
+        let kernel = NeuralKernel::with_options(&ctx, options)?;
+        let kernel_weights = kernel.upload_weights(&ctx, &weights);
+        let gpu = renderer.scene()?;
         let parts = after_warm_up(runs, |run| {
-            let mut prog = r.start_mrpnn(&ctx, &s, run)?;
-            r.advance_mrpnn(&ctx, &mut prog, 1)?;
-            let parts = r.profile_mrpnn(&ctx, &mut prog)?;
+            let mut prog =
+                kernel.start(&ctx, gpu, &kernel_weights, &s, run, NetworkMode::Enabled)?;
+            kernel.advance(&ctx, &mut prog, 1)?;
+            let parts = kernel.profile_frame(&ctx, &mut prog)?;
             bar.inc(1);
             Ok(parts)
         })?;
         let network_ms = median(parts.iter().map(|p| p.network_ms).collect());
         let queries = median(parts.iter().map(|p| p.queries as f64).collect());
-        per_precision.push((precision, r.neural().describe(), network_ms, queries));
+        per_precision.push((precision, kernel.describe(), network_ms, queries));
     }
 
     // The adapter's FMA peak.

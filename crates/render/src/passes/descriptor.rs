@@ -52,25 +52,7 @@ impl Lookups {
     }
 }
 
-impl std::str::FromStr for Lookups {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Lookups, String> {
-        match s {
-            "exact" => Ok(Lookups::Exact),
-            "filtered" => Ok(Lookups::Filtered),
-            _ => Err(format!("unknown lookups {s:?}: exact or filtered")),
-        }
-    }
-}
-
-impl std::fmt::Display for Lookups {
-    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-        f.write_str(match self {
-            Lookups::Exact => "exact",
-            Lookups::Filtered => "filtered",
-        })
-    }
-}
+option_names!(Lookups, "lookups", Exact => "exact", Filtered => "filtered");
 
 /// Group 3 of `descriptor_gather.wgsl`: [`GatherParams`], the chunk, the queries, their
 /// count, the chunk's records.

@@ -1,6 +1,34 @@
 //! One module per GPU pass: its bind group layouts and uniforms (the contract with its WGSL
 //! file), its host code, and, for the deterministic passes, its plain-Rust twin.
 
+/// `FromStr` and `Display` for a kernel option's enum from its variants' names (as the CLI
+/// spells them): `option_names!(Lookups, "lookups", Exact => "exact", Filtered => "filtered")`.
+macro_rules! option_names {
+    ($ty:ident, $what:literal, $($variant:ident => $name:literal),+ $(,)?) => {
+        impl std::str::FromStr for $ty {
+            type Err = String;
+            fn from_str(s: &str) -> Result<$ty, String> {
+                match s {
+                    $($name => Ok($ty::$variant),)+
+                    _ => Err(format!(
+                        "unknown {} {s:?}: one of {}",
+                        $what,
+                        [$($name),+].join(", ")
+                    )),
+                }
+            }
+        }
+
+        impl std::fmt::Display for $ty {
+            fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str(match self {
+                    $($ty::$variant => $name,)+
+                })
+            }
+        }
+    };
+}
+
 pub mod density_mips;
 pub mod descriptor;
 pub mod fma_peak;

@@ -82,27 +82,7 @@ impl Precision {
     }
 }
 
-impl std::str::FromStr for Precision {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Precision, String> {
-        match s {
-            "auto" => Ok(Precision::Auto),
-            "f32" => Ok(Precision::F32),
-            "f16" => Ok(Precision::F16),
-            _ => Err(format!("unknown precision {s:?}: auto, f32 or f16")),
-        }
-    }
-}
-
-impl std::fmt::Display for Precision {
-    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-        f.write_str(match self {
-            Precision::Auto => "auto",
-            Precision::F32 => "f32",
-            Precision::F16 => "f16",
-        })
-    }
-}
+option_names!(Precision, "precision", Auto => "auto", F32 => "f32", F16 => "f16");
 
 /// Group 3 of `network_pass.wgsl`: the chunk's records, [`NetworkParams`], the chunk, the
 /// records' count, the chunk's outputs.
