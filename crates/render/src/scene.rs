@@ -413,6 +413,7 @@ impl GpuScene {
                 light,
                 inputs.density_scale,
                 &f.transmittance,
+                0,
             );
             after_pass(encoder);
             f.transmittance_key = Some(key);

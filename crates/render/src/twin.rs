@@ -14,7 +14,7 @@ pub(crate) fn lerp(a: f32, b: f32, w: f32) -> f32 {
     a + w * (b - a)
 }
 
-fn trilinear(q: [f32; 3], fetch: impl Fn(i32, i32, i32) -> f32) -> f32 {
+pub(crate) fn trilinear(q: [f32; 3], fetch: impl Fn(i32, i32, i32) -> f32) -> f32 {
     let f = q.map(|v| v - 0.5);
     let fl = f.map(f32::floor);
     let w = [f[0] - fl[0], f[1] - fl[1], f[2] - fl[2]];

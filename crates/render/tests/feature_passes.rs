@@ -2,7 +2,7 @@
 
 use mrpnn_render::passes::density_mips::{self, ResampleParams};
 use mrpnn_render::passes::phase_lut::{self, PhaseLutParams, phase_lut_nodes};
-use mrpnn_render::passes::transmittance_fields::{self, TransmittanceParams};
+use mrpnn_render::passes::transmittance_fields;
 use mrpnn_render::{FeatureInputs, GpuContext, GpuScene, sizes, twin};
 use mrpnn_testkit::Lcg;
 use mrpnn_volume::{DenseGrid, procedural};
@@ -121,32 +121,16 @@ fn transmittance_matches_cpu_twin() {
     let light = inputs.validate().unwrap();
     let features = built(&ctx, &grid, &inputs);
     let mips = density_mips::density_mips(&grid);
-    let mut rng = Lcg(9);
     let mut attenuated = 0;
     for level in 0..sizes::TRANSMITTANCE_LEVELS {
-        let p = TransmittanceParams::new(light, inputs.density_scale, level);
-        let res = sizes::level_resolution(sizes::TRANSMITTANCE_RESOLUTION, level);
+        let want =
+            transmittance_fields::transmittance_level(&mips, light, inputs.density_scale, level);
         let got = features.read_transmittance(&ctx, level).unwrap();
-        let ids: Vec<[u32; 3]> = if res <= 32 {
-            (0..res * res * res)
-                .map(|i| [i % res, (i / res) % res, i / (res * res)])
-                .collect()
-        } else {
-            (0..4000)
-                .map(|_| [rng.below(res), rng.below(res), rng.below(res)])
-                .collect()
-        };
-        let mut worst = 0f32;
-        for id in &ids {
-            let want = transmittance_fields::transmittance_voxel(&mips, &p, *id);
-            let have = got[(id[0] + res * (id[1] + res * id[2])) as usize];
-            worst = worst.max((want - have).abs());
-            attenuated += (want < 0.9) as u32;
-        }
-        eprintln!(
-            "transmittance level {level}: max |GPU - CPU| over {} voxels = {worst:e}",
-            ids.len()
-        );
+        let worst = max_abs_diff(&got, &want);
+        attenuated += want.iter().filter(|&&t| t < 0.9).count();
+        eprintln!("transmittance level {level}: max |GPU - CPU| = {worst:e}");
+        // f32 sums in a different order (the GPU's trilinear weights and exp): a few ulps of
+        // optical depth, accumulated over up to 128 slabs.
         assert!(worst <= 1e-4, "level {level}: {worst}");
     }
     assert!(
@@ -154,6 +138,80 @@ fn transmittance_matches_cpu_twin() {
         "the test volume must actually attenuate: {attenuated}"
     );
 }
+
+/// Largest and mean |propagated - marched| transmittance over the voxels of every level that
+/// the march twin is evaluated at (all of a level up to 32^3, 4000 random voxels above).
+fn propagation_against_march(
+    grid: &DenseGrid,
+    light: [f32; 3],
+    density_scale: f32,
+) -> Vec<(f32, f32)> {
+    let mips = density_mips::density_mips(grid);
+    let mut rng = Lcg(9);
+    (0..sizes::TRANSMITTANCE_LEVELS)
+        .map(|level| {
+            let res = sizes::level_resolution(sizes::TRANSMITTANCE_RESOLUTION, level);
+            let propagated =
+                transmittance_fields::transmittance_level(&mips, light, density_scale, level);
+            let ids: Vec<[u32; 3]> = if res <= 32 {
+                (0..res * res * res)
+                    .map(|i| [i % res, (i / res) % res, i / (res * res)])
+                    .collect()
+            } else {
+                (0..4000)
+                    .map(|_| [rng.below(res), rng.below(res), rng.below(res)])
+                    .collect()
+            };
+            let diffs: Vec<f32> = ids
+                .iter()
+                .map(|id| {
+                    let march =
+                        transmittance_fields::march_voxel(&mips, light, density_scale, level, *id);
+                    (propagated[(id[0] + res * (id[1] + res * id[2])) as usize] - march).abs()
+                })
+                .collect();
+            let worst = diffs.iter().copied().fold(0.0, f32::max);
+            (worst, diffs.iter().sum::<f32>() / diffs.len() as f32)
+        })
+        .collect()
+}
+
+/// The propagation (the pass) against the 128-step march the shipped weights were trained
+/// with, on a dense cloud at the training density scale, for an axis-aligned, a diagonal and
+/// two oblique lights (oblique ones interpolate between texels at every slab). The bounds are
+/// the measured figures rounded up (docs/performance.md, "Transmittance fields").
+#[test]
+fn transmittance_propagation_is_within_tolerance_of_the_march() {
+    let grid = procedural::cumulus(64, 4);
+    for light in [
+        [1.0f32, 0.0, 0.0],
+        [0.577_350_3, 0.577_350_3, 0.577_350_3],
+        [0.3, 0.8, -0.5],
+        [-0.9, 0.2, 0.38],
+    ] {
+        let n = (light.iter().map(|v| v * v).sum::<f32>()).sqrt();
+        let light = light.map(|v| v / n);
+        for (level, (worst, mean)) in propagation_against_march(&grid, light, 128.0)
+            .into_iter()
+            .enumerate()
+        {
+            eprintln!("light {light:?} level {level}: max {worst:.5}, mean {mean:.6}");
+            assert!(
+                worst <= TOLERANCE_MAX,
+                "level {level}: max |propagated - march| = {worst}"
+            );
+            assert!(
+                mean <= TOLERANCE_MEAN,
+                "level {level}: mean |propagated - march| = {mean}"
+            );
+        }
+    }
+}
+
+/// See [`transmittance_propagation_is_within_tolerance_of_the_march`].
+const TOLERANCE_MAX: f32 = 0.15;
+/// See [`transmittance_propagation_is_within_tolerance_of_the_march`].
+const TOLERANCE_MEAN: f32 = 0.004;
 
 #[test]
 fn transmittance_of_a_homogeneous_cube_is_exp_minus_tau() {

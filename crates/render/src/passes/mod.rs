@@ -84,7 +84,7 @@ mod tests {
             check::<crate::camera::ViewUniform>(),
             check::<crate::camera::LightingUniform>(),
             check::<super::density_mips::ResampleParams>(),
-            check::<super::transmittance_fields::TransmittanceParams>(),
+            check::<super::transmittance_fields::FieldParams>(),
             check::<super::phase_lut::PhaseLutParams>(),
             check::<super::descriptor::StencilPoint>(),
             check::<super::queue::PointQuery>(),
