@@ -75,7 +75,7 @@ pub fn run(a: &BenchPassesArgs) -> Result<()> {
     );
     let names = [
         "density mips (256^3 .. 1^3)",
-        "transmittance fields (128^3 .. 1^3, 128 st.)",
+        "transmittance fields (128^3 .. 1^3)",
         "phase LUT (512^2)",
     ];
     for (name, mut t) in names.iter().zip(times) {

@@ -163,7 +163,7 @@ pub fn run(a: &BenchReportArgs) -> Result<()> {
     writeln!(md, "| pass | ms |\n|---|---|")?;
     for (name, t) in [
         "density mips 256^3 .. 1^3",
-        "transmittance fields 128^3 .. 1^3 (128 steps)",
+        "transmittance fields 128^3 .. 1^3",
         "phase LUT 512^2",
     ]
     .iter()

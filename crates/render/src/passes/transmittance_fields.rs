@@ -96,7 +96,7 @@ pub const MIN_GRID_RESOLUTION: u32 = 64;
 pub fn grid_points(res: u32, grid: u32) -> u32 {
     let n = (3f64.sqrt() * grid as f64).ceil() as u32 + 3;
     let s = grid / res;
-    if (n + s * (res - 1) + 1) % 2 == 0 {
+    if (n + s * (res - 1) + 1).is_multiple_of(2) {
         n
     } else {
         n + 1
