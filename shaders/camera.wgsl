@@ -19,7 +19,7 @@ struct View {
     seed: u32,
 }
 
-// The sun, the sky and the medium's optical properties.
+// The sun and the medium's optical properties (the sky: environment.wgsl).
 struct Lighting {
     // Unit vector toward the sun.
     sun_dir: vec3<f32>,
@@ -28,9 +28,6 @@ struct Lighting {
     // Sun intensity I per channel (irradiance pi * I).
     sun_intensity: vec3<f32>,
     _pad0: u32,
-    // Constant sky radiance.
-    sky: vec3<f32>,
-    _pad1: u32,
     // Single-scattering albedo per channel.
     albedo: vec3<f32>,
     _pad2: u32,

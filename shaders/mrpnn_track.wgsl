@@ -1,6 +1,7 @@
 #import medium
 #import directions
 #import mrpnn_frame
+#import environment
 
 // The first pass of an MRPNN frame (algorithm.md section 6, steps 1, 3 and 4 without the
 // network's term): per pixel, a camera ray, delta tracking to one collision u, the direct light
@@ -38,7 +39,8 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let omega = camera_ray(view, id.x, py);
     let hit = track(view.origin, omega, 1e30f, 0u);
     // Without sun light reaching the medium (no sun, or albedo 0) a collision contributes
-    // nothing (sky in-scattering is not modelled): no network, no shadow ray.
+    // nothing (sky in-scattering is not modelled yet: the sky is seen only by rays that miss
+    // the medium): no network, no shadow ray.
     let lit = any(light.sun_intensity * light.albedo > vec3<f32>(0.0f));
     let collided = hit.t >= 0.0f;
     let u = view.origin + max(hit.t, 0.0f) * omega;
@@ -51,7 +53,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         queries[slot] = Query(u, pixel, omega, 0u, frame[0u], 0u);
         atomicAdd(&counters[1u], 1u);
     }
-    var sample = light.sky;
+    var sample = env_radiance(omega);
     if (collided && !lit) {
         sample = vec3<f32>(0.0f);
     } else if (collided) {

@@ -1,12 +1,15 @@
 #import medium
 #import directions
 #import camera
+#import environment
 
 // The reference volumetric path tracer (ground truth). Per pixel and sample: a camera ray, delta
 // tracking through the majorant grid, at every scattering vertex next-event estimation toward
-// the sun with ratio tracking, then a new direction from the normalized HG phase; escaped rays
-// see the constant sky. Radiance in the pi-scaled phase convention of algorithm.md section 1 (NEE uses
-// hg_pi * I). Russian roulette only on throughput below 1 (never with albedo 1), so the estimate
+// the sun with ratio tracking and toward the environment (a direction drawn from its map's
+// distribution), then a new direction from the normalized HG phase; escaped rays see the
+// environment. The environment's two estimates are combined by multiple importance sampling
+// (power heuristic) with the phase sampling that lets a path escape toward the same direction.
+// Radiance in the pi-scaled phase convention of algorithm.md section 1 (NEE uses hg_pi * I). Russian roulette only on throughput below 1 (never with albedo 1), so the estimate
 // is unbiased up to the bounce cap. Each pixel keeps a running mean and M2 (Welford) of its
 // samples, for the image and its standard error.
 
@@ -34,6 +37,9 @@ fn trace_path(px: u32, py: u32) -> vec3<f32> {
     var radiance = vec3<f32>(0.0f);
     var throughput = vec3<f32>(1.0f);
     let sun_on = any(params.lighting.sun_intensity > vec3<f32>(0.0f));
+    let env_on = env.integral > 0.0f;
+    // pdf (per steradian) with which phase sampling chose d; 0 for the camera ray.
+    var phase_pdf = 0.0f;
     var vertices = 0u;
     var lookups = 0u;
     var capped = 0u;
@@ -43,7 +49,12 @@ fn trace_path(px: u32, py: u32) -> vec3<f32> {
         lookups = lookups + hit.lookups;
         step_capped = step_capped + select(0u, 1u, hit.capped);
         if (hit.t < 0.0f) {
-            radiance = radiance + throughput * params.lighting.sky;
+            var w = 1.0f;
+            if (phase_pdf > 0.0f) {
+                let e = env_pdf(d);
+                w = phase_pdf * phase_pdf / (phase_pdf * phase_pdf + e * e);
+            }
+            radiance = radiance + w * throughput * env_radiance(d);
             break;
         }
         if (vertices >= params.max_bounces) {
@@ -59,6 +70,17 @@ fn trace_path(px: u32, py: u32) -> vec3<f32> {
             step_capped = step_capped + select(0u, 1u, tr.capped);
             radiance = radiance + throughput * hg_pi(dot(d, params.lighting.sun_dir), params.lighting.g) * params.lighting.sun_intensity * tr.transmittance;
         }
+        if (env_on) {
+            let s = env_sample(vec2<f32>(rand(), rand()));
+            if (s.pdf > 0.0f) {
+                let tr = track(x, s.direction, 1e30f, 1u);
+                lookups = lookups + tr.lookups;
+                step_capped = step_capped + select(0u, 1u, tr.capped);
+                let phase = hg_pi(dot(d, s.direction), params.lighting.g) / PI;
+                let w = s.pdf * s.pdf / (s.pdf * s.pdf + phase * phase);
+                radiance = radiance + (w * phase * tr.transmittance / s.pdf) * throughput * s.radiance;
+            }
+        }
         let survive = min(max(max(throughput.x, throughput.y), throughput.z), 1.0f);
         if (survive <= 0.0f) {
             break;
@@ -70,7 +92,9 @@ fn trace_path(px: u32, py: u32) -> vec3<f32> {
             throughput = throughput / survive;
         }
         o = x;
-        d = sample_hg(d, params.lighting.g);
+        let next = sample_hg(d, params.lighting.g);
+        phase_pdf = hg_pi(dot(d, next), params.lighting.g) / PI;
+        d = next;
     }
     atomicAdd(&stats[1u], vertices);
     atomicAdd(&stats[2u], lookups);

@@ -161,7 +161,7 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
         settings.width = a.size;
         settings.height = a.size;
         settings.density_scale = a.density;
-        settings.sky = [0.0; 3];
+        settings.sky = mrpnn_render::Sky::constant([0.0; 3]);
         for (lname, l) in LIGHTS {
             settings.sun_direction = unit(l);
             for g in GS {

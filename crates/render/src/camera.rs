@@ -75,7 +75,8 @@ crate::gpu_struct!(
     [origin, width, forward, height, right, jitter, up, seed]
 );
 
-/// `Lighting` of `shaders/camera.wgsl`: the sun, the sky and the medium's optics.
+/// `Lighting` of `shaders/camera.wgsl`: the sun and the medium's optics (the sky is
+/// [`crate::environment`]).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct LightingUniform {
@@ -87,10 +88,6 @@ pub struct LightingUniform {
     pub sun_intensity: [f32; 3],
     /// Padding.
     pub _pad0: u32,
-    /// Constant sky radiance.
-    pub sky: [f32; 3],
-    /// Padding.
-    pub _pad1: u32,
     /// Single-scattering albedo.
     pub albedo: [f32; 3],
     /// Padding.
@@ -101,7 +98,7 @@ crate::gpu_struct!(
     LightingUniform,
     "camera",
     "Lighting",
-    [sun_dir, g, sun_intensity, sky, albedo]
+    [sun_dir, g, sun_intensity, albedo]
 );
 
 impl ViewUniform {
@@ -128,7 +125,6 @@ impl LightingUniform {
             sun_dir: settings.sun_direction,
             g: settings.g,
             sun_intensity: settings.sun_intensity,
-            sky: settings.sky,
             albedo: settings.albedo,
             ..Zeroable::zeroed()
         }

@@ -8,6 +8,7 @@
 
 pub mod bind;
 pub mod camera;
+pub mod environment;
 mod error;
 pub mod gpu;
 pub mod gpu_struct;
@@ -23,6 +24,7 @@ pub mod twin;
 pub mod volume;
 
 pub use error::RenderError;
+pub use mrpnn_sky::{Sky, SkySource};
 pub use gpu::{AdapterChoice, GpuContext};
 pub use passes::descriptor::{DescriptorPass, Lookups};
 pub use passes::label_walks::{

@@ -1,13 +1,14 @@
 //! Everything a render needs besides the volume, derived from a scene.
 
 use crate::camera::Camera;
-use mrpnn_scene::Scene;
+use mrpnn_scene::{DAYLIGHT_MAP, Scene};
+use mrpnn_sky::{Sky, SkySource};
 
 /// Default cap on scattering vertices per path: enough for albedo-1 clouds to converge.
 pub const DEFAULT_MAX_BOUNCES: u32 = 1024;
 
 /// The per-render parameters, in the units of algorithm.md section 1.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct RenderSettings {
     /// The pinhole camera.
     pub camera: Camera,
@@ -25,8 +26,8 @@ pub struct RenderSettings {
     pub sun_direction: [f32; 3],
     /// Sun intensity `I` per channel (irradiance `pi * I`).
     pub sun_intensity: [f32; 3],
-    /// Constant sky radiance.
-    pub sky: [f32; 3],
+    /// The environment light (a constant, the daylight sky or a map).
+    pub sky: Sky,
     /// Most scattering vertices per path (reference path tracer).
     pub max_bounces: u32,
 }
@@ -43,8 +44,24 @@ impl RenderSettings {
             g: scene.medium.g,
             sun_direction: scene.sun.direction,
             sun_intensity: scene.sun.intensity,
-            sky: scene.sky.radiance,
+            sky: sky_of(&scene.sky),
             max_bounces: DEFAULT_MAX_BOUNCES,
         }
+    }
+}
+
+/// The sky a scene's `[sky]` section describes (a map file is read when the sky is resolved).
+pub fn sky_of(section: &mrpnn_scene::SkySection) -> Sky {
+    let source = match section.map.as_deref() {
+        None => SkySource::Constant(section.radiance),
+        Some(DAYLIGHT_MAP) => SkySource::Daylight {
+            turbidity: section.turbidity,
+        },
+        Some(path) => SkySource::File(path.into()),
+    };
+    Sky {
+        source,
+        intensity: section.intensity,
+        rotation_degrees: section.rotation_degrees,
     }
 }

@@ -80,6 +80,10 @@ pub const FILES: &[(&str, &str)] = &[
         "first_collisions",
         include_str!("../../../shaders/first_collisions.wgsl"),
     ),
+    (
+        "environment",
+        include_str!("../../../shaders/environment.wgsl"),
+    ),
     ("fma_peak", include_str!("../../../shaders/fma_peak.wgsl")),
     (
         "label_walks",

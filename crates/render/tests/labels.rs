@@ -60,7 +60,7 @@ fn labels_match_finite_differenced_path_traced_renders() {
     let full = tracer
         .render(&ctx, &volume, &s, sampling(1), |_, _| {})
         .unwrap();
-    let mut single_settings = s;
+    let mut single_settings = s.clone();
     single_settings.max_bounces = 1;
     let single = tracer
         .render(&ctx, &volume, &single_settings, sampling(2), |_, _| {})

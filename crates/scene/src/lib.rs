@@ -15,6 +15,11 @@
 //! intensity = [1.0, 1.0, 1.0]   # I of algorithm.md section 1 (irradiance pi*I)
 //! [sky]
 //! radiance = [0.0, 0.0, 0.0]    # constant environment radiance; 0 = sun only
+//! # map = "sky.exr"             # or .hdr: an equirectangular linear-RGB map (radiance then 0),
+//! #                             # or "builtin:daylight": the Preetham sky, following the sun
+//! intensity = 1.0               # factor on the map (the daylight sky's mean luminance)
+//! rotation_degrees = 0.0        # turn of the map about +y
+//! turbidity = 3.0               # of the daylight sky: 1.7 (clear) .. 12 (hazy)
 //! [camera]
 //! position = [0.0, 0.0, 1.6]
 //! look_at = [0.0, 0.0, 0.0]
@@ -90,13 +95,27 @@ pub struct SunSection {
     pub intensity: [f32; 3],
 }
 
-/// `[sky]`: constant environment light.
+/// `[sky]`: environment light, a constant radiance or a map (`mrpnn_sky` documents the
+/// equirectangular convention).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SkySection {
-    /// Radiance seen by rays that leave the medium (RGB), each >= 0.
+    /// Constant radiance from every direction (RGB), each >= 0; zero with a map.
     pub radiance: [f32; 3],
+    /// An `.exr`/`.hdr` equirectangular map (relative to the scene file), or
+    /// `builtin:daylight` for the analytic daylight sky that follows the sun.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub map: Option<String>,
+    /// Factor on the map's radiance, >= 0 (the daylight sky's mean luminance above the horizon).
+    pub intensity: f32,
+    /// Turn of the map about +y, degrees.
+    pub rotation_degrees: f32,
+    /// Turbidity of the daylight sky, 1.7..=12.
+    pub turbidity: f32,
 }
+
+/// `sky.map` for the built-in daylight sky.
+pub const DAYLIGHT_MAP: &str = "builtin:daylight";
 
 /// `[camera]`: a pinhole camera.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -158,7 +177,13 @@ impl Default for SunSection {
 }
 impl Default for SkySection {
     fn default() -> Self {
-        SkySection { radiance: [0.0; 3] }
+        SkySection {
+            radiance: [0.0; 3],
+            map: None,
+            intensity: 1.0,
+            rotation_degrees: 0.0,
+            turbidity: 3.0,
+        }
     }
 }
 impl Default for CameraSection {
@@ -201,6 +226,12 @@ impl Scene {
             && Path::new(&scene.volume.path).is_relative()
         {
             scene.volume.path = dir.join(&scene.volume.path).to_string_lossy().into_owned();
+        }
+        if let (Some(dir), Some(map)) = (path.and_then(Path::parent), &scene.sky.map)
+            && !map.starts_with("builtin:")
+            && Path::new(map).is_relative()
+        {
+            scene.sky.map = Some(dir.join(map).to_string_lossy().into_owned());
         }
         scene.validate().map_err(|e| match e {
             SceneError::Range {
@@ -289,6 +320,44 @@ impl Scene {
                 "sky.radiance",
                 format!("{r:?}"),
                 "each channel must be finite and >= 0",
+            ));
+        }
+        let sky = &self.sky;
+        if let Some(map) = &sky.map {
+            if r.iter().any(|c| *c != 0.0) {
+                return Err(range(
+                    "sky.radiance",
+                    format!("{r:?}"),
+                    "must be absent or zero when sky.map is given",
+                ));
+            }
+            if map.starts_with("builtin:") && map != DAYLIGHT_MAP {
+                return Err(range(
+                    "sky.map",
+                    map.clone(),
+                    "the only built-in map is builtin:daylight",
+                ));
+            }
+        }
+        if !(sky.intensity.is_finite() && sky.intensity >= 0.0) {
+            return Err(range(
+                "sky.intensity",
+                sky.intensity.to_string(),
+                "must be finite and >= 0",
+            ));
+        }
+        if !sky.rotation_degrees.is_finite() {
+            return Err(range(
+                "sky.rotation_degrees",
+                sky.rotation_degrees.to_string(),
+                "must be finite",
+            ));
+        }
+        if !(1.7..=12.0).contains(&sky.turbidity) {
+            return Err(range(
+                "sky.turbidity",
+                sky.turbidity.to_string(),
+                "must lie in 1.7..=12",
             ));
         }
         let c = &self.camera;
@@ -393,6 +462,10 @@ mod tests {
             ("[sun]\ndirection = [0.0, 0.0, 0.0]", "sun.direction"),
             ("[sun]\nintensity = [1.0, -1.0, 0.0]", "sun.intensity"),
             ("[sky]\nradiance = [nan, 0.0, 0.0]", "sky.radiance"),
+            ("[sky]\nradiance = [1.0, 0.0, 0.0]\nmap = \"a.exr\"", "sky.radiance"),
+            ("[sky]\nmap = \"builtin:night\"", "sky.map"),
+            ("[sky]\nintensity = -1.0", "sky.intensity"),
+            ("[sky]\nturbidity = 0.5", "sky.turbidity"),
             ("[camera]\nwidth = 0", "camera.width"),
             ("[camera]\nfov_y_degrees = 180.0", "camera.fov_y_degrees"),
             ("[camera]\nup = [0.0, 0.0, 1.0]", "camera.up"),

@@ -85,7 +85,7 @@ pub fn run(a: &BenchSkipArgs) -> Result<()> {
     let mut rows: Vec<(String, String, f64, String, f64)> = Vec::new();
     let grey = mrpnn(&grid_scene, &s)?;
     bar.inc(1);
-    let mut rgb_settings = s;
+    let mut rgb_settings = s.clone();
     rgb_settings.albedo = [0.8, 0.9, 1.0];
     let rgb = mrpnn(&grid_scene, &rgb_settings)?;
     bar.inc(1);
@@ -96,10 +96,10 @@ pub fn run(a: &BenchSkipArgs) -> Result<()> {
         "RGB albedo (3 albedo stages)".into(),
         rgb,
     ));
-    let mut dark = s;
+    let mut dark = s.clone();
     dark.sun_intensity = [0.0; 3];
-    dark.sky = [0.5, 0.6, 0.8];
-    let mut lit = dark;
+    dark.sky = mrpnn_render::Sky::constant([0.5, 0.6, 0.8]);
+    let mut lit = dark.clone();
     lit.sun_intensity = [1.0; 3];
     let unlit = mrpnn(&grid_scene, &dark)?;
     bar.inc(1);
@@ -136,7 +136,7 @@ pub fn run(a: &BenchSkipArgs) -> Result<()> {
     ));
     // Caches: time update() after each kind of change.
     let mut cache_row = |what: &str, change: &dyn Fn(&mut RenderSettings, u32)| -> Result<f64> {
-        let mut st = s;
+        let mut st = s.clone();
         timed(runs, |run| {
             change(&mut st, run);
             grid_scene.update(&ctx, &FeatureInputs::of(&st))?;

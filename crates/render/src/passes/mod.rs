@@ -50,6 +50,7 @@ pub const RECORD_STRIDE: usize = (mrpnn_nn::FEATURES + 3).div_ceil(4) * 4;
 /// Every bind group layout of every shader module (the bindings test walks them all).
 pub const GROUP_LAYOUTS: &[GroupLayout] = &[
     crate::volume::MEDIUM_GROUP,
+    crate::environment::ENVIRONMENT_GROUP,
     density_mips::RESAMPLE_GROUP,
     density_mips::REDUCE_GROUP,
     transmittance_fields::TRANSMITTANCE_GROUP,
@@ -85,6 +86,7 @@ mod tests {
             check::<crate::camera::LightingUniform>(),
             check::<super::density_mips::ResampleParams>(),
             check::<super::transmittance_fields::FieldParams>(),
+            check::<crate::environment::EnvParams>(),
             check::<super::phase_lut::PhaseLutParams>(),
             check::<super::descriptor::StencilPoint>(),
             check::<super::queue::PointQuery>(),

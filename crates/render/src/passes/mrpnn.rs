@@ -11,6 +11,7 @@ use super::network::{NetworkParams, NetworkPass, NetworkWeights, Precision};
 use super::queue::{ChunkArgs, PointQuery, Queue, args_kernel};
 use crate::bind::{Dispatch, GroupLayout, Kernel, Slot};
 use crate::camera::{LightingUniform, ViewUniform};
+use crate::environment::{ENVIRONMENT_GROUP, EnvironmentGpu};
 use crate::volume::MEDIUM_GROUP;
 use crate::{FeatureInputs, GpuContext, GpuScene, RenderError, RenderSettings, readback};
 use bytemuck::{Pod, Zeroable};
@@ -156,6 +157,7 @@ pub struct MrpnnProgress {
     args: ChunkArgs,
     medium: wgpu::BindGroup,
     track: wgpu::BindGroup,
+    environment: wgpu::BindGroup,
     descriptor: wgpu::BindGroup,
     weights: wgpu::BindGroup,
     /// Per chunk: gather, network and resolve groups.
@@ -245,7 +247,11 @@ impl NeuralKernel {
             track: ctx.kernel(
                 "mrpnn_track",
                 "main",
-                &[Some(&MEDIUM_GROUP), Some(&TRACK_GROUP)],
+                &[
+                    Some(&MEDIUM_GROUP),
+                    Some(&TRACK_GROUP),
+                    Some(&ENVIRONMENT_GROUP),
+                ],
             )?,
             args: args_kernel(ctx)?,
             gather: Gather::with_lookups(ctx, options.lookups)?,
@@ -380,6 +386,7 @@ impl NeuralKernel {
             accum,
             medium: scene.medium_group(ctx, settings.density_scale),
             track,
+            environment: EnvironmentGpu::for_settings(ctx, settings)?.group,
             descriptor: scene.descriptor_group()?.clone(),
             weights: weights.group().clone(),
             chunks,
@@ -464,7 +471,7 @@ impl NeuralKernel {
         let t = time(encoder, Part::Track);
         self.track.encode_timed(
             encoder,
-            &[Some(&p.medium), Some(&p.track)],
+            &[Some(&p.medium), Some(&p.track), Some(&p.environment)],
             Dispatch::Covering([p.params.view.width, p.params.row_count, 1]),
             t,
         );

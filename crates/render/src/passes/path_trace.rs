@@ -4,6 +4,7 @@
 
 use crate::bind::{GroupLayout, Kernel, Slot};
 use crate::camera::{LightingUniform, ViewUniform};
+use crate::environment::{ENVIRONMENT_GROUP, EnvironmentGpu};
 use crate::passes::mrpnn::image_bytes;
 use crate::volume::MEDIUM_GROUP;
 use crate::{GpuContext, GpuScene, RenderError, RenderSettings, readback};
@@ -112,7 +113,11 @@ impl PathTracer {
             kernel: ctx.kernel(
                 "path_trace",
                 "main",
-                &[Some(&MEDIUM_GROUP), Some(&PATH_TRACE_GROUP)],
+                &[
+                    Some(&MEDIUM_GROUP),
+                    Some(&PATH_TRACE_GROUP),
+                    Some(&ENVIRONMENT_GROUP),
+                ],
             )?,
         })
     }
@@ -159,6 +164,7 @@ impl PathTracer {
                 ctx.storage_zeroed("accum m2", bytes),
             )
         })?;
+        let environment = EnvironmentGpu::for_settings(ctx, settings)?;
         let stats = ctx.storage_zeroed("path stats", 32);
         let params = PathTraceParams {
             view: ViewUniform::new(settings, seed, jitter),
@@ -186,7 +192,11 @@ impl PathTracer {
             m2,
             stats,
             uniform,
-            groups: [scene.medium_group(ctx, settings.density_scale), io],
+            groups: [
+                scene.medium_group(ctx, settings.density_scale),
+                io,
+                environment.group,
+            ],
             totals: PathTraceStats::default(),
             started: Instant::now(),
         })
@@ -205,10 +215,10 @@ impl PathTracer {
             .write_buffer(&p.uniform, 0, bytemuck::bytes_of(&p.params));
         ctx.queue.write_buffer(&p.stats, 0, &[0u8; 32]);
         let mut encoder = ctx.encoder();
-        let [medium, io] = &p.groups;
+        let [medium, io, environment] = &p.groups;
         self.kernel.encode(
             &mut encoder,
-            &[Some(medium), Some(io)],
+            &[Some(medium), Some(io), Some(environment)],
             [p.params.view.width, p.params.view.height, 1],
         );
         ctx.submit("the path tracing pass", encoder)?;
@@ -232,7 +242,7 @@ pub struct PathTraceProgress {
     m2: wgpu::Buffer,
     stats: wgpu::Buffer,
     uniform: wgpu::Buffer,
-    groups: [wgpu::BindGroup; 2],
+    groups: [wgpu::BindGroup; 3],
     totals: PathTraceStats,
     started: Instant,
 }

@@ -1,0 +1,129 @@
+#import common
+
+// The environment light (crates/sky: `Environment`): an equirectangular radiance map turned
+// about +y, with the piecewise-constant distribution (luminance x sin theta) of pbrt's image
+// infinite light for importance sampling. Direction d is at u = atan2(d.x, -d.z) / 2pi,
+// v = acos(d.y) / pi in map space, row 0 at the top. Host side:
+// crates/render/src/environment.rs.
+
+struct EnvParams {
+    width: u32,
+    height: u32,
+    // Integral of the sampled function over [0, 1]^2; 0: nothing to sample (a black map).
+    integral: f32,
+    // The map-to-world turn about +y.
+    rotation_cos: f32,
+    rotation_sin: f32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+}
+
+@group(2) @binding(0) var<uniform> env: EnvParams;
+// Radiance per texel (rgb; w = its luminance x sin theta of its row).
+@group(2) @binding(1) var<storage, read> env_texels: array<vec4<f32>>;
+// Per row, the CDF over its columns (width + 1 values).
+@group(2) @binding(2) var<storage, read> env_conditional: array<f32>;
+// The CDF over rows (height + 1 values).
+@group(2) @binding(3) var<storage, read> env_marginal: array<f32>;
+
+fn env_to_map(d: vec3<f32>) -> vec3<f32> {
+    let c = env.rotation_cos;
+    let s = -env.rotation_sin;
+    return vec3<f32>(c * d.x + s * d.z, d.y, -s * d.x + c * d.z);
+}
+
+fn env_to_world(m: vec3<f32>) -> vec3<f32> {
+    let c = env.rotation_cos;
+    let s = env.rotation_sin;
+    return vec3<f32>(c * m.x + s * m.z, m.y, -s * m.x + c * m.z);
+}
+
+// Index of the texel map-space direction m falls in (accurate inverse trigonometry: lavapipe's
+// acos and atan2 are good to only 4e-4, enough to put a sample in the neighbouring row).
+fn env_texel(m: vec3<f32>) -> u32 {
+    let a = atan2_accurate(abs(m.x), -m.z);
+    let u = select(a, 2.0f * PI - a, m.x < 0.0f) / (2.0f * PI);
+    let v = acos_accurate(clamp(m.y, -1.0f, 1.0f)) / PI;
+    let x = min(u32(u * f32(env.width)), env.width - 1u);
+    let y = min(u32(v * f32(env.height)), env.height - 1u);
+    return x + env.width * y;
+}
+
+// Radiance arriving from world direction d (unit).
+fn env_radiance(d: vec3<f32>) -> vec3<f32> {
+    return env_texels[env_texel(env_to_map(d))].xyz;
+}
+
+// The sampling pdf of world direction d per steradian (0 for a black map).
+fn env_pdf(d: vec3<f32>) -> f32 {
+    if (env.integral <= 0.0f) {
+        return 0.0f;
+    }
+    let m = env_to_map(d);
+    let sin_theta = sqrt(max(1.0f - m.y * m.y, 0.0f));
+    let f = env_texels[env_texel(m)].w;
+    return select(f / env.integral / (2.0f * PI * PI * sin_theta), 0.0f, sin_theta <= 0.0f);
+}
+
+// Last i in [first, first + n) with cdf[i] <= u (cdf given by `marginal` or one row of the
+// conditional table), and the fraction of u within that interval.
+fn env_invert_marginal(u: f32) -> vec2<f32> {
+    var lo = 0u;
+    var hi = env.height;
+    while (hi - lo > 1u) {
+        let mid = (lo + hi) / 2u;
+        if (env_marginal[mid] <= u) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let width = env_marginal[lo + 1u] - env_marginal[lo];
+    let f = select(0.5f, clamp((u - env_marginal[lo]) / width, 0.0f, 0.99999994f), width > 0.0f);
+    return vec2<f32>(f32(lo), f);
+}
+
+fn env_invert_row(row: u32, u: f32) -> vec2<f32> {
+    let base = row * (env.width + 1u);
+    var lo = 0u;
+    var hi = env.width;
+    while (hi - lo > 1u) {
+        let mid = (lo + hi) / 2u;
+        if (env_conditional[base + mid] <= u) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let width = env_conditional[base + lo + 1u] - env_conditional[base + lo];
+    let f = select(0.5f, clamp((u - env_conditional[base + lo]) / width, 0.0f, 0.99999994f), width > 0.0f);
+    return vec2<f32>(f32(lo), f);
+}
+
+// A direction drawn from the environment: world direction, its pdf per steradian (0: none, for
+// a black map) and the radiance from it, both of the texel it was drawn in.
+struct EnvSample {
+    direction: vec3<f32>,
+    pdf: f32,
+    radiance: vec3<f32>,
+}
+
+// Draws from the distribution with two uniform numbers in [0, 1).
+fn env_sample(r: vec2<f32>) -> EnvSample {
+    if (env.integral <= 0.0f) {
+        return EnvSample(vec3<f32>(0.0f, 1.0f, 0.0f), 0.0f, vec3<f32>(0.0f));
+    }
+    let row = env_invert_marginal(r.y);
+    let col = env_invert_row(u32(row.x), r.x);
+    let u = (col.x + col.y) / f32(env.width);
+    let v = (row.x + row.y) / f32(env.height);
+    let phi = 2.0f * PI * u;
+    let theta = PI * v;
+    // sin(theta) to full precision near the poles, where the pdf divides by it.
+    let s = sin_accurate(min(theta, PI - theta));
+    let d = env_to_world(vec3<f32>(s * sin(phi), cos(theta), -s * cos(phi)));
+    let texel = env_texels[u32(col.x) + env.width * u32(row.x)];
+    let pdf = select(texel.w / env.integral / (2.0f * PI * PI * s), 0.0f, s <= 0.0f);
+    return EnvSample(d, pdf, texel.xyz);
+}
