@@ -16,9 +16,11 @@
 struct Params {
     view: View,
     lighting: Lighting,
-    // Index of the first sample of this dispatch (samples already accumulated).
+    // Index of this dispatch's sample (samples already accumulated): one per invocation.
     sample_index: u32,
-    samples_per_dispatch: u32,
+    // 1: next-event estimation toward the environment, combined with escapes by MIS; 0: only
+    // escaped paths see it (the plain estimator, for tests).
+    environment_nee: u32,
     // Largest number of scattering vertices per path.
     max_bounces: u32,
     _pad: u32,
@@ -37,7 +39,7 @@ fn trace_path(px: u32, py: u32) -> vec3<f32> {
     var radiance = vec3<f32>(0.0f);
     var throughput = vec3<f32>(1.0f);
     let sun_on = any(params.lighting.sun_intensity > vec3<f32>(0.0f));
-    let env_on = env.integral > 0.0f;
+    let env_on = env.integral > 0.0f && params.environment_nee == 1u;
     // pdf (per steradian) with which phase sampling chose d; 0 for the camera ray.
     var phase_pdf = 0.0f;
     var vertices = 0u;
@@ -50,7 +52,7 @@ fn trace_path(px: u32, py: u32) -> vec3<f32> {
         step_capped = step_capped + select(0u, 1u, hit.capped);
         if (hit.t < 0.0f) {
             var w = 1.0f;
-            if (phase_pdf > 0.0f) {
+            if (phase_pdf > 0.0f && env_on) {
                 let e = env_pdf(d);
                 w = phase_pdf * phase_pdf / (phase_pdf * phase_pdf + e * e);
             }
@@ -109,17 +111,19 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let pixel = id.x + params.view.width * id.y;
+    // One path per invocation, not a loop over samples: on lavapipe (Mesa 22.3) the paths
+    // after the first in such a loop came out wrong once the path loop also sampled the
+    // environment (the 64th path of each invocation averaged 0.18 scattering vertices against
+    // 2.9 for the first, on a furnace scene at a bounce cap of 64).
+    let n = params.sample_index;
+    rng_seed(pixel, n, params.view.seed);
+    let x = trace_path(id.x, id.y);
     var mean = accum_mean[pixel].xyz;
     var m2 = accum_m2[pixel].xyz;
-    for (var s = 0u; s < params.samples_per_dispatch; s = s + 1u) {
-        let n = params.sample_index + s;
-        rng_seed(pixel, n, params.view.seed);
-        let x = trace_path(id.x, id.y);
-        let delta = x - mean;
-        mean = mean + delta / f32(n + 1u);
-        m2 = m2 + delta * (x - mean);
-    }
-    atomicAdd(&stats[0u], params.samples_per_dispatch);
+    let delta = x - mean;
+    mean = mean + delta / f32(n + 1u);
+    m2 = m2 + delta * (x - mean);
+    atomicAdd(&stats[0u], 1u);
     accum_mean[pixel] = vec4<f32>(mean, 0.0f);
     accum_m2[pixel] = vec4<f32>(m2, 0.0f);
 }

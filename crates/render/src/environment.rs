@@ -61,7 +61,10 @@ impl EnvironmentGpu {
     }
 
     /// Uploads `environment`; an error if its texels exceed the adapter's storage limit.
-    pub fn upload(ctx: &GpuContext, environment: Environment) -> Result<EnvironmentGpu, RenderError> {
+    pub fn upload(
+        ctx: &GpuContext,
+        environment: Environment,
+    ) -> Result<EnvironmentGpu, RenderError> {
         let map = &environment.map;
         let bytes = map.texels.len() as u64 * 16;
         let limit = ctx.device.limits().max_storage_buffer_binding_size;

@@ -24,8 +24,8 @@ pub mod twin;
 pub mod volume;
 
 pub use error::RenderError;
-pub use mrpnn_sky::{Sky, SkySource};
 pub use gpu::{AdapterChoice, GpuContext};
+pub use mrpnn_sky::{EnvMap, Sky, SkySource};
 pub use passes::descriptor::{DescriptorPass, Lookups};
 pub use passes::label_walks::{
     CollisionRay, LabelWalker, PointLabel, WalkQuery, WalkSettings, WalkStats,
@@ -33,7 +33,7 @@ pub use passes::label_walks::{
 pub use passes::mrpnn::{KernelOptions, MrpnnProgress, NetworkMode, NeuralKernel, PointResult};
 pub use passes::network::{NetworkPass, NetworkWeights, Precision};
 pub use passes::path_trace::{
-    PathTraceProgress, PathTraceStats, PathTracer, ReferenceEstimate, Sampling,
+    EnvironmentSampling, PathTraceProgress, PathTraceStats, PathTracer, ReferenceEstimate, Sampling,
 };
 pub use passes::queue::PointQuery;
 pub use renderer::Renderer;

@@ -9,10 +9,12 @@
 use mrpnn_imaging::Image;
 use mrpnn_render::camera::Camera;
 use mrpnn_render::{
-    GpuContext, GpuScene, Majorant, PathTracer, ReferenceEstimate, RenderSettings, Sampling,
+    EnvMap, EnvironmentSampling, GpuContext, GpuScene, Majorant, PathTracer, ReferenceEstimate,
+    RenderSettings, Sampling, Sky, SkySource,
 };
 use mrpnn_scene::Scene;
 use mrpnn_volume::{DenseGrid, procedural};
+use std::sync::Arc;
 
 fn settings(f: impl FnOnce(&mut Scene)) -> RenderSettings {
     let mut scene = Scene::default_scene();
@@ -35,9 +37,30 @@ fn render(
     seed: u32,
     majorant: Majorant,
 ) -> ReferenceEstimate {
+    render_with(
+        ctx,
+        grid,
+        s,
+        spp,
+        seed,
+        majorant,
+        EnvironmentSampling::default(),
+    )
+}
+
+fn render_with(
+    ctx: &GpuContext,
+    grid: &DenseGrid,
+    s: &RenderSettings,
+    spp: u32,
+    seed: u32,
+    majorant: Majorant,
+    environment: EnvironmentSampling,
+) -> ReferenceEstimate {
     let volume = GpuScene::with_majorant(ctx, grid, majorant).unwrap();
     PathTracer::new(ctx)
         .unwrap()
+        .with_environment_sampling(environment)
         .render(
             ctx,
             &volume,
@@ -175,6 +198,8 @@ fn pure_absorber_transmits_sky_times_exp_minus_tau() {
     assert_eq!(est.stats.step_capped, 0);
 }
 
+/// With albedo 1 and a constant sky every path that escapes carries exactly the sky, so the
+/// escape-only estimator gives the sky in every pixel to rounding.
 #[test]
 fn white_furnace_returns_exactly_the_sky() {
     let Some(ctx) =
@@ -183,20 +208,15 @@ fn white_furnace_returns_exactly_the_sky() {
         return;
     };
     let sky = [1.0f32, 0.5, 0.25];
-    let s = settings(|sc| {
-        sc.volume.density_scale = 80.0;
-        sc.medium.albedo = [1.0; 3];
-        sc.medium.g = 0.6;
-        sc.sky.radiance = sky;
-        sc.sun.intensity = [0.0; 3];
-    });
-    let est = render(
+    let s = furnace_settings(sky);
+    let est = render_with(
         &ctx,
         &procedural::cumulus(32, 3),
         &s,
         16,
         7,
         Majorant::default(),
+        EnvironmentSampling::EscapeOnly,
     );
     // Energy is lost only at the bounce cap (1024 vertices): none may reach it here.
     assert_eq!((est.stats.bounce_capped, est.stats.step_capped), (0, 0));
@@ -213,6 +233,143 @@ fn white_furnace_returns_exactly_the_sky() {
     assert!(
         est.stats.vertices > 2 * est.stats.paths,
         "the medium must scatter many times"
+    );
+}
+
+fn furnace_settings(sky: [f32; 3]) -> RenderSettings {
+    settings(|sc| {
+        sc.volume.density_scale = 80.0;
+        sc.medium.albedo = [1.0; 3];
+        sc.medium.g = 0.6;
+        sc.sky.radiance = sky;
+        sc.sun.intensity = [0.0; 3];
+    })
+}
+
+/// The same furnace with environment next-event estimation and MIS (the default estimator): no
+/// longer exact path by path, so each pixel is tested against the sky by its z-score (bounds as
+/// in the module docs), and the image mean against the sky by its standard error (4 sigma).
+#[test]
+fn white_furnace_with_environment_sampling_equals_the_sky_within_error_bars() {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(
+        "white_furnace_with_environment_sampling_equals_the_sky_within_error_bars",
+        GpuContext::new(),
+    ) else {
+        return;
+    };
+    let sky = [1.0f32, 0.5, 0.25];
+    let s = furnace_settings(sky);
+    let est = render(
+        &ctx,
+        &procedural::cumulus(32, 3),
+        &s,
+        256,
+        8,
+        Majorant::default(),
+    );
+    assert_eq!(est.stats.bounce_capped, 0);
+    let z2 = check_z(&est, &|_, _| sky.map(|c| c as f64), "furnace");
+    let n = est.image.pixels.len() as f64;
+    for c in 0..3 {
+        let mean = est.image.pixels.iter().map(|p| p[c] as f64).sum::<f64>() / n;
+        let se = est
+            .variance_of_mean
+            .pixels
+            .iter()
+            .map(|v| v[c] as f64)
+            .sum::<f64>()
+            .sqrt()
+            / n;
+        eprintln!(
+            "furnace with environment sampling: channel {c} mean {mean:.6} +- {se:.2e} (sky {})",
+            sky[c]
+        );
+        assert!(
+            (mean - sky[c] as f64).abs() <= 4.0 * se + 1e-7,
+            "channel {c}: {mean} vs {}",
+            sky[c]
+        );
+    }
+    eprintln!("furnace with environment sampling: mean z^2 = {z2:.3}");
+    assert!((0.7..1.4).contains(&z2), "{z2}");
+}
+
+/// A map with a small bright patch (a sun-like lobe) over a dim sky, lighting a cloud of albedo
+/// 0.9: next-event estimation with MIS and the escape-only estimator must agree within their
+/// error bars (mean z^2 of their difference, bounds as in the module docs), and sampling the map
+/// must cost less variance. The variance ratio is printed.
+#[test]
+fn environment_sampling_matches_escape_only_with_less_variance() {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(
+        "environment_sampling_matches_escape_only_with_less_variance",
+        GpuContext::new(),
+    ) else {
+        return;
+    };
+    let (w, h) = (64u32, 32u32);
+    let texels = (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            if (12..20).contains(&x) && (6..12).contains(&y) {
+                [8.0, 7.0, 6.0]
+            } else {
+                [0.1, 0.15, 0.3]
+            }
+        })
+        .collect();
+    let map = EnvMap::new("test map", w, h, texels).unwrap();
+    let mut s = settings(|sc| {
+        sc.volume.density_scale = 40.0;
+        sc.medium.albedo = [0.9; 3];
+        sc.medium.g = 0.5;
+        sc.sun.intensity = [0.0; 3];
+    });
+    s.sky = Sky {
+        source: SkySource::Map(Arc::new(map)),
+        intensity: 1.0,
+        rotation_degrees: 30.0,
+    };
+    let grid = procedural::cumulus(32, 5);
+    let nee = render_with(
+        &ctx,
+        &grid,
+        &s,
+        256,
+        31,
+        Majorant::default(),
+        EnvironmentSampling::NextEventMis,
+    );
+    let escape = render_with(
+        &ctx,
+        &grid,
+        &s,
+        256,
+        32,
+        Majorant::default(),
+        EnvironmentSampling::EscapeOnly,
+    );
+    let (z2, zmax) = z2_between(&nee, &escape);
+    let mean = |e: &ReferenceEstimate| e.image.mean();
+    eprintln!(
+        "image means: NEE {:?}, escape only {:?}",
+        mean(&nee),
+        mean(&escape)
+    );
+    let variance = |e: &ReferenceEstimate| {
+        e.variance_of_mean
+            .pixels
+            .iter()
+            .map(|v| (v[0] + v[1] + v[2]) as f64)
+            .sum::<f64>()
+    };
+    let ratio = variance(&escape) / variance(&nee);
+    eprintln!(
+        "environment sampling vs escape only: mean z^2 = {z2:.3}, max |z| = {zmax:.2}; escape-only variance / NEE variance = {ratio:.2}"
+    );
+    assert!((0.7..1.4).contains(&z2) && zmax < 6.0, "{z2} {zmax}");
+    assert!(
+        ratio > 1.5,
+        "environment sampling must lower the variance: {ratio}"
     );
 }
 

@@ -209,7 +209,7 @@ fn energy_is_sane() {
     };
     let mut r = Renderer::new(&ctx, &weights()).unwrap();
     r.set_volume(&ctx, &procedural::cumulus(24, 3)).unwrap();
-    // A non-absorbing medium under a unit sky never exceeds the sky (white furnace, exact).
+    // A non-absorbing medium under a unit sky never exceeds the sky (white furnace).
     let furnace = settings(|s| {
         s.volume.density_scale = 30.0;
         s.sun.intensity = [0.0; 3];
@@ -227,10 +227,16 @@ fn energy_is_sane() {
             |_, _| {},
         )
         .unwrap();
-    assert!(
-        pt.image.pixels.iter().flatten().all(|v| *v <= 1.0 + 1e-5),
-        "furnace exceeded its lighting"
-    );
+    // Environment sampling makes each path's estimate vary about the sky (its mean is exact), so
+    // each pixel may exceed 1 only within 6 of its standard errors.
+    for (p, v) in pt.image.pixels.iter().zip(&pt.variance_of_mean.pixels) {
+        for c in 0..3 {
+            assert!(
+                p[c].is_finite() && p[c] <= 1.0 + 6.0 * v[c].sqrt() + 1e-5,
+                "furnace exceeded its lighting: {p:?} (variance of mean {v:?})"
+            );
+        }
+    }
     // A darker albedo never renders brighter (same seeds: the paths are the same until they
     // scatter, and every contribution carries albedo^k).
     let mut prev = f64::INFINITY;

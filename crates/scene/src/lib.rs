@@ -462,7 +462,10 @@ mod tests {
             ("[sun]\ndirection = [0.0, 0.0, 0.0]", "sun.direction"),
             ("[sun]\nintensity = [1.0, -1.0, 0.0]", "sun.intensity"),
             ("[sky]\nradiance = [nan, 0.0, 0.0]", "sky.radiance"),
-            ("[sky]\nradiance = [1.0, 0.0, 0.0]\nmap = \"a.exr\"", "sky.radiance"),
+            (
+                "[sky]\nradiance = [1.0, 0.0, 0.0]\nmap = \"a.exr\"",
+                "sky.radiance",
+            ),
             ("[sky]\nmap = \"builtin:night\"", "sky.map"),
             ("[sky]\nintensity = -1.0", "sky.intensity"),
             ("[sky]\nturbidity = 0.5", "sky.turbidity"),

@@ -33,10 +33,10 @@ pub struct PathTraceParams {
     pub view: ViewUniform,
     /// Sun, sky and optics.
     pub lighting: LightingUniform,
-    /// Samples accumulated before this dispatch.
+    /// Samples accumulated before this dispatch (each dispatch adds one).
     pub sample_index: u32,
-    /// Samples per pixel in this dispatch.
-    pub samples_per_dispatch: u32,
+    /// 1: environment next-event estimation with MIS; 0: escapes only.
+    pub environment_nee: u32,
     /// Most scattering vertices per path.
     pub max_bounces: u32,
     /// Padding.
@@ -47,13 +47,7 @@ crate::gpu_struct!(
     PathTraceParams,
     "path_trace",
     "Params",
-    [
-        view,
-        lighting,
-        sample_index,
-        samples_per_dispatch,
-        max_bounces
-    ]
+    [view, lighting, sample_index, environment_nee, max_bounces]
 );
 
 /// Work counters of one render.
@@ -97,9 +91,21 @@ pub struct Sampling {
     pub jitter: bool,
 }
 
+/// How the path tracer estimates light from the environment.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum EnvironmentSampling {
+    /// At every scattering vertex a direction drawn from the map's distribution, combined by
+    /// MIS (power heuristic) with the paths that escape toward it (the default).
+    #[default]
+    NextEventMis,
+    /// Only escaped paths see the environment (unbiased too, noisier on peaked maps).
+    EscapeOnly,
+}
+
 /// The compiled path-tracing kernel.
 pub struct PathTracer {
     kernel: Kernel,
+    environment: EnvironmentSampling,
 }
 
 /// Paths per dispatch we aim for: large enough to keep a GPU busy, small enough that progress
@@ -119,7 +125,16 @@ impl PathTracer {
                     Some(&ENVIRONMENT_GROUP),
                 ],
             )?,
+            environment: EnvironmentSampling::default(),
         })
+    }
+
+    /// The same kernel estimating the environment's light with `sampling`.
+    pub fn with_environment_sampling(self, sampling: EnvironmentSampling) -> PathTracer {
+        PathTracer {
+            environment: sampling,
+            ..self
+        }
     }
 
     /// Renders `sampling.spp` samples per pixel. `progress(done, total)` is called after each
@@ -170,20 +185,10 @@ impl PathTracer {
             view: ViewUniform::new(settings, seed, jitter),
             lighting: LightingUniform::new(settings),
             sample_index: 0,
-            samples_per_dispatch: 1,
+            environment_nee: (self.environment == EnvironmentSampling::NextEventMis) as u32,
             max_bounces: settings.max_bounces,
             _pad: 0,
         };
-        let uniform = ctx.uniform("path trace params", &params);
-        let io = ctx.bind_group(
-            &PATH_TRACE_GROUP,
-            &[
-                uniform.as_entire_binding(),
-                mean.as_entire_binding(),
-                m2.as_entire_binding(),
-                stats.as_entire_binding(),
-            ],
-        );
         Ok(PathTraceProgress {
             params,
             pixels,
@@ -191,10 +196,8 @@ impl PathTracer {
             mean,
             m2,
             stats,
-            uniform,
             groups: [
                 scene.medium_group(ctx, settings.density_scale),
-                io,
                 environment.group,
             ],
             totals: PathTraceStats::default(),
@@ -209,18 +212,28 @@ impl PathTracer {
         p: &mut PathTraceProgress,
         samples: u32,
     ) -> Result<(), RenderError> {
-        p.params.sample_index = p.samples;
-        p.params.samples_per_dispatch = samples.max(1);
-        ctx.queue
-            .write_buffer(&p.uniform, 0, bytemuck::bytes_of(&p.params));
         ctx.queue.write_buffer(&p.stats, 0, &[0u8; 32]);
         let mut encoder = ctx.encoder();
-        let [medium, io, environment] = &p.groups;
-        self.kernel.encode(
-            &mut encoder,
-            &[Some(medium), Some(io), Some(environment)],
-            [p.params.view.width, p.params.view.height, 1],
-        );
+        let [medium, environment] = &p.groups;
+        // One dispatch per sample (see path_trace.wgsl's `main`), each with its sample index.
+        for k in 0..samples.max(1) {
+            p.params.sample_index = p.samples + k;
+            let uniform = ctx.uniform("path trace params", &p.params);
+            let io = ctx.bind_group(
+                &PATH_TRACE_GROUP,
+                &[
+                    uniform.as_entire_binding(),
+                    p.mean.as_entire_binding(),
+                    p.m2.as_entire_binding(),
+                    p.stats.as_entire_binding(),
+                ],
+            );
+            self.kernel.encode(
+                &mut encoder,
+                &[Some(medium), Some(&io), Some(environment)],
+                [p.params.view.width, p.params.view.height, 1],
+            );
+        }
         ctx.submit("the path tracing pass", encoder)?;
         let s = readback::read_buffer_u32(ctx, &p.stats, 32)?;
         p.totals.paths += s[0] as u64;
@@ -228,7 +241,7 @@ impl PathTracer {
         p.totals.lookups += s[2] as u64;
         p.totals.bounce_capped += s[3] as u64;
         p.totals.step_capped += s[4] as u64;
-        p.samples += p.params.samples_per_dispatch;
+        p.samples += samples.max(1);
         Ok(())
     }
 }
@@ -241,8 +254,7 @@ pub struct PathTraceProgress {
     mean: wgpu::Buffer,
     m2: wgpu::Buffer,
     stats: wgpu::Buffer,
-    uniform: wgpu::Buffer,
-    groups: [wgpu::BindGroup; 3],
+    groups: [wgpu::BindGroup; 2],
     totals: PathTraceStats,
     started: Instant,
 }
