@@ -1,4 +1,5 @@
 #import network_layout
+#import light_slots
 
 // What the descriptor of algorithm.md section 4 reads (group 1): the feature textures, the
 // stencil (algorithm.md section 3) with its per-point constants, and two samplers. How the
@@ -32,3 +33,6 @@ struct StencilPoint {
 @group(1) @binding(4) var zero_border: sampler;
 // As zero_border, clamped to the edge outside.
 @group(1) @binding(5) var clamp_edge: sampler;
+// The lights the transmittance fields are built for (slot s: z texels [s R, (s + 1) R) of
+// each level of `transmittance`).
+@group(1) @binding(6) var<uniform> light_slots: LightSlots;

@@ -12,8 +12,12 @@ fn density_lookup(level: u32, texels: u32, uvw: vec3<f32>) -> f32 {
 }
 
 // Transmittance field `level` at uvw, trilinear, clamped to the edge.
-fn transmittance_lookup(level: u32, texels: u32, uvw: vec3<f32>) -> f32 {
-    return textureSampleLevel(transmittance, clamp_edge, uvw, f32(level)).x;
+fn transmittance_lookup(level: u32, texels: u32, slot: u32, uvw: vec3<f32>) -> f32 {
+    // The slot's z range of the stacked level, clamped half a texel inside it.
+    let slots = f32(textureDimensions(transmittance, level).z / texels);
+    let half = 0.5f / f32(texels);
+    let z = (f32(slot) + clamp(uvw.z, half, 1.0f - half)) / slots;
+    return textureSampleLevel(transmittance, clamp_edge, vec3<f32>(uvw.xy, z), f32(level)).x;
 }
 
 // Bilinear phase LUT lookup, clamped: x = cosine, y = half-angle / 60 degrees.

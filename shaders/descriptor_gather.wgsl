@@ -29,7 +29,7 @@ struct GatherParams {
 // The transmittance field `level` at unit-cube point v for unit light direction l; outside the cube, at the point where the
 // ray toward the light enters it, or 1 if it never does.
 // `inv` = 1 / l, `texels` the level's size.
-fn transmittance_at(v: vec3<f32>, level: u32, texels: u32, l: vec3<f32>, inv: vec3<f32>) -> f32 {
+fn transmittance_at(v: vec3<f32>, level: u32, texels: u32, slot: u32, l: vec3<f32>, inv: vec3<f32>) -> f32 {
     let a = (vec3<f32>(-0.5f) - v) * inv;
     let b = (vec3<f32>(0.5f) - v) * inv;
     let lo = min(a, b);
@@ -39,14 +39,14 @@ fn transmittance_at(v: vec3<f32>, level: u32, texels: u32, l: vec3<f32>, inv: ve
     let outside = any(abs(v) > vec3<f32>(0.5f));
     // Branch-free (see `main` below on uniform control flow): always one texture read.
     let p = select(v, v + max(t_in, 0.0f) * l, outside);
-    let tr = transmittance_lookup(level, texels, p + vec3<f32>(0.5f));
+    let tr = transmittance_lookup(level, texels, slot, p + vec3<f32>(0.5f));
     return select(tr, 1.0f, outside && t_out < max(t_in, 0.0f));
 }
 
 // Writes the descriptor of the collision u, view direction omega and frame (omega, y_axis,
 // z_axis), for light l, density scale eps and asymmetry g, into record q (if `write`: the
 // textureLoads run either way, see `main`), four points at a time.
-fn gather_descriptor(u: vec3<f32>, omega: vec3<f32>, y_axis: vec3<f32>, z_axis: vec3<f32>, l: vec3<f32>, eps: f32, g: f32, q: u32, write: bool) {
+fn gather_descriptor(u: vec3<f32>, omega: vec3<f32>, y_axis: vec3<f32>, z_axis: vec3<f32>, slot: u32, l: vec3<f32>, eps: f32, g: f32, q: u32, write: bool) {
     let cos_ol = dot(omega, l);
     let inv_l = vec3<f32>(1.0f) / l;
     // The light in the view frame: l . dhat for a direction given in that frame.
@@ -64,7 +64,7 @@ fn gather_descriptor(u: vec3<f32>, omega: vec3<f32>, y_axis: vec3<f32>, z_axis: 
             let v = u + select(omega * o.x + y_axis * o.y + z_axis * o.z, o.x * l, along_light);
             let rho = density_lookup(sp.mip, sp.mip_texels, v + vec3<f32>(0.5f));
             density[c] = log(1.0f + eps * rho / 64.0f);
-            trans[c] = transmittance_at(v, sp.transmittance_level, sp.transmittance_texels, l, inv_l);
+            trans[c] = transmittance_at(v, sp.transmittance_level, sp.transmittance_texels, slot, l, inv_l);
             // dhat = normalize(v - u) is `direction` in the view frame (l on the light ray).
             let to_camera = select(sp.direction.x, cos_ol, along_light);
             let to_light = select(dot(sp.direction, l_frame), 1.0f, along_light);
@@ -88,9 +88,11 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     // that some lanes skip read zeros in the others).
     let q = queries[min(i, count - 1u)];
     let write = i < count;
-    gather_descriptor(q.u, q.omega, q.y_axis, cross(q.omega, q.y_axis), params.light, params.density_scale, params.g, id.x, write);
+    // Slot 0 is the light of `params` as given; sky slots read their direction from the table.
+    let l = select(light_slots.slots[q.light_slot].direction, params.light, q.light_slot == 0u);
+    gather_descriptor(q.u, q.omega, q.y_axis, cross(q.omega, q.y_axis), q.light_slot, l, params.density_scale, params.g, id.x, write);
     if (write) {
-        let scalars = vec4<f32>(params.g, acos_accurate(dot(q.omega, params.light)), params.albedo.x, 0.0f);
+        let scalars = vec4<f32>(params.g, acos_accurate(dot(q.omega, l)), params.albedo.x, 0.0f);
         textureStore(records, record_texel(id.x, FEATURES / 4u), scalars);
     }
 }

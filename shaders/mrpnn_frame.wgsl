@@ -21,7 +21,9 @@ struct Query {
     u: vec3<f32>,
     pixel: u32,
     omega: vec3<f32>,
-    _pad0: u32,
+    // The light it is lit by (light_slots.wgsl; 0 = the sun, or the single light of point mode
+    // and gen-data).
+    light_slot: u32,
     y_axis: vec3<f32>,
     _pad1: u32,
 }

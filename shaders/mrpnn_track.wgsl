@@ -2,19 +2,24 @@
 #import directions
 #import mrpnn_frame
 #import environment
+#import light_slots
 
 // The first pass of an MRPNN frame (algorithm.md section 6, steps 1, 3 and 4 without the
 // network's term): per pixel, a camera ray, delta tracking to one collision u, the direct light
-// with one stochastic transmittance estimate, and the running mean; each collision the network
-// must see is queued (u, omega, a random stencil roll, the pixel), so that the gather and
-// network passes run over whole workgroups of collisions and no lane idles beside a sky pixel.
-// mrpnn_resolve.wgsl adds the network's term. Host side: crates/render/src/passes/mrpnn.rs.
+// with one stochastic transmittance estimate per light, and the running mean; each collision the
+// network must see is queued (u, omega, a random stencil roll, the pixel, the light slot), so
+// that the gather and network passes run over whole workgroups of collisions and no lane idles
+// beside a sky pixel. The lights are the sun (slot 0) and, with sky light, one of the sky's
+// slots drawn uniformly per pixel and frame (light_slots.wgsl): every frame carries the noise of
+// that choice, never a frame-wide bias. Rays that miss the medium see the environment.
+// mrpnn_resolve.wgsl adds the network's terms. Host side: crates/render/src/passes/mrpnn.rs.
 
 @group(1) @binding(0) var<uniform> params: FrameParams;
 @group(1) @binding(1) var<storage, read_write> accum: array<vec4<f32>>;
 @group(1) @binding(2) var<storage, read_write> queries: array<Query>;
 // 0: collisions queued in this band; 1: network evaluations so far (read on demand).
 @group(1) @binding(3) var<storage, read_write> counters: array<atomic<u32>, 2u>;
+@group(1) @binding(4) var<storage, read> light_slots: LightSlots;
 
 // A random orthonormal pair about omega (a random roll of the view frame).
 fn random_frame(omega: vec3<f32>) -> mat2x3<f32> {
@@ -38,27 +43,46 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     rng_seed(pixel, params.frame, view.seed);
     let omega = camera_ray(view, id.x, py);
     let hit = track(view.origin, omega, 1e30f, 0u);
-    // Without sun light reaching the medium (no sun, or albedo 0) a collision contributes
-    // nothing (sky in-scattering is not modelled yet: the sky is seen only by rays that miss
-    // the medium): no network, no shadow ray.
-    let lit = any(light.sun_intensity * light.albedo > vec3<f32>(0.0f));
+    // A light whose light cannot reach the eye (no sun, albedo 0) costs no network and no
+    // shadow ray.
+    let sun_lit = any(light.sun_intensity * light.albedo > vec3<f32>(0.0f));
+    let sky_lit = light_slots.sky_count > 0u && any(light.albedo > vec3<f32>(0.0f));
     let collided = hit.t >= 0.0f;
     let u = view.origin + max(hit.t, 0.0f) * omega;
-    let l = light.sun_dir;
     // Drawn whether or not it is used, so that renders with and without the network share
     // every later random number (their difference is exactly the network's term).
     let frame = random_frame(omega);
-    if (collided && lit && params.network_enabled == 1u) {
-        let slot = atomicAdd(&counters[0u], 1u);
-        queries[slot] = Query(u, pixel, omega, 0u, frame[0u], 0u);
-        atomicAdd(&counters[1u], 1u);
+    var sky_slot = 0u;
+    if (sky_lit) {
+        sky_slot = 1u + min(u32(rand() * f32(light_slots.sky_count)), light_slots.sky_count - 1u);
+    }
+    // With both lights each collision queues a pair (sun, sky) at an even slot, so that one
+    // resolve lane adds both terms to the pixel (two lanes updating one pixel would race).
+    let network = collided && params.network_enabled == 1u;
+    let lights = select(0u, 1u, sun_lit) + select(0u, 1u, sky_lit);
+    if (network && lights > 0u) {
+        let first = atomicAdd(&counters[0u], lights);
+        if (sun_lit) {
+            queries[first] = Query(u, pixel, omega, 0u, frame[0u], 0u);
+        }
+        if (sky_lit) {
+            queries[first + lights - 1u] = Query(u, pixel, omega, sky_slot, frame[0u], 0u);
+        }
+        atomicAdd(&counters[1u], lights);
     }
     var sample = env_radiance(omega);
-    if (collided && !lit) {
+    if (collided) {
         sample = vec3<f32>(0.0f);
-    } else if (collided) {
-        let t_hat = track(u, l, 1e30f, 2u).transmittance;
-        sample = t_hat * hg_pi(dot(omega, l), light.g) * light.sun_intensity * light.albedo;
+        if (sun_lit) {
+            let l = light.sun_dir;
+            let t_hat = track(u, l, 1e30f, 2u).transmittance;
+            sample = t_hat * hg_pi(dot(omega, l), light.g) * light.sun_intensity * light.albedo;
+        }
+        if (sky_lit) {
+            let s = light_slots.slots[sky_slot];
+            let t_hat = track(u, s.direction, 1e30f, 2u).transmittance;
+            sample = sample + t_hat * hg_pi(dot(omega, s.direction), light.g) * s.intensity * light.albedo;
+        }
     }
     let previous = accum[pixel].xyz;
     accum[pixel] = vec4<f32>(previous + (sample - previous) / f32(params.frame + 1u), 0.0f);

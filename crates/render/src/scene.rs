@@ -6,6 +6,7 @@
 use crate::passes::density_mips::DensityMips;
 use crate::passes::descriptor::{DESCRIPTOR_GROUP, stencil_points};
 use crate::passes::phase_lut::PhaseLut;
+use crate::passes::sky_light::{LightSlots, MAX_LIGHT_SLOTS, sky_slots};
 use crate::passes::transmittance_fields::TransmittanceFields;
 use crate::volume::grid_key;
 use crate::{GpuContext, Majorant, RenderError, RenderSettings, VolumeGpu, readback, sizes};
@@ -121,6 +122,11 @@ struct TransmittanceKey {
 /// The feature textures, the passes that fill them and the descriptor bind group over them;
 /// made on the first update (a scene only the path tracer uses never allocates them).
 struct Features {
+    /// The lights the transmittance texture holds fields for (slot 0 the sun, 1.. the sky),
+    /// and the key of the sky directions built.
+    light_slots: wgpu::Buffer,
+    slots: u32,
+    sky_key: Option<u64>,
     mips_pass: DensityMips,
     transmittance_pass: TransmittanceFields,
     lut_pass: PhaseLut,
@@ -198,7 +204,7 @@ fn descriptor_samplers(ctx: &GpuContext) -> (wgpu::Sampler, wgpu::Sampler) {
 }
 
 impl Features {
-    fn new(ctx: &GpuContext) -> Result<Features, RenderError> {
+    fn new(ctx: &GpuContext, slots: u32) -> Result<Features, RenderError> {
         let (mips_pass, transmittance_pass, lut_pass) = (
             DensityMips::new(ctx)?,
             TransmittanceFields::new(ctx)?,
@@ -210,11 +216,14 @@ impl Features {
                     feature_texture(ctx, label, wgpu::TextureDimension::D3, [res; 3], levels)
                 };
                 let n = sizes::PHASE_LUT_RESOLUTION;
+                let t = sizes::TRANSMITTANCE_RESOLUTION;
                 (
                     cube("density mips", sizes::MIP0_RESOLUTION, sizes::MIP_LEVELS),
-                    cube(
+                    feature_texture(
+                        ctx,
                         "transmittance fields",
-                        sizes::TRANSMITTANCE_RESOLUTION,
+                        wgpu::TextureDimension::D3,
+                        [t, t, t * slots],
                         sizes::TRANSMITTANCE_LEVELS,
                     ),
                     feature_texture(ctx, "phase LUT", wgpu::TextureDimension::D2, [n, n, 1], 1),
@@ -232,6 +241,19 @@ impl Features {
                 )
             })?;
         let (zero_border, clamp_edge) = descriptor_samplers(ctx);
+        // Bound as a uniform (the descriptor, the resolve) and as read-only storage (the track
+        // pass: lavapipe crashed with a second uniform in that pass's group).
+        let light_slots = {
+            use wgpu::util::DeviceExt;
+            ctx.device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("light slots"),
+                    contents: bytemuck::bytes_of(&LightSlots::default()),
+                    usage: wgpu::BufferUsages::UNIFORM
+                        | wgpu::BufferUsages::STORAGE
+                        | wgpu::BufferUsages::COPY_DST,
+                })
+        };
         let descriptor_group = ctx.bind_group(
             &DESCRIPTOR_GROUP,
             &[
@@ -241,9 +263,13 @@ impl Features {
                 stencil.as_entire_binding(),
                 wgpu::BindingResource::Sampler(&zero_border),
                 wgpu::BindingResource::Sampler(&clamp_edge),
+                light_slots.as_entire_binding(),
             ],
         );
         Ok(Features {
+            light_slots,
+            slots,
+            sky_key: None,
             mips_pass,
             transmittance_pass,
             lut_pass,
@@ -324,7 +350,15 @@ impl GpuScene {
         ctx: &GpuContext,
         settings: &RenderSettings,
     ) -> Result<Rebuilt, RenderError> {
-        self.update(ctx, &FeatureInputs::of(settings))
+        let mut rebuilt = self.update(ctx, &FeatureInputs::of(settings))?;
+        if self.update_sky(ctx, settings)? {
+            rebuilt.transmittance_fields = true;
+            // The texture may have been remade for more slots: bring the rest back.
+            let again = self.update(ctx, &FeatureInputs::of(settings))?;
+            rebuilt.density_mips |= again.density_mips;
+            rebuilt.phase_lut |= again.phase_lut;
+        }
+        Ok(rebuilt)
     }
 
     /// Rebuilds the features whose inputs changed, in one submit without waiting (later work
@@ -375,10 +409,91 @@ impl GpuScene {
     }
 
     fn ensure_features(&mut self, ctx: &GpuContext) -> Result<(), RenderError> {
-        if self.features.is_none() {
-            self.features = Some(Features::new(ctx)?);
+        self.ensure_slots(ctx, 1)
+    }
+
+    /// Makes sure the transmittance texture holds at least `slots` lights' fields, remaking
+    /// every feature (and so rebuilding them) when it must grow.
+    fn ensure_slots(&mut self, ctx: &GpuContext, slots: u32) -> Result<(), RenderError> {
+        if self.features.as_ref().is_some_and(|f| f.slots >= slots) {
+            return Ok(());
         }
+        let limit = ctx.device.limits().max_texture_dimension_3d;
+        if sizes::TRANSMITTANCE_RESOLUTION * slots > limit {
+            return Err(RenderError::InvalidParameter(format!(
+                "{} sky directions need a {}-texel-deep transmittance texture; this adapter allows {limit}",
+                slots - 1,
+                sizes::TRANSMITTANCE_RESOLUTION * slots
+            )));
+        }
+        self.features = Some(Features::new(ctx, slots)?);
         Ok(())
+    }
+
+    /// The light slots' table (group 1 binding 6 of the descriptor, the frame's lights); an
+    /// error before the first update.
+    pub fn light_slots(&self) -> Result<&wgpu::Buffer, RenderError> {
+        Ok(&self.features()?.light_slots)
+    }
+
+    /// Builds the sky's light slots for `settings` (its directions and their transmittance
+    /// fields; nothing for a dark sky or `sky_directions` 0) if the sky, the sun it follows,
+    /// the density scale, the volume or the direction count changed since; says whether it
+    /// rebuilt. The features must be up to date ([`Self::update`]).
+    pub fn update_sky(
+        &mut self,
+        ctx: &GpuContext,
+        settings: &RenderSettings,
+    ) -> Result<bool, RenderError> {
+        let k = if settings.sky.is_dark() {
+            0
+        } else {
+            settings.sky_directions.min(MAX_LIGHT_SLOTS as u32 - 1)
+        };
+        let key = {
+            use std::hash::{Hash, Hasher};
+            let mut h = std::collections::hash_map::DefaultHasher::new();
+            sky_hash(&settings.sky, &mut h);
+            if settings.sky.follows_sun() {
+                settings.sun_direction.map(f32::to_bits).hash(&mut h);
+            }
+            (k, settings.density_scale.to_bits(), self.volume.key()).hash(&mut h);
+            h.finish()
+        };
+        if self.features.as_ref().and_then(|f| f.sky_key) == Some(key) {
+            return Ok(false);
+        }
+        self.ensure_slots(ctx, 1 + k)?;
+        if self.features.as_ref().is_some_and(|f| f.mips_key.is_none()) {
+            self.update(ctx, &FeatureInputs::of(settings))?;
+        }
+        let slots = if k == 0 {
+            LightSlots::default()
+        } else {
+            let environment = settings
+                .sky
+                .environment(settings.sun_direction)
+                .map_err(|e| RenderError::InvalidParameter(e.to_string()))?;
+            sky_slots(&environment, k, SKY_SHIFT)
+        };
+        let f = self.features.as_mut().expect("made above");
+        let mut encoder = ctx.encoder();
+        for s in 1..=slots.sky_count {
+            f.transmittance_pass.encode(
+                ctx,
+                &mut encoder,
+                &f.mips,
+                slots.slots[s as usize].direction,
+                settings.density_scale,
+                &f.transmittance,
+                s,
+            );
+        }
+        ctx.queue
+            .write_buffer(&f.light_slots, 0, bytemuck::bytes_of(&slots));
+        ctx.submit("the sky's transmittance fields", encoder)?;
+        f.sky_key = Some(key);
+        Ok(true)
     }
 
     /// Encodes the stale passes into `encoder`, calling `after_pass` after each one.
@@ -455,7 +570,11 @@ impl GpuScene {
         ctx: &GpuContext,
         level: u32,
     ) -> Result<Vec<f32>, RenderError> {
-        readback::read_r32f_level(ctx, &self.features()?.transmittance, level)
+        let res = sizes::level_resolution(sizes::TRANSMITTANCE_RESOLUTION, level) as usize;
+        let mut v = readback::read_r32f_level(ctx, &self.features()?.transmittance, level)?;
+        // Slot 0 (the sun's fields) is the first res^3 values of the stacked level.
+        v.truncate(res * res * res);
+        Ok(v)
     }
 
     /// Reads the phase LUT back (index `i + 512 * j`), for tests and tools.
@@ -478,4 +597,24 @@ impl GpuScene {
             phase_lut: self.read_phase_lut(ctx)?,
         })
     }
+}
+
+/// The Cranley-Patterson shift of the sky's stratified directions (fixed, so that renders are
+/// reproducible).
+const SKY_SHIFT: [f32; 2] = [0.318_309_9, 0.577_215_7];
+
+/// Hashes what a sky's radiance depends on (a map in memory by its address).
+fn sky_hash(sky: &mrpnn_sky::Sky, h: &mut impl std::hash::Hasher) {
+    use mrpnn_sky::SkySource;
+    use std::hash::Hash;
+    match &sky.source {
+        SkySource::Constant(c) => (0u8, c.map(f32::to_bits)).hash(h),
+        SkySource::Daylight { turbidity } => (1u8, turbidity.to_bits()).hash(h),
+        SkySource::File(p) => {
+            let modified = std::fs::metadata(p).and_then(|m| m.modified()).ok();
+            (2u8, p, modified).hash(h)
+        }
+        SkySource::Map(m) => (3u8, std::sync::Arc::as_ptr(m) as usize).hash(h),
+    }
+    (sky.intensity.to_bits(), sky.rotation_degrees.to_bits()).hash(h);
 }

@@ -30,6 +30,9 @@ pub struct RenderSettings {
     pub sky: Sky,
     /// Most scattering vertices per path (reference path tracer).
     pub max_bounces: u32,
+    /// Sky directions the MRPNN renderer predicts for (each with its own transmittance
+    /// fields, 0..=15; see `passes::sky_light`).
+    pub sky_directions: u32,
 }
 
 impl RenderSettings {
@@ -46,6 +49,7 @@ impl RenderSettings {
             sun_intensity: scene.sun.intensity,
             sky: sky_of(&scene.sky),
             max_bounces: DEFAULT_MAX_BOUNCES,
+            sky_directions: crate::passes::sky_light::DEFAULT_SKY_DIRECTIONS,
         }
     }
 }

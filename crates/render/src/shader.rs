@@ -89,6 +89,10 @@ pub const FILES: &[(&str, &str)] = &[
         "label_walks",
         include_str!("../../../shaders/label_walks.wgsl"),
     ),
+    (
+        "light_slots",
+        include_str!("../../../shaders/light_slots.wgsl"),
+    ),
     ("medium", include_str!("../../../shaders/medium.wgsl")),
     (
         "mrpnn_frame",

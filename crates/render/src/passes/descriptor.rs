@@ -25,6 +25,7 @@ pub const DESCRIPTOR_GROUP: GroupLayout = GroupLayout {
         Slot::Uniform,
         Slot::Sampler,
         Slot::Sampler,
+        Slot::Uniform,
     ],
 };
 

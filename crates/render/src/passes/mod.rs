@@ -38,6 +38,7 @@ pub mod network;
 pub mod path_trace;
 pub mod phase_lut;
 pub mod queue;
+pub mod sky_light;
 pub mod tonemap;
 pub mod transmittance_fields;
 
@@ -87,6 +88,8 @@ mod tests {
             check::<super::density_mips::ResampleParams>(),
             check::<super::transmittance_fields::FieldParams>(),
             check::<crate::environment::EnvParams>(),
+            check::<super::sky_light::LightSlot>(),
+            check::<super::sky_light::LightSlots>(),
             check::<super::phase_lut::PhaseLutParams>(),
             check::<super::descriptor::StencilPoint>(),
             check::<super::queue::PointQuery>(),

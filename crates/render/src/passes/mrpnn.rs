@@ -27,6 +27,7 @@ pub const TRACK_GROUP: GroupLayout = GroupLayout {
         Slot::StorageReadWrite,
         Slot::StorageReadWrite,
         Slot::StorageReadWrite,
+        Slot::Storage,
     ],
 };
 
@@ -42,6 +43,7 @@ pub const RESOLVE_GROUP: GroupLayout = GroupLayout {
         Slot::Storage,
         Slot::Storage,
         Slot::StorageReadWrite,
+        Slot::Uniform,
     ],
 };
 
@@ -333,7 +335,8 @@ impl NeuralKernel {
         let accum = ctx.checked("allocating the accumulation buffer", || {
             ctx.storage_zeroed("mrpnn accumulation", bytes)
         })?;
-        let queue = Queue::new(ctx, w * h)?;
+        // A collision queues a pair (sun, sky) when both light it.
+        let queue = Queue::new(ctx, 2 * w * h)?;
         let args = ChunkArgs::new(ctx, &queue, self.gather.kernel().workgroup_width());
         debug_assert_eq!(
             self.gather.kernel().workgroup_width(),
@@ -346,6 +349,7 @@ impl NeuralKernel {
                 accum.as_entire_binding(),
                 queue.queries.as_entire_binding(),
                 queue.counters.as_entire_binding(),
+                scene.light_slots()?.as_entire_binding(),
             ],
         );
         let gather = self.gather.groups(
@@ -361,6 +365,7 @@ impl NeuralKernel {
                 record_albedo: 0,
             },
         );
+        let light_slots = scene.light_slots()?;
         let chunks = gather
             .into_iter()
             .zip(network)
@@ -375,6 +380,7 @@ impl NeuralKernel {
                         queue.queries.as_entire_binding(),
                         queue.s_ms.as_entire_binding(),
                         accum.as_entire_binding(),
+                        light_slots.as_entire_binding(),
                     ],
                 );
                 [g, n, resolve]

@@ -46,8 +46,8 @@ pub struct PointQuery {
     pub pixel: u32,
     /// Unit view direction omega (camera to medium).
     pub omega: [f32; 3],
-    /// Padding.
-    pub _pad0: u32,
+    /// The light slot it is lit by (0: the sun, or point mode's single light).
+    pub light_slot: u32,
     /// Unit vector orthogonal to omega: the stencil frame's Y axis.
     pub y_axis: [f32; 3],
     /// Padding.
@@ -58,7 +58,7 @@ crate::gpu_struct!(
     PointQuery,
     "mrpnn_frame",
     "Query",
-    [u, pixel, omega, y_axis]
+    [u, pixel, omega, light_slot, y_axis]
 );
 
 impl PointQuery {
@@ -68,7 +68,7 @@ impl PointQuery {
             u,
             pixel: 0,
             omega,
-            _pad0: 0,
+            light_slot: 0,
             y_axis,
             _pad1: 0,
         }
