@@ -601,7 +601,7 @@ impl GpuScene {
 
 /// The Cranley-Patterson shift of the sky's stratified directions (fixed, so that renders are
 /// reproducible).
-const SKY_SHIFT: [f32; 2] = [0.318_309_9, 0.577_215_7];
+const SKY_SHIFT: [f32; 2] = [0.25, 0.625];
 
 /// Hashes what a sky's radiance depends on (a map in memory by its address).
 fn sky_hash(sky: &mrpnn_sky::Sky, h: &mut impl std::hash::Hasher) {
