@@ -79,6 +79,8 @@ enum Command {
     BenchSkip(bench::skip::BenchSkipArgs),
     /// Time each precomputed pass at full size on the current adapter (median of several runs).
     BenchPasses(bench::passes::BenchPassesArgs),
+    /// MRPNN under sky light against the path tracer: error per design and K, and flicker.
+    BenchSky(bench::sky::BenchSkyArgs),
 }
 
 fn main() -> ExitCode {
@@ -97,6 +99,7 @@ fn main() -> ExitCode {
             force,
         } => convert(&input, &output, force),
         Command::BenchPasses(args) => bench::passes::run(&args),
+        Command::BenchSky(args) => bench::sky::run(&args),
         Command::GenData(args) => gen_data::run(&args),
         Command::Quality(args) => quality::run(&args),
         Command::BenchError(args) => bench::error::run(&args),

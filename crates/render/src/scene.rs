@@ -457,7 +457,13 @@ impl GpuScene {
             if settings.sky.follows_sun() {
                 settings.sun_direction.map(f32::to_bits).hash(&mut h);
             }
-            (k, settings.density_scale.to_bits(), self.volume.key()).hash(&mut h);
+            (
+                k,
+                settings.sky_seed,
+                settings.density_scale.to_bits(),
+                self.volume.key(),
+            )
+                .hash(&mut h);
             h.finish()
         };
         if self.features.as_ref().and_then(|f| f.sky_key) == Some(key) {
@@ -474,7 +480,7 @@ impl GpuScene {
                 .sky
                 .environment(settings.sun_direction)
                 .map_err(|e| RenderError::InvalidParameter(e.to_string()))?;
-            sky_slots(&environment, k, SKY_SHIFT)
+            sky_slots(&environment, k, sky_shift(settings.sky_seed))
         };
         let f = self.features.as_mut().expect("made above");
         let mut encoder = ctx.encoder();
@@ -599,9 +605,16 @@ impl GpuScene {
     }
 }
 
-/// The Cranley-Patterson shift of the sky's stratified directions (fixed, so that renders are
-/// reproducible).
-const SKY_SHIFT: [f32; 2] = [0.25, 0.625];
+/// The Cranley-Patterson shift of the sky's stratified directions for a seed: seed 0 is a fixed
+/// shift (renders are reproducible); the seeds walk the R2 sequence from it.
+fn sky_shift(seed: u32) -> [f32; 2] {
+    let (a1, a2) = (0.754_877_7f64, 0.569_840_3f64);
+    let s = seed as f64;
+    [
+        (0.25 + a1 * s).fract() as f32,
+        (0.625 + a2 * s).fract() as f32,
+    ]
+}
 
 /// Hashes what a sky's radiance depends on (a map in memory by its address).
 fn sky_hash(sky: &mrpnn_sky::Sky, h: &mut impl std::hash::Hasher) {

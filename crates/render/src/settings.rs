@@ -33,6 +33,10 @@ pub struct RenderSettings {
     /// Sky directions the MRPNN renderer predicts for (each with its own transmittance
     /// fields, 0..=15; see `passes::sky_light`).
     pub sky_directions: u32,
+    /// Which stratified set of sky directions (a different seed, a different set: averaging
+    /// renders over seeds removes the K-point estimate's error; one direction redrawn per
+    /// frame is the paper's Algorithm 1).
+    pub sky_seed: u32,
 }
 
 impl RenderSettings {
@@ -50,6 +54,7 @@ impl RenderSettings {
             sky: sky_of(&scene.sky),
             max_bounces: DEFAULT_MAX_BOUNCES,
             sky_directions: crate::passes::sky_light::DEFAULT_SKY_DIRECTIONS,
+            sky_seed: 0,
         }
     }
 }

@@ -148,13 +148,7 @@ impl App {
             look.scene.sun.intensity = colour.map(|c| c * intensity);
             changed = true;
         }
-        changed |= ui
-            .horizontal(|ui| {
-                ui.label("sky radiance");
-                ui.color_edit_button_rgb(&mut look.scene.sky.radiance)
-                    .changed()
-            })
-            .inner;
+        changed |= sky_controls(ui, &mut look.scene.sky);
         // Display changes re-run only the tone map, every refresh.
         ui.heading("Display");
         let display = &mut self.display;
@@ -232,4 +226,64 @@ impl App {
         };
         self.dirty = true;
     }
+}
+
+/// The sky's controls: a constant radiance, the daylight sky (it follows the sun sliders) or
+/// the opened map (open or drop an .exr/.hdr file), with intensity, rotation and turbidity.
+/// Returns whether anything changed.
+fn sky_controls(ui: &mut egui::Ui, sky: &mut mrpnn_scene::SkySection) -> bool {
+    let mut changed = false;
+    let daylight = sky.map.as_deref() == Some(mrpnn_scene::DAYLIGHT_MAP);
+    let file = sky.map.clone().filter(|_| !daylight);
+    ui.horizontal(|ui| {
+        ui.label("sky");
+        if ui.radio(sky.map.is_none(), "constant").clicked() && sky.map.is_some() {
+            sky.map = None;
+            changed = true;
+        }
+        if ui.radio(daylight, "daylight").clicked() && !daylight {
+            sky.map = Some(mrpnn_scene::DAYLIGHT_MAP.into());
+            sky.radiance = [0.0; 3];
+            changed = true;
+        }
+        if let Some(f) = &file {
+            let name = std::path::Path::new(f)
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            ui.radio(true, format!("map {name}"))
+                .on_hover_text("open or drop another .exr or .hdr to change it");
+        }
+    });
+    if sky.map.is_none() {
+        changed |= ui
+            .horizontal(|ui| {
+                ui.label("sky radiance");
+                ui.color_edit_button_rgb(&mut sky.radiance).changed()
+            })
+            .inner;
+    } else {
+        changed |= ui
+            .add(
+                egui::Slider::new(&mut sky.intensity, 0.0..=4.0).text(if daylight {
+                    "sky luminance"
+                } else {
+                    "map intensity"
+                }),
+            )
+            .changed();
+        if daylight {
+            changed |= ui
+                .add(egui::Slider::new(&mut sky.turbidity, 1.7..=12.0).text("turbidity"))
+                .changed();
+        } else {
+            changed |= ui
+                .add(
+                    egui::Slider::new(&mut sky.rotation_degrees, -180.0..=180.0)
+                        .text("map rotation (deg)"),
+                )
+                .changed();
+        }
+    }
+    changed
 }

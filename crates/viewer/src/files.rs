@@ -43,6 +43,20 @@ impl App {
     /// Opens a dropped or chosen scene or volume file; a bad file leaves the current scene as
     /// it was.
     pub(crate) fn open(&mut self, path: &Path) -> Result<(), String> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        if matches!(ext.as_deref(), Some("exr" | "hdr")) {
+            // An environment map: it lights the current scene (read and checked now, so that a
+            // bad map leaves the sky as it was).
+            mrpnn_sky::EnvMap::load_cached(path).map_err(|e| e.to_string())?;
+            let sky = &mut self.look.scene.sky;
+            sky.map = Some(path.to_string_lossy().into_owned());
+            sky.radiance = [0.0; 3];
+            self.dirty = true;
+            return Ok(());
+        }
         let mut scene = load_input(Some(path))?;
         if path.extension().and_then(|e| e.to_str()) != Some("toml") {
             // A volume alone keeps the current lighting, medium and camera.
@@ -90,7 +104,7 @@ impl App {
                         let openable = path.extension().and_then(|e| e.to_str()).is_some_and(|e| {
                             matches!(
                                 e.to_ascii_lowercase().as_str(),
-                                "toml" | "vdb" | "vol" | "bin" | "raw" | "json"
+                                "toml" | "vdb" | "vol" | "bin" | "raw" | "json" | "exr" | "hdr"
                             )
                         });
                         if path.is_dir() {

@@ -7,6 +7,7 @@ pub mod reference;
 pub mod render;
 pub mod report;
 pub mod skip;
+pub mod sky;
 
 use mrpnn_render::{GpuContext, RenderSettings};
 use mrpnn_scene::Scene;
