@@ -24,6 +24,10 @@ pub struct RenderArgs {
     /// Leave the network out (single scattering only), for comparison.
     #[arg(long)]
     pub single_scatter_only: bool,
+    /// Sky directions the network predicts for (0..=15; 0 leaves sky in-scattering out), each
+    /// with its own transmittance fields.
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(0..=15))]
+    pub sky_directions: u32,
     #[command(flatten)]
     pub kernel: crate::kernel_args::KernelArgs,
 }
@@ -35,7 +39,10 @@ pub fn run(a: &RenderArgs) -> Result<(), Box<dyn std::error::Error>> {
     let (scene, grid) = crate::scene_input::load(a.scene.as_deref())?;
     let ctx = GpuContext::new()?;
     eprintln!("adapter: {}", ctx.describe());
-    let settings = RenderSettings::from_scene(&scene);
+    let settings = RenderSettings {
+        sky_directions: a.sky_directions,
+        ..RenderSettings::from_scene(&scene)
+    };
     let mut renderer = Renderer::with_options(&ctx, &weights, a.kernel.options())?;
     let t0 = std::time::Instant::now();
     renderer.set_volume(&ctx, &grid)?;
