@@ -4,7 +4,8 @@
 // each voxel centre x, exp(-extinction * D(x)), where D(x) is the integral of density mip t + 1
 // (also R per side) from x to the cube exit along the light l, and extinction =
 // density_scale / 1.73^(t+1). Two passes per level over a grid aligned with the light (axes
-// e1, e2, l; spacing 1 / max(R, 64); N points per axis centred on the cube):
+// e1, e2, l; spacing 1 / 128 on levels 0..=3, 1 / 64 below; N points per axis centred on the
+// cube):
 // - `columns`: one lane per column (i, j) integrates the mip along l from the far end, two
 //   midpoint samples per grid step, counting only samples inside the cube, and stores D at
 //   every grid point: each sample is taken once for all the voxels along that line;

@@ -209,9 +209,9 @@ fn transmittance_propagation_is_within_tolerance_of_the_march() {
 }
 
 /// See [`transmittance_propagation_is_within_tolerance_of_the_march`].
-const TOLERANCE_MAX: f32 = 0.15;
+const TOLERANCE_MAX: f32 = 0.08;
 /// See [`transmittance_propagation_is_within_tolerance_of_the_march`].
-const TOLERANCE_MEAN: f32 = 0.004;
+const TOLERANCE_MEAN: f32 = 0.0015;
 
 #[test]
 fn transmittance_of_a_homogeneous_cube_is_exp_minus_tau() {

@@ -70,7 +70,7 @@ impl FieldParams {
     pub fn new(light: [f32; 3], density_scale: f32, level: u32, slot: u32) -> FieldParams {
         let [e1, e2] = light_frame(light);
         let res = sizes::level_resolution(sizes::TRANSMITTANCE_RESOLUTION, level);
-        let grid = res.max(MIN_GRID_RESOLUTION);
+        let grid = grid_resolution(level);
         FieldParams {
             light,
             level,
@@ -88,6 +88,19 @@ impl FieldParams {
 /// The light-aligned grid is at least this fine (points per unit length): on the coarse
 /// levels one column per voxel would average D over a whole voxel's width across the light.
 pub const MIN_GRID_RESOLUTION: u32 = 64;
+
+/// Points per unit length of level `level`'s light-aligned grid: 128 (level 0's resolution) on
+/// levels 0..=3, whose error against the march at 64 reached 0.14 (level 1, an oblique light;
+/// 0.05 at 128), and [`MIN_GRID_RESOLUTION`] below, where the fields are smooth at that scale.
+/// A level's cost grows as the cube of its grid resolution, not of its own.
+pub fn grid_resolution(level: u32) -> u32 {
+    let res = sizes::level_resolution(sizes::TRANSMITTANCE_RESOLUTION, level);
+    if level <= 3 {
+        sizes::TRANSMITTANCE_RESOLUTION
+    } else {
+        res.max(MIN_GRID_RESOLUTION)
+    }
+}
 
 /// Points per axis of the light-aligned grid of a level of side `res` at `grid` points per
 /// unit length (a multiple of `res`): it spans the cube's diagonal (sqrt 3) with a point of
@@ -127,8 +140,15 @@ impl TransmittanceFields {
     /// Compiles the kernels and allocates the light-aligned grid (level 0's, reused by every
     /// level: 4 bytes per point, 226^3 points, 46 MB).
     pub fn new(ctx: &GpuContext) -> Result<TransmittanceFields, RenderError> {
-        let res = sizes::TRANSMITTANCE_RESOLUTION;
-        let n = grid_points(res, res.max(MIN_GRID_RESOLUTION)) as u64;
+        let n = (0..sizes::TRANSMITTANCE_LEVELS)
+            .map(|l| {
+                grid_points(
+                    sizes::level_resolution(sizes::TRANSMITTANCE_RESOLUTION, l),
+                    grid_resolution(l),
+                )
+            })
+            .max()
+            .expect("levels") as u64;
         let kernel =
             |entry| ctx.kernel("transmittance_fields", entry, &[Some(&TRANSMITTANCE_GROUP)]);
         Ok(TransmittanceFields {
