@@ -16,14 +16,15 @@
 struct Params {
     view: View,
     lighting: Lighting,
-    // Index of this dispatch's sample (samples already accumulated): one per invocation.
+    // Index of this batch's first sample (samples already accumulated).
     sample_index: u32,
     // 1: next-event estimation toward the environment, combined with escapes by MIS; 0: only
     // escaped paths see it (the plain estimator, for tests).
     environment_nee: u32,
     // Largest number of scattering vertices per path.
     max_bounces: u32,
-    _pad: u32,
+    // Samples in this batch (the dispatch's z extent).
+    batch_size: u32,
 }
 
 @group(1) @binding(0) var<uniform> params: Params;
@@ -32,6 +33,8 @@ struct Params {
 // 0: paths, 1: scattering vertices, 2: density lookups, 3: paths stopped by the bounce cap,
 // 4: walks stopped by the step cap.
 @group(1) @binding(3) var<storage, read_write> stats: array<atomic<u32>, 8u>;
+// One batch's paths: pixel + pixels * (sample - sample_index).
+@group(1) @binding(4) var<storage, read_write> batch: array<vec4<f32>>;
 
 fn trace_path(px: u32, py: u32) -> vec3<f32> {
     var o = params.view.origin;
@@ -111,19 +114,33 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let pixel = id.x + params.view.width * id.y;
-    // One path per invocation, not a loop over samples: on lavapipe (Mesa 22.3) the paths
-    // after the first in such a loop came out wrong once the path loop also sampled the
-    // environment (the 64th path of each invocation averaged 0.18 scattering vertices against
-    // 2.9 for the first, on a furnace scene at a bounce cap of 64).
-    let n = params.sample_index;
-    rng_seed(pixel, n, params.view.seed);
+    // One path per invocation (z: the sample within the batch), not a loop over samples: on
+    // lavapipe (Mesa 22.3) the paths after the first in such a loop came out wrong once the
+    // path loop also sampled the environment (the 64th path of each invocation averaged 0.18
+    // scattering vertices against 2.9 for the first, on a furnace scene at a bounce cap of 64).
+    rng_seed(pixel, params.sample_index + id.z, params.view.seed);
     let x = trace_path(id.x, id.y);
+    batch[pixel + params.view.width * params.view.height * id.z] = vec4<f32>(x, 0.0f);
+    atomicAdd(&stats[0u], 1u);
+}
+
+// Adds a batch's paths to each pixel's running mean and M2, in sample order.
+@compute @workgroup_size(64, 1, 1)
+fn accumulate(@builtin(global_invocation_id) id: vec3<u32>) {
+    let pixels = params.view.width * params.view.height;
+    let pixel = id.x;
+    if (pixel >= pixels) {
+        return;
+    }
     var mean = accum_mean[pixel].xyz;
     var m2 = accum_m2[pixel].xyz;
-    let delta = x - mean;
-    mean = mean + delta / f32(n + 1u);
-    m2 = m2 + delta * (x - mean);
-    atomicAdd(&stats[0u], 1u);
+    for (var b = 0u; b < params.batch_size; b = b + 1u) {
+        let n = params.sample_index + b;
+        let x = batch[pixel + pixels * b].xyz;
+        let delta = x - mean;
+        mean = mean + delta / f32(n + 1u);
+        m2 = m2 + delta * (x - mean);
+    }
     accum_mean[pixel] = vec4<f32>(mean, 0.0f);
     accum_m2[pixel] = vec4<f32>(m2, 0.0f);
 }

@@ -22,6 +22,7 @@ pub const PATH_TRACE_GROUP: GroupLayout = GroupLayout {
         Slot::StorageReadWrite,
         Slot::StorageReadWrite,
         Slot::StorageReadWrite,
+        Slot::StorageReadWrite,
     ],
 };
 
@@ -39,15 +40,22 @@ pub struct PathTraceParams {
     pub environment_nee: u32,
     /// Most scattering vertices per path.
     pub max_bounces: u32,
-    /// Padding.
-    pub _pad: u32,
+    /// Samples in this batch.
+    pub batch_size: u32,
 }
 
 crate::gpu_struct!(
     PathTraceParams,
     "path_trace",
     "Params",
-    [view, lighting, sample_index, environment_nee, max_bounces]
+    [
+        view,
+        lighting,
+        sample_index,
+        environment_nee,
+        max_bounces,
+        batch_size
+    ]
 );
 
 /// Work counters of one render.
@@ -105,7 +113,14 @@ pub enum EnvironmentSampling {
 /// The compiled path-tracing kernel.
 pub struct PathTracer {
     kernel: Kernel,
+    accumulate: Kernel,
     environment: EnvironmentSampling,
+}
+
+/// Samples per batch for an image of `pixels` pixels: enough for [`PATHS_PER_DISPATCH`]
+/// paths, at least 1, at most 64.
+fn batch_capacity(pixels: u64) -> u32 {
+    (PATHS_PER_DISPATCH as u64 / pixels).clamp(1, 64) as u32
 }
 
 /// Paths per dispatch we aim for: large enough to keep a GPU busy, small enough that progress
@@ -125,6 +140,7 @@ impl PathTracer {
                     Some(&ENVIRONMENT_GROUP),
                 ],
             )?,
+            accumulate: ctx.kernel("path_trace", "accumulate", &[None, Some(&PATH_TRACE_GROUP)])?,
             environment: EnvironmentSampling::default(),
         })
     }
@@ -181,13 +197,17 @@ impl PathTracer {
         })?;
         let environment = EnvironmentGpu::for_settings(ctx, settings)?;
         let stats = ctx.storage_zeroed("path stats", 32);
+        let batch_capacity = batch_capacity(pixels);
+        let batch = ctx.checked("allocating the path batch", || {
+            ctx.storage_zeroed("path batch", 16 * pixels * batch_capacity as u64)
+        })?;
         let params = PathTraceParams {
             view: ViewUniform::new(settings, seed, jitter),
             lighting: LightingUniform::new(settings),
             sample_index: 0,
             environment_nee: (self.environment == EnvironmentSampling::NextEventMis) as u32,
             max_bounces: settings.max_bounces,
-            _pad: 0,
+            batch_size: 1,
         };
         Ok(PathTraceProgress {
             params,
@@ -196,6 +216,8 @@ impl PathTracer {
             mean,
             m2,
             stats,
+            batch,
+            batch_capacity,
             groups: [
                 scene.medium_group(ctx, settings.density_scale),
                 environment.group,
@@ -215,9 +237,13 @@ impl PathTracer {
         ctx.queue.write_buffer(&p.stats, 0, &[0u8; 32]);
         let mut encoder = ctx.encoder();
         let [medium, environment] = &p.groups;
-        // One dispatch per sample (see path_trace.wgsl's `main`), each with its sample index.
-        for k in 0..samples.max(1) {
-            p.params.sample_index = p.samples + k;
+        // Batches of one path per invocation (see path_trace.wgsl's `main`), each followed by
+        // the pass that adds them to the running means in sample order.
+        let mut done = 0;
+        while done < samples.max(1) {
+            let n = (samples.max(1) - done).min(p.batch_capacity);
+            p.params.sample_index = p.samples + done;
+            p.params.batch_size = n;
             let uniform = ctx.uniform("path trace params", &p.params);
             let io = ctx.bind_group(
                 &PATH_TRACE_GROUP,
@@ -226,13 +252,18 @@ impl PathTracer {
                     p.mean.as_entire_binding(),
                     p.m2.as_entire_binding(),
                     p.stats.as_entire_binding(),
+                    p.batch.as_entire_binding(),
                 ],
             );
+            let (w, h) = (p.params.view.width, p.params.view.height);
             self.kernel.encode(
                 &mut encoder,
                 &[Some(medium), Some(&io), Some(environment)],
-                [p.params.view.width, p.params.view.height, 1],
+                [w, h, n],
             );
+            self.accumulate
+                .encode(&mut encoder, &[None, Some(&io)], [w * h, 1, 1]);
+            done += n;
         }
         ctx.submit("the path tracing pass", encoder)?;
         let s = readback::read_buffer_u32(ctx, &p.stats, 32)?;
@@ -254,6 +285,8 @@ pub struct PathTraceProgress {
     mean: wgpu::Buffer,
     m2: wgpu::Buffer,
     stats: wgpu::Buffer,
+    batch: wgpu::Buffer,
+    batch_capacity: u32,
     groups: [wgpu::BindGroup; 2],
     totals: PathTraceStats,
     started: Instant,
