@@ -125,12 +125,19 @@ fn trilinear_clamp(t: texture_3d<f32>, level: i32, q: vec3<f32>) -> f32 {
 
 // trilinear_clamp for a level whose size `dims` the caller knows.
 fn trilinear_clamp_sized(t: texture_3d<f32>, level: i32, q: vec3<f32>, dims: vec3<i32>) -> f32 {
+    return trilinear_clamp_box(t, level, q, dims, vec3<i32>(0i));
+}
+
+// trilinear_clamp over the box of `dims` texels that starts at texel `origin` of the level (q
+// relative to that corner), clamped to the box's edge: one of several volumes stacked in a
+// texture.
+fn trilinear_clamp_box(t: texture_3d<f32>, level: i32, q: vec3<f32>, dims: vec3<i32>, origin: vec3<i32>) -> f32 {
     let f = q - vec3<f32>(0.5f);
     let fl = floor(f);
     let w = f - fl;
     let hi = dims - vec3<i32>(1i);
-    let i0 = clamp(vec3<i32>(fl), vec3<i32>(0i), hi);
-    let i1 = clamp(vec3<i32>(fl) + vec3<i32>(1i), vec3<i32>(0i), hi);
+    let i0 = clamp(vec3<i32>(fl), vec3<i32>(0i), hi) + origin;
+    let i1 = clamp(vec3<i32>(fl) + vec3<i32>(1i), vec3<i32>(0i), hi) + origin;
     let c000 = textureLoad(t, vec3<i32>(i0.x, i0.y, i0.z), level).x;
     let c100 = textureLoad(t, vec3<i32>(i1.x, i0.y, i0.z), level).x;
     let c010 = textureLoad(t, vec3<i32>(i0.x, i1.y, i0.z), level).x;

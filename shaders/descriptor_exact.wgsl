@@ -14,23 +14,8 @@ fn density_lookup(level: u32, texels: u32, uvw: vec3<f32>) -> f32 {
 // Transmittance field `level` of light slot `slot` at uvw, trilinear, clamped to the edge of
 // the slot's cube.
 fn transmittance_lookup(level: u32, texels: u32, slot: u32, uvw: vec3<f32>) -> f32 {
-    let f = uvw * f32(texels) - vec3<f32>(0.5f);
-    let fl = floor(f);
-    let w = f - fl;
-    let hi = vec3<i32>(i32(texels) - 1i);
-    let z0 = vec3<i32>(0i, 0i, i32(slot * texels));
-    let i0 = clamp(vec3<i32>(fl), vec3<i32>(0i), hi) + z0;
-    let i1 = clamp(vec3<i32>(fl) + vec3<i32>(1i), vec3<i32>(0i), hi) + z0;
-    let l = i32(level);
-    let c000 = textureLoad(transmittance, vec3<i32>(i0.x, i0.y, i0.z), l).x;
-    let c100 = textureLoad(transmittance, vec3<i32>(i1.x, i0.y, i0.z), l).x;
-    let c010 = textureLoad(transmittance, vec3<i32>(i0.x, i1.y, i0.z), l).x;
-    let c110 = textureLoad(transmittance, vec3<i32>(i1.x, i1.y, i0.z), l).x;
-    let c001 = textureLoad(transmittance, vec3<i32>(i0.x, i0.y, i1.z), l).x;
-    let c101 = textureLoad(transmittance, vec3<i32>(i1.x, i0.y, i1.z), l).x;
-    let c011 = textureLoad(transmittance, vec3<i32>(i0.x, i1.y, i1.z), l).x;
-    let c111 = textureLoad(transmittance, vec3<i32>(i1.x, i1.y, i1.z), l).x;
-    return trilerp(c000, c100, c010, c110, c001, c101, c011, c111, w);
+    let n = i32(texels);
+    return trilinear_clamp_box(transmittance, i32(level), uvw * f32(texels), vec3<i32>(n), vec3<i32>(0i, 0i, i32(slot) * n));
 }
 
 // Bilinear phase LUT lookup, clamped: x = cosine, y = half-angle / 60 degrees.
