@@ -22,10 +22,9 @@ struct EnvParams {
 @group(2) @binding(0) var<uniform> env: EnvParams;
 // Radiance per texel (rgb; w = its luminance x sin theta of its row).
 @group(2) @binding(1) var<storage, read> env_texels: array<vec4<f32>>;
-// Per row, the CDF over its columns (width + 1 values).
-@group(2) @binding(2) var<storage, read> env_conditional: array<f32>;
-// The CDF over rows (height + 1 values).
-@group(2) @binding(3) var<storage, read> env_marginal: array<f32>;
+// The CDFs: over rows (height + 1 values), then per row over its columns (width + 1 values
+// each).
+@group(2) @binding(2) var<storage, read> env_cdf: array<f32>;
 
 fn env_to_map(d: vec3<f32>) -> vec3<f32> {
     let c = env.rotation_cos;
@@ -66,38 +65,23 @@ fn env_pdf(d: vec3<f32>) -> f32 {
     return select(f / env.integral / (2.0f * PI * PI * sin_theta), 0.0f, sin_theta <= 0.0f);
 }
 
-// Last i in [first, first + n) with cdf[i] <= u (cdf given by `marginal` or one row of the
-// conditional table), and the fraction of u within that interval.
-fn env_invert_marginal(u: f32) -> vec2<f32> {
+// Inverts the piecewise-constant CDF env_cdf[base .. base + n] (n intervals): the last
+// interval i with cdf[i] <= u, and the fraction of u within it (intervals of zero width are
+// never chosen for u in [0, 1)).
+fn env_invert(base: u32, n: u32, u: f32) -> vec2<f32> {
     var lo = 0u;
-    var hi = env.height;
+    var hi = n;
     while (hi - lo > 1u) {
         let mid = (lo + hi) / 2u;
-        if (env_marginal[mid] <= u) {
+        if (env_cdf[base + mid] <= u) {
             lo = mid;
         } else {
             hi = mid;
         }
     }
-    let width = env_marginal[lo + 1u] - env_marginal[lo];
-    let f = select(0.5f, clamp((u - env_marginal[lo]) / width, 0.0f, 0.99999994f), width > 0.0f);
-    return vec2<f32>(f32(lo), f);
-}
-
-fn env_invert_row(row: u32, u: f32) -> vec2<f32> {
-    let base = row * (env.width + 1u);
-    var lo = 0u;
-    var hi = env.width;
-    while (hi - lo > 1u) {
-        let mid = (lo + hi) / 2u;
-        if (env_conditional[base + mid] <= u) {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    let width = env_conditional[base + lo + 1u] - env_conditional[base + lo];
-    let f = select(0.5f, clamp((u - env_conditional[base + lo]) / width, 0.0f, 0.99999994f), width > 0.0f);
+    let c = env_cdf[base + lo];
+    let width = env_cdf[base + lo + 1u] - c;
+    let f = select(0.5f, clamp((u - c) / width, 0.0f, 0.99999994f), width > 0.0f);
     return vec2<f32>(f32(lo), f);
 }
 
@@ -114,8 +98,8 @@ fn env_sample(r: vec2<f32>) -> EnvSample {
     if (env.integral <= 0.0f) {
         return EnvSample(vec3<f32>(0.0f, 1.0f, 0.0f), 0.0f, vec3<f32>(0.0f));
     }
-    let row = env_invert_marginal(r.y);
-    let col = env_invert_row(u32(row.x), r.x);
+    let row = env_invert(0u, env.height, r.y);
+    let col = env_invert(env.height + 1u + u32(row.x) * (env.width + 1u), env.width, r.x);
     let u = (col.x + col.y) / f32(env.width);
     let v = (row.x + row.y) / f32(env.height);
     let phi = 2.0f * PI * u;

@@ -22,7 +22,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     // Sun and sky together: the queue holds (sun, sky) pairs from even slots (mrpnn_track.wgsl)
     // and the even lane resolves both.
-    let paired = light_slots.sky_count > 0u && any(params.lighting.sun_intensity * params.lighting.albedo > vec3<f32>(0.0f));
+    let paired = sun_lights(params.lighting) && sky_lights(params.lighting, light_slots.sky_count);
     if (paired && (i % 2u) == 1u) {
         return;
     }

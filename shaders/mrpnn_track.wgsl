@@ -43,10 +43,8 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     rng_seed(pixel, params.frame, view.seed);
     let omega = camera_ray(view, id.x, py);
     let hit = track(view.origin, omega, 1e30f, 0u);
-    // A light whose light cannot reach the eye (no sun, albedo 0) costs no network and no
-    // shadow ray.
-    let sun_lit = any(light.sun_intensity * light.albedo > vec3<f32>(0.0f));
-    let sky_lit = light_slots.sky_count > 0u && any(light.albedo > vec3<f32>(0.0f));
+    let sun_lit = sun_lights(light);
+    let sky_lit = sky_lights(light, light_slots.sky_count);
     let collided = hit.t >= 0.0f;
     let u = view.origin + max(hit.t, 0.0f) * omega;
     // Drawn whether or not it is used, so that renders with and without the network share

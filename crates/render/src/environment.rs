@@ -6,12 +6,12 @@ use crate::{GpuContext, RenderError};
 use bytemuck::{Pod, Zeroable};
 use mrpnn_sky::{Environment, luminance};
 
-/// Group 2 of the path tracer and the MRPNN track pass: [`EnvParams`], the texels, the
-/// conditional CDFs, the marginal CDF.
+/// Group 2 of the path tracer and the MRPNN track pass: [`EnvParams`], the texels, the CDFs
+/// (the marginal, then the conditional rows).
 pub const ENVIRONMENT_GROUP: GroupLayout = GroupLayout {
     module: "environment",
     group: 2,
-    slots: &[Slot::Uniform, Slot::Storage, Slot::Storage, Slot::Storage],
+    slots: &[Slot::Uniform, Slot::Storage, Slot::Storage],
 };
 
 /// `EnvParams` of `environment.wgsl`.
@@ -95,21 +95,19 @@ impl EnvironmentGpu {
         let group = ctx.checked("uploading the environment map", || {
             let uniform = ctx.uniform("environment params", &params);
             let texels = ctx.storage("environment texels", bytemuck::cast_slice(&texels));
-            let conditional = ctx.storage(
-                "environment conditional CDFs",
-                bytemuck::cast_slice(&environment.conditional_cdf),
-            );
-            let marginal = ctx.storage(
-                "environment marginal CDF",
-                bytemuck::cast_slice(&environment.marginal_cdf),
-            );
+            let cdfs: Vec<f32> = environment
+                .marginal_cdf
+                .iter()
+                .chain(&environment.conditional_cdf)
+                .copied()
+                .collect();
+            let cdfs = ctx.storage("environment CDFs", bytemuck::cast_slice(&cdfs));
             ctx.bind_group(
                 &ENVIRONMENT_GROUP,
                 &[
                     uniform.as_entire_binding(),
                     texels.as_entire_binding(),
-                    conditional.as_entire_binding(),
-                    marginal.as_entire_binding(),
+                    cdfs.as_entire_binding(),
                 ],
             )
         })?;

@@ -3,6 +3,7 @@
 //! kernel (the MRPNN renderer, the path tracer, the descriptor pass, the label walks) takes a
 //! `GpuScene`; every command and the viewer compose one.
 
+use crate::environment::EnvironmentGpu;
 use crate::passes::density_mips::DensityMips;
 use crate::passes::descriptor::{DESCRIPTOR_GROUP, stencil_points};
 use crate::passes::phase_lut::PhaseLut;
@@ -289,6 +290,9 @@ pub struct GpuScene {
     volume: VolumeGpu,
     features: Option<Features>,
     counts: RebuildCounts,
+    /// The resolved, uploaded sky and the key of what it was resolved from (the sky, and the
+    /// sun it follows).
+    environment: Option<(u64, EnvironmentGpu)>,
 }
 
 impl GpuScene {
@@ -306,6 +310,7 @@ impl GpuScene {
         Ok(GpuScene {
             volume: VolumeGpu::upload(ctx, grid, majorant)?,
             features: None,
+            environment: None,
             counts: RebuildCounts::default(),
         })
     }
@@ -344,21 +349,46 @@ impl GpuScene {
         })
     }
 
-    /// Brings every feature up to date for `settings` (see [`Self::update`]).
+    /// Brings every feature up to date for `settings` (see [`Self::update`]), with the sky: its
+    /// environment map and the light slots of its directions with their transmittance fields.
     pub fn prepare(
         &mut self,
         ctx: &GpuContext,
         settings: &RenderSettings,
     ) -> Result<Rebuilt, RenderError> {
+        let k = sky_directions(settings);
+        self.ensure_slots(ctx, 1 + k)?;
+        self.ensure_environment(ctx, settings)?;
         let mut rebuilt = self.update(ctx, &FeatureInputs::of(settings))?;
-        if self.update_sky(ctx, settings)? {
-            rebuilt.transmittance_fields = true;
-            // The texture may have been remade for more slots: bring the rest back.
-            let again = self.update(ctx, &FeatureInputs::of(settings))?;
-            rebuilt.density_mips |= again.density_mips;
-            rebuilt.phase_lut |= again.phase_lut;
-        }
+        rebuilt.transmittance_fields |= self.update_sky(ctx, settings, k)?;
         Ok(rebuilt)
+    }
+
+    /// The sky's bind group (group 2 of the MRPNN track pass); an error before
+    /// [`Self::prepare`].
+    pub fn environment_group(&self) -> Result<&wgpu::BindGroup, RenderError> {
+        self.environment
+            .as_ref()
+            .map(|(_, e)| &e.group)
+            .ok_or_else(|| {
+                RenderError::InvalidParameter(
+                    "the scene's sky is not resolved yet (call GpuScene::prepare first)".into(),
+                )
+            })
+    }
+
+    /// Resolves and uploads the sky of `settings` unless the one held is for the same sky (and
+    /// the same sun, for a sky that follows it).
+    fn ensure_environment(
+        &mut self,
+        ctx: &GpuContext,
+        settings: &RenderSettings,
+    ) -> Result<(), RenderError> {
+        let key = environment_key(settings);
+        if self.environment.as_ref().is_none_or(|(k, _)| *k != key) {
+            self.environment = Some((key, EnvironmentGpu::for_settings(ctx, settings)?));
+        }
+        Ok(())
     }
 
     /// Rebuilds the features whose inputs changed, in one submit without waiting (later work
@@ -436,28 +466,21 @@ impl GpuScene {
         Ok(&self.features()?.light_slots)
     }
 
-    /// Builds the sky's light slots for `settings` (its directions and their transmittance
-    /// fields; nothing for a dark sky or `sky_directions` 0) if the sky, the sun it follows,
-    /// the density scale, the volume or the direction count changed since; says whether it
-    /// rebuilt. The features must be up to date ([`Self::update`]).
-    pub fn update_sky(
+    /// Builds the `k` sky light slots of `settings` (their directions and transmittance
+    /// fields; nothing for `k` 0) if the sky, the direction count or set, the density scale or
+    /// the volume changed since; says whether it rebuilt. The features, with room for the
+    /// slots, and the environment must be up to date (as [`Self::prepare`] makes them).
+    fn update_sky(
         &mut self,
         ctx: &GpuContext,
         settings: &RenderSettings,
+        k: u32,
     ) -> Result<bool, RenderError> {
-        let k = if settings.sky.is_dark() {
-            0
-        } else {
-            settings.sky_directions.min(MAX_LIGHT_SLOTS as u32 - 1)
-        };
         let key = {
             use std::hash::{Hash, Hasher};
             let mut h = std::collections::hash_map::DefaultHasher::new();
-            sky_hash(&settings.sky, &mut h);
-            if settings.sky.follows_sun() {
-                settings.sun_direction.map(f32::to_bits).hash(&mut h);
-            }
             (
+                environment_key(settings),
                 k,
                 settings.sky_seed,
                 settings.density_scale.to_bits(),
@@ -469,20 +492,11 @@ impl GpuScene {
         if self.features.as_ref().and_then(|f| f.sky_key) == Some(key) {
             return Ok(false);
         }
-        self.ensure_slots(ctx, 1 + k)?;
-        if self.features.as_ref().is_some_and(|f| f.mips_key.is_none()) {
-            self.update(ctx, &FeatureInputs::of(settings))?;
-        }
-        let slots = if k == 0 {
-            LightSlots::default()
-        } else {
-            let environment = settings
-                .sky
-                .environment(settings.sun_direction)
-                .map_err(|e| RenderError::InvalidParameter(e.to_string()))?;
-            sky_slots(&environment, k, sky_shift(settings.sky_seed))
+        let slots = match (&self.environment, k) {
+            (Some((_, e)), 1..) => sky_slots(&e.environment, k, sky_shift(settings.sky_seed)),
+            _ => LightSlots::default(),
         };
-        let f = self.features.as_mut().expect("made above");
+        let f = self.features.as_mut().expect("made by prepare");
         let mut encoder = ctx.encoder();
         for s in 1..=slots.sky_count {
             f.transmittance_pass.encode(
@@ -614,6 +628,27 @@ fn sky_shift(seed: u32) -> [f32; 2] {
         (0.25 + a1 * s).fract() as f32,
         (0.625 + a2 * s).fract() as f32,
     ]
+}
+
+/// Sky directions the network predicts for under `settings` (0 for a dark sky).
+fn sky_directions(settings: &RenderSettings) -> u32 {
+    if settings.sky.is_dark() {
+        0
+    } else {
+        settings.sky_directions.min(MAX_LIGHT_SLOTS as u32 - 1)
+    }
+}
+
+/// The key of what a render's resolved environment depends on: the sky and, for the daylight
+/// sky, the sun.
+fn environment_key(settings: &RenderSettings) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    sky_hash(&settings.sky, &mut h);
+    if settings.sky.follows_sun() {
+        settings.sun_direction.map(f32::to_bits).hash(&mut h);
+    }
+    h.finish()
 }
 
 /// Hashes what a sky's radiance depends on (a map in memory by its address).

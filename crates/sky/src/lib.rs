@@ -413,22 +413,31 @@ impl Sky {
                 self.rotation_degrees
             )));
         }
-        let (map, rotation) = match &self.source {
-            SkySource::Constant(c) => (EnvMap::constant(*c)?, 0.0),
-            SkySource::Daylight { turbidity } => (daylight(sun, *turbidity)?, 0.0),
-            SkySource::File(path) => (
-                (*EnvMap::load_cached(path)?).clone(),
-                self.rotation_degrees.to_radians(),
-            ),
-            SkySource::Map(m) => ((**m).clone(), self.rotation_degrees.to_radians()),
+        let cached;
+        let map: std::borrow::Cow<EnvMap> = match &self.source {
+            SkySource::Constant(c) => std::borrow::Cow::Owned(EnvMap::constant(*c)?),
+            SkySource::Daylight { turbidity } => {
+                std::borrow::Cow::Owned(daylight(sun, *turbidity)?)
+            }
+            SkySource::File(path) => {
+                cached = EnvMap::load_cached(path)?;
+                std::borrow::Cow::Borrowed(&*cached)
+            }
+            SkySource::Map(m) => std::borrow::Cow::Borrowed(&**m),
+        };
+        // The daylight sky follows the sun and a constant needs no turn.
+        let rotation = match self.source {
+            SkySource::File(_) | SkySource::Map(_) => self.rotation_degrees.to_radians(),
+            _ => 0.0,
         };
         let scaled = EnvMap {
+            width: map.width,
+            height: map.height,
             texels: map
                 .texels
                 .iter()
                 .map(|t| t.map(|c| c * self.intensity))
                 .collect(),
-            ..map
         };
         Ok(Environment::new(scaled, rotation))
     }

@@ -11,7 +11,7 @@ use super::network::{NetworkParams, NetworkPass, NetworkWeights, Precision};
 use super::queue::{ChunkArgs, PointQuery, Queue, args_kernel};
 use crate::bind::{Dispatch, GroupLayout, Kernel, Slot};
 use crate::camera::{LightingUniform, ViewUniform};
-use crate::environment::{ENVIRONMENT_GROUP, EnvironmentGpu};
+use crate::environment::ENVIRONMENT_GROUP;
 use crate::volume::MEDIUM_GROUP;
 use crate::{FeatureInputs, GpuContext, GpuScene, RenderError, RenderSettings, readback};
 use bytemuck::{Pod, Zeroable};
@@ -392,7 +392,7 @@ impl NeuralKernel {
             accum,
             medium: scene.medium_group(ctx, settings.density_scale),
             track,
-            environment: EnvironmentGpu::for_settings(ctx, settings)?.group,
+            environment: scene.environment_group()?.clone(),
             descriptor: scene.descriptor_group()?.clone(),
             weights: weights.group().clone(),
             chunks,
