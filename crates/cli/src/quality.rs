@@ -6,8 +6,8 @@
 use mrpnn_datagen::volumes;
 use mrpnn_imaging::compare;
 use mrpnn_render::{
-    FeatureInputs, GpuContext, GpuScene, NetworkMode, NetworkWeights, NeuralKernel, PathTracer,
-    RenderSettings, Sampling,
+    GpuContext, GpuScene, NetworkMode, NetworkWeights, NeuralKernel, PathTracer, RenderSettings,
+    Sampling,
 };
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -166,14 +166,7 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
             settings.sun_direction = unit(l);
             for g in GS {
                 settings.g = g;
-                scene.update(
-                    &ctx,
-                    &FeatureInputs {
-                        light: settings.sun_direction,
-                        density_scale: a.density,
-                        g,
-                    },
-                )?;
+                scene.prepare(&ctx, &settings)?;
                 for albedo in ALBEDOS {
                     settings.albedo = albedo;
                     let trace = |seed| {
