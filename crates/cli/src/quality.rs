@@ -1,7 +1,8 @@
 //! `mrpnn quality`: the held-out quality table of the training issue. For each test volume
 //! (never sampled by gen-data), 3 light directions x 3 g x 2 albedos, the tone-mapped RMSE x100
 //! (the paper's Table 1 measure) against the path tracer of (a) single scattering only,
-//! (b) a baseline network (e.g. the authors' weights) and (c) the weights under test.
+//! (b) a baseline network (e.g. the authors' weights) and (c) the weights under test, and the
+//! networks' brightness (mean luminance over the reference's).
 
 use mrpnn_datagen::volumes;
 use mrpnn_imaging::compare;
@@ -77,13 +78,19 @@ const GROUPS: [&str; 3] = [
     "other shapes",
 ];
 
-/// One configuration's errors.
+/// One configuration's errors (tone-mapped RMSE x100) and brightness ratios.
 struct Row {
     /// Which summary line it counts toward (see `GROUPS`).
     group: usize,
+    light: &'static str,
+    /// The paper's setting (g 0.857, albedo 1): the brightness summary is over these cells.
+    authors_setting: bool,
     single: f64,
     base: Option<f64>,
     ours: f64,
+    /// Mean luminance over the reference's.
+    base_brightness: Option<f64>,
+    ours_brightness: f64,
 }
 
 fn unit(v: [f32; 3]) -> [f32; 3] {
@@ -150,9 +157,10 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
     };
     writeln!(
         md,
-        "| volume | light | g | albedo | (a) single | (b) baseline | (c) ours | (c)/(b) |{noise_head}"
+        "| volume | light | g | albedo | (a) single | (b) baseline | (c) ours | (c)/(b) | \
+         brightness (b) | brightness (c) |{noise_head}"
     )?;
-    writeln!(md, "|---|---|---|---|---|---|---|---|{noise_rule}")?;
+    writeln!(md, "|---|---|---|---|---|---|---|---|---|---|{noise_rule}")?;
     let mut rows = Vec::new();
     for spec in &specs {
         let grid = spec.build(a.resolution);
@@ -193,24 +201,30 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
                     let render = |net: &NetworkWeights, mode| {
                         kernel.render(&ctx, &scene, net, &settings, a.frames, 5, mode, |_, _| {})
                     };
-                    let err = |img: &mrpnn_imaging::Image| {
-                        compare(img, &reference.image).map(|m| m.tonemapped_rmse_x100)
-                    };
-                    let single = err(&render(&net_ours, NetworkMode::SingleScatterOnly)?)?;
-                    let ours = err(&render(&net_ours, NetworkMode::Enabled)?)?;
-                    let base = match &net_base {
+                    let err = |img: &mrpnn_imaging::Image| compare(img, &reference.image);
+                    let single = err(&render(&net_ours, NetworkMode::SingleScatterOnly)?)?
+                        .tonemapped_rmse_x100;
+                    let ours_m = err(&render(&net_ours, NetworkMode::Enabled)?)?;
+                    let ours = ours_m.tonemapped_rmse_x100;
+                    let base_m = match &net_base {
                         Some(n) => Some(err(&render(n, NetworkMode::Enabled)?)?),
                         None => None,
                     };
+                    let base = base_m.map(|m| m.tonemapped_rmse_x100);
+                    let base_brightness = base_m.map(|m| m.mean_ratio);
                     let fmt = |v: Option<f64>| v.map(|v| format!("{v:.2}")).unwrap_or("-".into());
+                    let fmt3 = |v: Option<f64>| v.map(|v| format!("{v:.3}")).unwrap_or("-".into());
                     let noise_cell = noise.map(|v| format!(" {v:.2} |")).unwrap_or_default();
                     writeln!(
                         md,
-                        "| {} | {lname} | {g} | {:?} | {single:.2} | {} | {ours:.2} | {} |{noise_cell}",
+                        "| {} | {lname} | {g} | {:?} | {single:.2} | {} | {ours:.2} | {} | {} | \
+                         {:.3} |{noise_cell}",
                         spec.name,
                         albedo,
                         fmt(base),
-                        fmt(base.map(|b| ours / b))
+                        fmt(base.map(|b| ours / b)),
+                        fmt3(base_brightness),
+                        ours_m.mean_ratio,
                     )?;
                     rows.push(Row {
                         group: if spec.is_held_out_family() {
@@ -220,9 +234,13 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
                         } else {
                             2
                         },
+                        light: lname,
+                        authors_setting: g == 0.857 && albedo == [1.0; 3],
                         single,
                         base,
                         ours,
+                        base_brightness,
+                        ours_brightness: ours_m.mean_ratio,
                     });
                     bar.inc(1);
                 }
@@ -253,6 +271,37 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
                 b.map(|b| format!(" ({:+.0}% vs baseline)", 100.0 * (o / b - 1.0)))
                     .unwrap_or_default()
             )?;
+        }
+    }
+    writeln!(
+        md,
+        "\nBrightness (mean luminance over the reference's) at g 0.857, albedo 1, the mean over \
+         the volumes, baseline / ours:\n"
+    )?;
+    for (group, what) in GROUPS.iter().enumerate() {
+        let per_light: Vec<String> = LIGHTS
+            .iter()
+            .filter_map(|(light, _)| {
+                let r: Vec<&Row> = rows
+                    .iter()
+                    .filter(|r| r.group == group && r.authors_setting && r.light == *light)
+                    .collect();
+                if r.is_empty() {
+                    return None;
+                }
+                let n = r.len() as f64;
+                let ours = r.iter().map(|x| x.ours_brightness).sum::<f64>() / n;
+                let base = r
+                    .iter()
+                    .map(|x| x.base_brightness)
+                    .sum::<Option<f64>>()
+                    .map(|b| format!("{:.3}", b / n))
+                    .unwrap_or("-".into());
+                Some(format!("{light} {base} / {ours:.3}"))
+            })
+            .collect();
+        if !per_light.is_empty() {
+            writeln!(md, "- {what}: {}", per_light.join(", "))?;
         }
     }
     crate::output::write_report(a.out.as_deref(), &md)?;

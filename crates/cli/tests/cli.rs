@@ -144,8 +144,12 @@ fn mean_reference_noise(table: &str) -> f64 {
         .filter(|l| l.starts_with("| cumulus-1 |"))
         .map(|l| {
             let cells: Vec<&str> = l.split('|').map(str::trim).collect();
-            assert_eq!(cells.len(), 11, "{l}");
-            cells[9].parse().unwrap()
+            assert_eq!(cells.len(), 13, "{l}");
+            // No baseline: its brightness is "-"; ours is a finite ratio to the reference.
+            assert_eq!(cells[9], "-", "{l}");
+            let brightness: f64 = cells[10].parse().unwrap();
+            assert!(brightness.is_finite() && brightness > 0.0, "{l}");
+            cells[11].parse().unwrap()
         })
         .collect();
     assert_eq!(noise.len(), 18, "{table}");
