@@ -212,8 +212,9 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
                     };
                     let base = base_m.map(|m| m.tonemapped_rmse_x100);
                     let base_brightness = base_m.map(|m| m.mean_ratio);
-                    let fmt = |v: Option<f64>| v.map(|v| format!("{v:.2}")).unwrap_or("-".into());
-                    let fmt3 = |v: Option<f64>| v.map(|v| format!("{v:.3}")).unwrap_or("-".into());
+                    let fmt = |v: Option<f64>, digits: usize| {
+                        v.map(|v| format!("{v:.digits$}")).unwrap_or("-".into())
+                    };
                     let noise_cell = noise.map(|v| format!(" {v:.2} |")).unwrap_or_default();
                     writeln!(
                         md,
@@ -221,9 +222,9 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
                          {:.3} |{noise_cell}",
                         spec.name,
                         albedo,
-                        fmt(base),
-                        fmt(base.map(|b| ours / b)),
-                        fmt3(base_brightness),
+                        fmt(base, 2),
+                        fmt(base.map(|b| ours / b), 2),
+                        fmt(base_brightness, 3),
                         ours_m.mean_ratio,
                     )?;
                     rows.push(Row {
