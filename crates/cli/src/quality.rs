@@ -65,7 +65,9 @@ const LIGHTS: [(&str, [f32; 3]); 3] = [
     ("front", [0.3, 0.3, 0.9]),
     ("back", [0.3, 0.3, -0.9]),
 ];
-const GS: [f32; 3] = [0.0, 0.5, 0.857];
+/// The g the authors trained for: with albedo 1, the cells of the brightness summary.
+const AUTHORS_G: f32 = 0.857;
+const GS: [f32; 3] = [0.0, 0.5, AUTHORS_G];
 const ALBEDOS: [[f32; 3]; 2] = [[1.0; 3], [0.8, 0.9, 1.0]];
 /// The reference's seed: fixed, so every run of the table renders the same references.
 const REFERENCE_SEED: u32 = 17;
@@ -82,8 +84,9 @@ const GROUPS: [&str; 3] = [
 struct Row {
     /// Which summary line it counts toward (see `GROUPS`).
     group: usize,
+    /// The light's name (see `LIGHTS`).
     light: &'static str,
-    /// The paper's setting (g 0.857, albedo 1): the brightness summary is over these cells.
+    /// The paper's setting (`AUTHORS_G`, albedo 1): the brightness summary is over these cells.
     authors_setting: bool,
     single: f64,
     base: Option<f64>,
@@ -201,13 +204,13 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
                     let render = |net: &NetworkWeights, mode| {
                         kernel.render(&ctx, &scene, net, &settings, a.frames, 5, mode, |_, _| {})
                     };
-                    let err = |img: &mrpnn_imaging::Image| compare(img, &reference.image);
-                    let single = err(&render(&net_ours, NetworkMode::SingleScatterOnly)?)?
+                    let metrics = |img: &mrpnn_imaging::Image| compare(img, &reference.image);
+                    let single = metrics(&render(&net_ours, NetworkMode::SingleScatterOnly)?)?
                         .tonemapped_rmse_x100;
-                    let ours_m = err(&render(&net_ours, NetworkMode::Enabled)?)?;
+                    let ours_m = metrics(&render(&net_ours, NetworkMode::Enabled)?)?;
                     let ours = ours_m.tonemapped_rmse_x100;
                     let base_m = match &net_base {
-                        Some(n) => Some(err(&render(n, NetworkMode::Enabled)?)?),
+                        Some(n) => Some(metrics(&render(n, NetworkMode::Enabled)?)?),
                         None => None,
                     };
                     let base = base_m.map(|m| m.tonemapped_rmse_x100);
@@ -236,7 +239,7 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
                             2
                         },
                         light: lname,
-                        authors_setting: g == 0.857 && albedo == [1.0; 3],
+                        authors_setting: g == AUTHORS_G && albedo == [1.0; 3],
                         single,
                         base,
                         ours,
@@ -276,8 +279,8 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
     }
     writeln!(
         md,
-        "\nBrightness (mean luminance over the reference's) at g 0.857, albedo 1, the mean over \
-         the volumes, baseline / ours:\n"
+        "\nBrightness (mean luminance over the reference's) at g {AUTHORS_G}, albedo 1, the mean \
+         over the volumes, baseline / ours:\n"
     )?;
     for (group, what) in GROUPS.iter().enumerate() {
         let per_light: Vec<String> = LIGHTS
