@@ -15,7 +15,10 @@ A fourth groups points by how steeply their label falls with albedo, S(0.9) / S(
 high collision orders carry the light, as deep inside a back-lit cloud): a network whose
 predicted ratio is above the label's there has too flat an albedo response, which renders such
 regions too bright at albedo < 1 and too dark at albedo 1; the points below
-data.HIGH_ORDER (the ones --high-order-draws repeats) are split by g too.
+data.HIGH_ORDER (the ones --high-order-draws repeats) are split by g too. With --by-shard, a
+last table gives the ratio per shard (one volume, light, density scale and g each), with the
+share of the label the first 8 collision orders carry: whether a configuration a quality table
+renders is fit (label it with `mrpnn gen-data --density-range 128,128 --volumes ...`).
 """
 
 import argparse
@@ -39,9 +42,13 @@ def main(argv=None):
     p.add_argument("--split", default="train", choices=["train", "validation", "test"],
                    help="test: shards gen-data made on test volumes (--volumes cumulus-1), which "
                         "the trainer never reads")
+    p.add_argument("--by-shard", action="store_true",
+                   help="also print mean prediction / mean label per shard")
     a = p.parse_args(argv)
     shards, _ = data.load_manifests(a.data)
     shards = [s for s in shards if s["split"] == a.split]
+    if not shards:
+        raise SystemExit(f"error: {a.data}: no {a.split} shards")
     ds, os_, ses = [], [], []
     for s in shards:
         d, o = data.read_shard(s["path"])
@@ -89,6 +96,8 @@ def main(argv=None):
             print(f"[{lo:4.2f}, {min(hi, 1):4.2f}) | {m.mean():16.2f} {sq[m].sum() / sq.sum():18.2f}"
                   f" {sq[m].mean():8.5f}")
         _steepness_table(predict, params, d, o)
+        if a.by_shard:
+            _shard_table(predict, params, shards, [x.shape[0] for x in ds], d, o)
 
 
 # The lowest bins split the steep row: deep-shadow pixels see points far steeper than 0.3. The
@@ -124,6 +133,25 @@ def _steepness_table(predict, params, d, o):
             continue
         r = [p[a][m].sum() / s[a][m].sum() for a in (0.8, 0.9, 1.0)]
         print(f"[{lo:4.1f}, {hi:3.1f})          | {m.sum():6d} | {r[0]:17.2f} {r[1]:5.2f} {r[2]:5.2f}")
+
+
+def _shard_table(predict, params, shards, sizes, d, o):
+    """Mean prediction / mean label at albedo 0.8 and 1 per shard and g value, in the order
+    listed."""
+    print("volume        light                density      g | points  orders 1-8 share |"
+          " pred/label at 0.8   1.0")
+    start = 0
+    for s, n in zip(shards, sizes):
+        light = ", ".join(f"{float(c):5.2f}" for c in s["light"].strip("[]").split(","))
+        rows = np.arange(start, start + n)
+        start += n
+        for g in np.unique(d[rows, 576]):
+            m = rows[d[rows, 576] == g]
+            s1 = data.s_ms_at(o[m], np.ones(len(m), np.float32)).sum()
+            low = o[m, :8].sum() / max(s1, 1e-12)
+            r = [_ratio(predict, params, d[m], o[m], al) for al in (0.8, 1.0)]
+            print(f"{s['volume']:13s} [{light}] {s['density_scale']:8.2f} {g:6.3f} |"
+                  f" {len(m):6d} {low:17.2f} | {r[0]:17.2f} {r[1]:5.2f}")
 
 
 def _predict(predict, params, d, albedo, output_relu=True):

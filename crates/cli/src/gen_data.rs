@@ -45,6 +45,10 @@ pub struct GenDataArgs {
     /// pieces of a sharded run into one directory); make nothing.
     #[arg(long)]
     pub index_only: bool,
+    /// Density scale range MIN,MAX, drawn log-uniformly per group (default: the viewer's
+    /// slider range; MIN = MAX fixes it, e.g. to label the density a quality table renders at).
+    #[arg(long, value_parser = parse_range)]
+    pub density_range: Option<(f32, f32)>,
     /// Label queries per GPU dispatch.
     #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=65536))]
     pub batch: u32,
@@ -68,6 +72,18 @@ fn parse_shard(s: &str) -> Result<(u32, u32), String> {
     Ok((k, n))
 }
 
+fn parse_range(s: &str) -> Result<(f32, f32), String> {
+    let (lo, hi) = s
+        .split_once(',')
+        .ok_or_else(|| format!("{s:?}: expected MIN,MAX, e.g. 0.5,512"))?;
+    let number = |v: &str| {
+        v.trim()
+            .parse::<f32>()
+            .map_err(|_| format!("{s:?}: {v:?} is not a number"))
+    };
+    Ok((number(lo)?, number(hi)?))
+}
+
 /// Runs gen-data.
 pub fn run(a: &GenDataArgs) -> Result<(), Box<dyn std::error::Error>> {
     let mut config = DatasetConfig {
@@ -80,6 +96,9 @@ pub fn run(a: &GenDataArgs) -> Result<(), Box<dyn std::error::Error>> {
         seed: a.seed,
         ..DatasetConfig::default()
     };
+    if let Some((lo, hi)) = a.density_range {
+        config.ranges.density_scale = [lo, hi];
+    }
     if let Some(v) = &a.volumes {
         config.volumes = if v == &["first-data-sets"] {
             mrpnn_datagen::volumes::FIRST_DATA_SETS

@@ -133,11 +133,13 @@ impl DatasetConfig {
             ));
         }
         let r = self.ranges;
-        let density_ok = r.density_scale[0] > 0.0 && r.density_scale[1] >= r.density_scale[0];
+        let density_ok = r.density_scale[0] > 0.0
+            && r.density_scale[1] >= r.density_scale[0]
+            && r.density_scale[1].is_finite();
         let g_ok = r.g[0] > -1.0 && r.g[0] <= 0.0 && r.g[1] >= 0.0 && r.g[1] < 1.0;
         if !density_ok || !g_ok || !(0.0..=1.0).contains(&r.g_positive) {
             return bad(format!(
-                "ranges {r:?}: need 0 < density min <= max, -1 < g min <= 0 <= g max < 1, g_positive in [0, 1]"
+                "ranges {r:?}: need 0 < density min <= max < inf, -1 < g min <= 0 <= g max < 1, g_positive in [0, 1]"
             ));
         }
         self.volumes

@@ -199,10 +199,29 @@ fn gen_data_train_export_and_parity() {
             path(&dir),
             "--weights",
             path(&weights),
+            "--by-shard",
         ],
     );
     assert!(log.contains("validation: 1 shards, 96 points"), "{log}");
     assert!(log.contains("S(0.9)/S(1) | points"), "{log}");
+    // --by-shard: one row per g value of the shard (2 x 48 points), each with finite ratios.
+    let rows: Vec<&str> = log
+        .lines()
+        .filter(|l| l.starts_with("cumulus-104"))
+        .collect();
+    assert_eq!(rows.len(), 2, "{log}");
+    for row in rows {
+        let cells: Vec<&str> = row.split_whitespace().collect();
+        let points = row
+            .split('|')
+            .nth(1)
+            .and_then(|c| c.split_whitespace().next());
+        assert_eq!(points, Some("48"), "{row}");
+        for ratio in &cells[cells.len() - 2..] {
+            let r: f64 = ratio.parse().unwrap_or(f64::NAN);
+            assert!(r.is_finite() && r > 0.0, "{row}");
+        }
+    }
 
     // The Rust loader accepts the export unchanged.
     let w = Weights::load(&weights).unwrap();
