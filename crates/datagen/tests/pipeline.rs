@@ -204,7 +204,8 @@ fn gen_data_train_export_and_parity() {
     );
     assert!(log.contains("validation: 1 shards, 96 points"), "{log}");
     assert!(log.contains("S(0.9)/S(1) | points"), "{log}");
-    // --by-shard: one row per g value of the shard (2 x 48 points), each with finite ratios.
+    // --by-shard: one row per g value of the shard (2 x 48 points), each with finite ratios (0
+    // where a barely trained network outputs nothing).
     let rows: Vec<&str> = log
         .lines()
         .filter(|l| l.starts_with("cumulus-104"))
@@ -219,7 +220,7 @@ fn gen_data_train_export_and_parity() {
         assert_eq!(points, Some("48"), "{row}");
         for ratio in &cells[cells.len() - 2..] {
             let r: f64 = ratio.parse().unwrap_or(f64::NAN);
-            assert!(r.is_finite() && r > 0.0, "{row}");
+            assert!(r.is_finite() && r >= 0.0, "{row}");
         }
     }
 
