@@ -43,7 +43,7 @@ def main(argv=None):
                    help="test: shards gen-data made on test volumes (--volumes cumulus-1), which "
                         "the trainer never reads")
     p.add_argument("--by-shard", action="store_true",
-                   help="also print mean prediction / mean label per shard")
+                   help="also print mean prediction / mean label per shard and g")
     a = p.parse_args(argv)
     shards, _ = data.load_manifests(a.data)
     shards = [s for s in shards if s["split"] == a.split]
@@ -147,8 +147,7 @@ def _shard_table(predict, params, shards, sizes, d, o):
         start += n
         for g in np.unique(d[rows, 576]):
             m = rows[d[rows, 576] == g]
-            s1 = data.s_ms_at(o[m], np.ones(len(m), np.float32)).sum()
-            low = o[m, :8].sum() / max(s1, 1e-12)
+            low = o[m, :8].sum() / max(o[m].sum(), 1e-12)  # S at albedo 1 is the orders' sum
             r = [_ratio(predict, params, d[m], o[m], al) for al in (0.8, 1.0)]
             print(f"{s['volume']:13s} [{light}] {s['density_scale']:8.2f} {g:6.3f} |"
                   f" {len(m):6d} {low:17.2f} | {r[0]:17.2f} {r[1]:5.2f}")

@@ -54,18 +54,22 @@ pub struct GenDataArgs {
     pub batch: u32,
 }
 
+/// Two numbers `A<sep>B`, e.g. "0/4" or "0.5,512"; `names` ("K/N") names them in errors.
+fn parse_pair<T: std::str::FromStr>(s: &str, sep: char, names: &str) -> Result<(T, T), String> {
+    let (a, b) = s
+        .split_once(sep)
+        .ok_or_else(|| format!("{s:?}: expected {names}"))?;
+    let (name_a, name_b) = names.split_once(sep).unwrap_or((names, names));
+    let number = |v: &str, name: &str| {
+        v.trim()
+            .parse::<T>()
+            .map_err(|_| format!("{s:?}: {name} is not a number"))
+    };
+    Ok((number(a, name_a)?, number(b, name_b)?))
+}
+
 fn parse_shard(s: &str) -> Result<(u32, u32), String> {
-    let (k, n) = s
-        .split_once('/')
-        .ok_or_else(|| format!("{s:?}: expected K/N, e.g. 0/4"))?;
-    let k: u32 = k
-        .trim()
-        .parse()
-        .map_err(|_| format!("{s:?}: K is not a number"))?;
-    let n: u32 = n
-        .trim()
-        .parse()
-        .map_err(|_| format!("{s:?}: N is not a number"))?;
+    let (k, n) = parse_pair(s, '/', "K/N")?;
     if n == 0 || k >= n {
         return Err(format!("{s:?}: need N >= 1 and 0 <= K < N"));
     }
@@ -73,15 +77,7 @@ fn parse_shard(s: &str) -> Result<(u32, u32), String> {
 }
 
 fn parse_range(s: &str) -> Result<(f32, f32), String> {
-    let (lo, hi) = s
-        .split_once(',')
-        .ok_or_else(|| format!("{s:?}: expected MIN,MAX, e.g. 0.5,512"))?;
-    let number = |v: &str| {
-        v.trim()
-            .parse::<f32>()
-            .map_err(|_| format!("{s:?}: {v:?} is not a number"))
-    };
-    Ok((number(lo)?, number(hi)?))
+    parse_pair(s, ',', "MIN,MAX")
 }
 
 /// Runs gen-data.
