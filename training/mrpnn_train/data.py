@@ -63,6 +63,10 @@ def read_shard(path):
 HIGH_G = 0.6
 HIGH_ORDER = 0.3
 STEEPEST = 0.05
+# Density scale from which a shard counts as dense (--dense-draws): the quality table renders at
+# 128, and at 64 and above every network measured is 5-10% dark at albedo 1 on its own
+# training points (model card, "Dense media").
+DENSE = 32.0
 
 
 def steepness(orders):
@@ -76,12 +80,13 @@ def steepness(orders):
 
 
 def _draw_sets(d_all, o_all, albedos_per_point, high_g_draws=0, high_order_draws=0,
-               steepest_draws=0):
+               steepest_draws=0, dense_draws=0):
     """The (descriptor, orders) arrays of one shard, one per albedo draw: all its points
-    `albedos_per_point` times, then those with g >= HIGH_G `high_g_draws` times, then those
-    whose `steepness` is below HIGH_ORDER `high_order_draws` times, then those below STEEPEST
-    `steepest_draws` times more."""
-    sets = [(d_all, o_all)] * albedos_per_point
+    `albedos_per_point` times (plus `dense_draws` times, which the caller passes only for a
+    shard whose density scale is at least DENSE), then those with g >= HIGH_G `high_g_draws`
+    times, then those whose `steepness` is below HIGH_ORDER `high_order_draws` times, then
+    those below STEEPEST `steepest_draws` times more."""
+    sets = [(d_all, o_all)] * (albedos_per_point + dense_draws)
     if high_g_draws:
         m = d_all[:, 576] >= HIGH_G
         sets += [(d_all[m], o_all[m])] * high_g_draws
@@ -94,19 +99,21 @@ def _draw_sets(d_all, o_all, albedos_per_point, high_g_draws=0, high_order_draws
 
 
 def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.0,
-           high_order_draws=0, steepest_draws=0):
+           high_order_draws=0, steepest_draws=0, dense_draws=0):
     """Yields (descriptor, albedo, S_ms) arrays of shuffled samples, `window` shards in memory
     at a time; each point is used `albedos_per_point` times with independent albedos, points
-    with g >= HIGH_G `high_g_draws` times more, points whose `steepness` is below HIGH_ORDER
-    `high_order_draws` times more and those below STEEPEST `steepest_draws` times more again
-    (see `draw_albedo` for `at_one`)."""
+    of shards with density scale >= DENSE `dense_draws` times more, points with g >= HIGH_G
+    `high_g_draws` times more, points whose `steepness` is below HIGH_ORDER `high_order_draws`
+    times more and those below STEEPEST `steepest_draws` times more again (see `draw_albedo`
+    for `at_one`)."""
     order = rng.permutation(len(shards))
     for w in range(0, len(order), window):
         ds, ars, ss = [], [], []
         for i in order[w : w + window]:
             d_all, o_all = read_shard(shards[i]["path"])
+            dense = dense_draws if shards[i]["density_scale"] >= DENSE else 0
             for d, o in _draw_sets(d_all, o_all, albedos_per_point, high_g_draws,
-                                   high_order_draws, steepest_draws):
+                                   high_order_draws, steepest_draws, dense):
                 a = draw_albedo(rng, d.shape[0], at_one)
                 ds.append(d)
                 ars.append(a)
@@ -118,17 +125,20 @@ def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.
         yield d[perm], a[perm], s[perm]
 
 
-def fixed_set(shards, seed, limit=None, albedo=None, high_order_draws=0, steepest_draws=0):
+def fixed_set(shards, seed, limit=None, albedo=None, high_order_draws=0, steepest_draws=0,
+              dense_draws=0):
     """All points of `shards` with seeded albedos (or all at `albedo`): a fixed validation set.
-    Points whose `steepness` is below HIGH_ORDER come `high_order_draws` more times, and those
-    below STEEPEST `steepest_draws` more again, each with its own albedo, so that the
-    checkpoint chosen on this set weighs them as training does."""
+    Points whose `steepness` is below HIGH_ORDER come `high_order_draws` more times, those
+    below STEEPEST `steepest_draws` more again, and those of shards with density scale >= DENSE
+    `dense_draws` more, each with its own albedo, so that the checkpoint chosen on this set
+    weighs them as training does."""
     rng = np.random.default_rng(seed)
     ds, ars, ss = [], [], []
     for s in shards:
         d_all, o_all = read_shard(s["path"])
+        dense = dense_draws if s["density_scale"] >= DENSE else 0
         for d, o in _draw_sets(d_all, o_all, 1, high_order_draws=high_order_draws,
-                               steepest_draws=steepest_draws):
+                               steepest_draws=steepest_draws, dense_draws=dense):
             n = d.shape[0]
             a = draw_albedo(rng, n) if albedo is None else np.full(n, albedo, np.float32)
             ds.append(d)

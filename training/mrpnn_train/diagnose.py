@@ -15,8 +15,10 @@ A fourth groups points by how steeply their label falls with albedo, S(0.9) / S(
 high collision orders carry the light, as deep inside a back-lit cloud): a network whose
 predicted ratio is above the label's there has too flat an albedo response, which renders such
 regions too bright at albedo < 1 and too dark at albedo 1; the points below
-data.HIGH_ORDER (the ones --high-order-draws repeats) are split by g too. With --by-shard, a
-last table gives the ratio per shard (one volume, light, density scale and g each), with the
+data.HIGH_ORDER (the ones --high-order-draws repeats) are split by g too. A fifth splits the
+ratio by the shard's density scale and g at albedo 1 and 0.9 (the quality table renders at 128;
+the points of shards at data.DENSE and above are the ones --dense-draws repeats). With
+--by-shard, a last table gives the ratio per shard (one volume, light, density scale and g each), with the
 share of the label the first 8 collision orders carry: whether a configuration a quality table
 renders is fit (label it with `mrpnn gen-data --density-range 128,128 --volumes ...`).
 """
@@ -42,23 +44,28 @@ def main(argv=None):
     p.add_argument("--split", default="train", choices=["train", "validation", "test"],
                    help="test: shards gen-data made on test volumes (--volumes cumulus-1), which "
                         "the trainer never reads")
+    p.add_argument("--every", type=int, default=1,
+                   help="use every N-th point of each shard (faster on big data sets)")
     p.add_argument("--by-shard", action="store_true",
                    help="also print mean prediction / mean label per shard and g")
     a = p.parse_args(argv)
     shards, _ = data.load_manifests(a.data)
     shards = [s for s in shards if s["split"] == a.split]
+    if a.every < 1:
+        raise SystemExit(f"error: --every must be >= 1, got {a.every}")
     if not shards:
         raise SystemExit(f"error: {a.data}: no {a.split} shards")
     ds, os_, ses = [], [], []
     for s in shards:
         d, o = data.read_shard(s["path"])
-        ds.append(d)
-        os_.append(o)
-        ses.append(load_file(s["path"])["label_std_error"])
+        ds.append(d[::a.every])
+        os_.append(o[::a.every])
+        ses.append(load_file(s["path"])["label_std_error"][::a.every])
     k = max(o.shape[1] for o in os_)
     d = np.concatenate(ds)
     o = np.concatenate([np.pad(o, ((0, 0), (0, k - o.shape[1]))) for o in os_])
     g, gamma = d[:, 576], d[:, 577]
+    density = np.repeat([s["density_scale"] for s in shards], [x.shape[0] for x in ds])
     predict = jax.jit(model.predict, static_argnames="output_relu")
     print(f"{a.split}: {len(shards)} shards, {d.shape[0]} points")
     for w in a.weights:
@@ -96,6 +103,7 @@ def main(argv=None):
             print(f"[{lo:4.2f}, {min(hi, 1):4.2f}) | {m.mean():16.2f} {sq[m].sum() / sq.sum():18.2f}"
                   f" {sq[m].mean():8.5f}")
         _steepness_table(predict, params, d, o)
+        _density_table(predict, params, d, o, density)
         if a.by_shard:
             _shard_table(predict, params, shards, [x.shape[0] for x in ds], d, o)
 
@@ -133,6 +141,29 @@ def _steepness_table(predict, params, d, o):
             continue
         r = [p[a][m].sum() / s[a][m].sum() for a in (0.8, 0.9, 1.0)]
         print(f"[{lo:4.1f}, {hi:3.1f})          | {m.sum():6d} | {r[0]:17.2f} {r[1]:5.2f} {r[2]:5.2f}")
+
+
+DENSITY_BANDS = [(0, 4), (4, 16), (16, data.DENSE), (data.DENSE, 64), (64, 200), (200, 1e9)]
+DENSITY_G = [(-1, 0), (0, 0.6), (0.6, 0.8), (0.8, 1)]
+
+
+def _density_table(predict, params, d, o, density):
+    """Mean prediction / mean label at albedo 1 and 0.9 by density scale band and g band, with
+    the points in each cell (a cell holds few shards: each shard has one density scale)."""
+    g = d[:, 576]
+    heads = "  ".join(f"g [{lo:4.1f}, {hi:3.1f})     " for lo, hi in DENSITY_G)
+    print(f"density scale  | {heads}| points, pred/label at albedo 1, 0.9")
+    for lo, hi in DENSITY_BANDS:
+        cells = []
+        for glo, ghi in DENSITY_G:
+            m = (density >= lo) & (density < hi) & (g >= glo) & (g < ghi)
+            if m.sum() < 20:
+                cells.append(f"{m.sum():6d}    -     -  ")
+                continue
+            r = [_ratio(predict, params, d[m], o[m], al) for al in (1.0, 0.9)]
+            cells.append(f"{m.sum():6d} {r[0]:5.2f} {r[1]:5.2f} ")
+        top = "inf" if hi > 1e8 else f"{hi:g}"
+        print(f"[{lo:4g}, {top:>3s})    | " + " ".join(cells))
 
 
 def _shard_table(predict, params, shards, sizes, d, o):

@@ -56,6 +56,11 @@ def parse_args(argv):
                         f"whose S(0.9) / S(1) is below {data.STEEPEST} (mean collision order "
                         "~100-160: what deep-shadow pixels see); the validation set draws them "
                         "as often")
+    p.add_argument("--dense-draws", type=int, default=0,
+                   help="extra albedo draws per pass for every point of a shard whose density "
+                        f"scale is at least {data.DENSE:g} (dense media, where quality tables and "
+                        "the viewer render and networks fit 5-10%% dark at albedo 1); the "
+                        "validation set draws them as often")
     p.add_argument("--albedo-one", type=float, default=0.25,
                    help="fraction of training samples drawn at albedo exactly 1 (the rest: "
                         "a = 1 - 0.95 u^2); validation always uses the plain law")
@@ -104,7 +109,8 @@ def main(argv=None):
     n_train = sum(s["points"] for s in train)
     val_d, val_a, val_s = data.fixed_set(val, a.seed + 1000, a.val_limit,
                                          high_order_draws=a.high_order_draws,
-                                         steepest_draws=a.steepest_draws)
+                                         steepest_draws=a.steepest_draws,
+                                         dense_draws=a.dense_draws)
     val_t = np.asarray(model.target(val_s, val_a))
     # The paper's loss (algorithm.md section 7) is dominated by albedos below 0.3; the clouds live at albedo ~1, so the
     # log prints that fit too (it does not choose the exported weights).
@@ -173,7 +179,8 @@ def main(argv=None):
     while not done:
         passes += 1
         for d, alb, s in data.stream(train, rng, a.window, a.albedos_per_point, a.high_g_draws,
-                                      a.albedo_one, a.high_order_draws, a.steepest_draws):
+                                      a.albedo_one, a.high_order_draws, a.steepest_draws,
+                                      a.dense_draws):
             for i in range(0, d.shape[0] - a.batch + 1, a.batch):
                 progress = steps / a.steps
                 if deadline:

@@ -174,6 +174,8 @@ fn gen_data_train_export_and_parity() {
             "1",
             "--steepest-draws",
             "1",
+            "--dense-draws",
+            "1",
         ],
     );
     assert!(log.contains("parameters: 49,673"), "{log}");
@@ -204,6 +206,26 @@ fn gen_data_train_export_and_parity() {
     );
     assert!(log.contains("validation: 1 shards, 96 points"), "{log}");
     assert!(log.contains("S(0.9)/S(1) | points"), "{log}");
+    // The density table has one row per band, the shard's 96 points in exactly one of them.
+    let bands: Vec<&str> = log
+        .lines()
+        .skip_while(|l| !l.starts_with("density scale"))
+        .skip(1)
+        .take(6)
+        .collect();
+    assert_eq!(bands.len(), 6, "{log}");
+    let counted: u32 = bands
+        .iter()
+        .flat_map(|row| {
+            let cells = row.split('|').nth(1).unwrap_or("");
+            let fields: Vec<&str> = cells.split_whitespace().collect();
+            fields
+                .chunks(3)
+                .map(|c| c[0].parse::<u32>().unwrap_or(0))
+                .collect::<Vec<_>>()
+        })
+        .sum();
+    assert_eq!(counted, 96, "{log}");
     // --by-shard: one row per g value of the shard (2 x 48 points), each with finite ratios (0
     // where a barely trained network outputs nothing).
     let rows: Vec<&str> = log
