@@ -64,8 +64,8 @@ HIGH_G = 0.6
 HIGH_ORDER = 0.3
 STEEPEST = 0.05
 # Density scale from which a shard counts as dense (--dense-draws): the quality table renders at
-# 128, and at 64 and above every network measured is 5-10% dark at albedo 1 on its own
-# training points (model card, "Dense media").
+# 128, and from 64 up every network measured is 2-11% dark at albedo 1 on v7's training split
+# (model card, "Dense media"; three times the draws did not remove it).
 DENSE = 32.0
 
 

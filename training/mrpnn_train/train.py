@@ -59,7 +59,7 @@ def parse_args(argv):
     p.add_argument("--dense-draws", type=int, default=0,
                    help="extra albedo draws per pass for every point of a shard whose density "
                         f"scale is at least {data.DENSE:g} (dense media, where quality tables and "
-                        "the viewer render and networks fit 5-10%% dark at albedo 1); the "
+                        "the viewer render and networks fit 2-11%% dark at albedo 1); the "
                         "validation set draws them as often")
     p.add_argument("--albedo-one", type=float, default=0.25,
                    help="fraction of training samples drawn at albedo exactly 1 (the rest: "
