@@ -79,14 +79,15 @@ def steepness(orders):
     return np.where(s1 > 0, s09 / np.maximum(s1, 1e-30), 1.0)
 
 
-def _draw_sets(d_all, o_all, albedos_per_point, high_g_draws=0, high_order_draws=0,
+def _draw_sets(shard, d_all, o_all, albedos_per_point, high_g_draws=0, high_order_draws=0,
                steepest_draws=0, dense_draws=0):
     """The (descriptor, orders) arrays of one shard, one per albedo draw: all its points
-    `albedos_per_point` times (plus `dense_draws` times, which the caller passes only for a
-    shard whose density scale is at least DENSE), then those with g >= HIGH_G `high_g_draws`
-    times, then those whose `steepness` is below HIGH_ORDER `high_order_draws` times, then
-    those below STEEPEST `steepest_draws` times more."""
-    sets = [(d_all, o_all)] * (albedos_per_point + dense_draws)
+    `albedos_per_point` times (plus `dense_draws` times if the shard's density scale is at
+    least DENSE), then those with g >= HIGH_G `high_g_draws` times, then those whose
+    `steepness` is below HIGH_ORDER `high_order_draws` times, then those below STEEPEST
+    `steepest_draws` times more."""
+    dense = dense_draws if shard["density_scale"] >= DENSE else 0
+    sets = [(d_all, o_all)] * (albedos_per_point + dense)
     if high_g_draws:
         m = d_all[:, 576] >= HIGH_G
         sets += [(d_all[m], o_all[m])] * high_g_draws
@@ -111,9 +112,8 @@ def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.
         ds, ars, ss = [], [], []
         for i in order[w : w + window]:
             d_all, o_all = read_shard(shards[i]["path"])
-            dense = dense_draws if shards[i]["density_scale"] >= DENSE else 0
-            for d, o in _draw_sets(d_all, o_all, albedos_per_point, high_g_draws,
-                                   high_order_draws, steepest_draws, dense):
+            for d, o in _draw_sets(shards[i], d_all, o_all, albedos_per_point, high_g_draws,
+                                   high_order_draws, steepest_draws, dense_draws):
                 a = draw_albedo(rng, d.shape[0], at_one)
                 ds.append(d)
                 ars.append(a)
@@ -136,9 +136,8 @@ def fixed_set(shards, seed, limit=None, albedo=None, high_order_draws=0, steepes
     ds, ars, ss = [], [], []
     for s in shards:
         d_all, o_all = read_shard(s["path"])
-        dense = dense_draws if s["density_scale"] >= DENSE else 0
-        for d, o in _draw_sets(d_all, o_all, 1, high_order_draws=high_order_draws,
-                               steepest_draws=steepest_draws, dense_draws=dense):
+        for d, o in _draw_sets(s, d_all, o_all, 1, high_order_draws=high_order_draws,
+                               steepest_draws=steepest_draws, dense_draws=dense_draws):
             n = d.shape[0]
             a = draw_albedo(rng, n) if albedo is None else np.full(n, albedo, np.float32)
             ds.append(d)

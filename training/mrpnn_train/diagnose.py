@@ -18,9 +18,10 @@ regions too bright at albedo < 1 and too dark at albedo 1; the points below
 data.HIGH_ORDER (the ones --high-order-draws repeats) are split by g too. A fifth splits the
 ratio by the shard's density scale and g at albedo 1 and 0.9 (the quality table renders at 128;
 the points of shards at data.DENSE and above are the ones --dense-draws repeats). With
---by-shard, a last table gives the ratio per shard (one volume, light, density scale and g each), with the
-share of the label the first 8 collision orders carry: whether a configuration a quality table
-renders is fit (label it with `mrpnn gen-data --density-range 128,128 --volumes ...`).
+--by-shard, a last table gives the ratio per shard (one volume, light, density scale and g
+each), with the share of the label the first 8 collision orders carry: whether a configuration
+a quality table renders is fit (label it with `mrpnn gen-data --density-range 128,128
+--volumes ...`).
 """
 
 import argparse

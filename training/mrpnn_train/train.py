@@ -94,6 +94,11 @@ def main(argv=None):
     refuse_overwrite(a.parity, a.force)
     if a.batch < 1 or a.steps < 1:
         sys.exit("error: --batch and --steps must be >= 1")
+    for flag in ("high_g_draws", "high_order_draws", "steepest_draws", "dense_draws"):
+        if getattr(a, flag) < 0:
+            sys.exit(f"error: --{flag.replace('_', '-')} must be >= 0, got {getattr(a, flag)}")
+    if a.albedos_per_point < 1:
+        sys.exit("error: --albedos-per-point must be >= 1")
     if not 0.0 <= a.decay_start <= 1.0:
         sys.exit(f"error: --decay-start must be in [0, 1], got {a.decay_start}")
     try:
