@@ -11,7 +11,7 @@ use mrpnn_render::{
     Sampling,
 };
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// The command's arguments.
 #[derive(clap::Args, Debug, Clone)]
@@ -55,6 +55,11 @@ pub struct QualityArgs {
     /// Write the markdown table here (refuses to overwrite without --force).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Also write every cell's images into this folder (created if needed) as linear EXR,
+    /// `VOLUME-LIGHT-gG-aR_G_B-KIND.exr` with KIND reference, single, ours or baseline: where in
+    /// the picture a cell's error is. Existing files are refused without --force.
+    #[arg(long)]
+    pub images: Option<PathBuf>,
     /// Overwrite --out.
     #[arg(long)]
     pub force: bool,
@@ -96,6 +101,27 @@ struct Row {
     ours_brightness: f64,
 }
 
+/// Every (light name, g, albedo) cell of a volume.
+fn cells() -> impl Iterator<Item = (&'static str, f32, [f32; 3])> {
+    LIGHTS.into_iter().flat_map(|(light, _)| {
+        GS.into_iter()
+            .flat_map(move |g| ALBEDOS.into_iter().map(move |albedo| (light, g, albedo)))
+    })
+}
+
+/// The file `--images` writes for one cell and kind.
+fn image_path(
+    dir: &Path,
+    volume: &str,
+    light: &str,
+    g: f32,
+    albedo: [f32; 3],
+    kind: &str,
+) -> PathBuf {
+    let [r, gr, b] = albedo;
+    dir.join(format!("{volume}-{light}-g{g}-a{r}_{gr}_{b}-{kind}.exr"))
+}
+
 fn unit(v: [f32; 3]) -> [f32; 3] {
     let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
     v.map(|c| c / l)
@@ -117,6 +143,21 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
                 "warning: {} is not a test volume (it is sampled by gen-data)",
                 s.name
             );
+        }
+    }
+    let mut kinds = vec!["reference", "single", "ours"];
+    if a.baseline.is_some() {
+        kinds.push("baseline");
+    }
+    if let Some(dir) = &a.images {
+        crate::output::check_dir(dir)?;
+        for spec in &specs {
+            for (light, g, albedo) in cells() {
+                for kind in &kinds {
+                    let path = image_path(dir, spec.name, light, g, albedo, kind);
+                    crate::output::check_file(&path, a.force)?;
+                }
+            }
         }
     }
     let ours_path = mrpnn_nn::resolve_weights_path(a.weights.as_deref())?;
@@ -204,15 +245,26 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
                     let render = |net: &NetworkWeights, mode| {
                         kernel.render(&ctx, &scene, net, &settings, a.frames, 5, mode, |_, _| {})
                     };
-                    let metrics = |img: &mrpnn_imaging::Image| compare(img, &reference.image);
-                    let single = metrics(&render(&net_ours, NetworkMode::SingleScatterOnly)?)?
-                        .tonemapped_rmse_x100;
-                    let ours_m = metrics(&render(&net_ours, NetworkMode::Enabled)?)?;
+                    // Each image is compared, then written if --images asks for it.
+                    let keep = |img: mrpnn_imaging::Image, kind: &str| {
+                        if let Some(dir) = &a.images {
+                            img.write_exr(&image_path(dir, spec.name, lname, g, albedo, kind))?;
+                        }
+                        compare(&img, &reference.image).map_err(Box::<dyn std::error::Error>::from)
+                    };
+                    let single =
+                        keep(render(&net_ours, NetworkMode::SingleScatterOnly)?, "single")?
+                            .tonemapped_rmse_x100;
+                    let ours_m = keep(render(&net_ours, NetworkMode::Enabled)?, "ours")?;
                     let ours = ours_m.tonemapped_rmse_x100;
                     let base_m = match &net_base {
-                        Some(n) => Some(metrics(&render(n, NetworkMode::Enabled)?)?),
+                        Some(n) => Some(keep(render(n, NetworkMode::Enabled)?, "baseline")?),
                         None => None,
                     };
+                    if let Some(dir) = &a.images {
+                        let path = image_path(dir, spec.name, lname, g, albedo, "reference");
+                        reference.image.write_exr(&path)?;
+                    }
                     let base = base_m.map(|m| m.tonemapped_rmse_x100);
                     let base_brightness = base_m.map(|m| m.mean_ratio);
                     let fmt = |v: Option<f64>, digits: usize| {

@@ -171,8 +171,10 @@ fn quality_reference_noise_falls_with_samples() {
     if mrpnn_testkit::gpu_or_skip(test, mrpnn_render::GpuContext::new()).is_none() {
         return;
     }
-    let run = |spp: &str| {
-        let (ok, out, err) = mrpnn(&[
+    let images = temp_dir("quality-images").join("cells");
+    let images = images.to_string_lossy().into_owned();
+    let run = |spp: &str, extra: &[&str]| {
+        let mut args = vec![
             "quality",
             "--volumes",
             "cumulus-1",
@@ -185,17 +187,48 @@ fn quality_reference_noise_falls_with_samples() {
             "--spp",
             spp,
             "--reference-noise",
-        ]);
+        ];
+        args.extend_from_slice(extra);
+        let (ok, out, err) = mrpnn(&args);
         assert!(ok, "{err}");
         assert!(out.contains("| reference noise |"), "{out}");
-        mean_reference_noise(&out)
+        (mean_reference_noise(&out), out)
     };
+    // The first run also writes its images (--images): 18 cells x reference, single, ours.
+    let ((few, table), (many, _)) = (run("4", &["--images", &images]), run("256", &[]));
     // Monte Carlo noise falls as 1/sqrt(spp): 64x the samples would give 1/8 of it. Measured
     // here ~0.28 (the bounded tone map caps the error at a few spp, and the phase function's
     // peak at g 0.857 makes a heavy tail that converges late), so the bound is 1/2; a second
     // reference drawn with the same seed would give 0 and fail the positivity check above.
-    let (few, many) = (run("4"), run("256"));
     assert!(many < 0.5 * few, "noise {few} at 4 spp, {many} at 256 spp");
+
+    assert_eq!(std::fs::read_dir(&images).unwrap().count(), 54);
+    // The written images are the ones the table measured: `compare` on one pair gives the
+    // table's brightness cell.
+    let file = |kind: &str| format!("{images}/cumulus-1-front-g0.857-a1_1_1-{kind}.exr");
+    let (ok, out, err) = mrpnn(&["compare", &file("ours"), &file("reference")]);
+    assert!(ok, "{err}");
+    let ratio: f64 = out
+        .lines()
+        .find_map(|l| l.strip_prefix("mean luminance ratio:"))
+        .and_then(|v| v.trim().parse().ok())
+        .unwrap_or(f64::NAN);
+    let row = table
+        .lines()
+        .find(|l| l.starts_with("| cumulus-1 | front | 0.857 | [1.0, 1.0, 1.0] |"))
+        .unwrap_or_default();
+    let cell: f64 = row
+        .split('|')
+        .map(str::trim)
+        .nth(10)
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(f64::NAN);
+    // The table rounds to 3 decimals, `compare` to 4.
+    assert!((ratio - cell).abs() <= 0.00051, "{ratio} vs {row}");
+    // A second run would overwrite them: refused without --force, before any work.
+    let (ok, _, err) = mrpnn(&["quality", "--volumes", "cumulus-1", "--images", &images]);
+    assert!(!ok && err.contains("--force"), "{err}");
+    std::fs::remove_dir_all(Path::new(&images).parent().unwrap()).unwrap();
 }
 
 /// Every command that writes checks where before it works: a missing folder, an existing file
