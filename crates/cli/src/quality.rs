@@ -145,11 +145,11 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
             );
         }
     }
-    let mut kinds = vec!["reference", "single", "ours"];
-    if a.baseline.is_some() {
-        kinds.push("baseline");
-    }
     if let Some(dir) = &a.images {
+        let mut kinds = vec!["reference", "single", "ours"];
+        if a.baseline.is_some() {
+            kinds.push("baseline");
+        }
         crate::output::check_dir(dir)?;
         for spec in &specs {
             for (light, g, albedo) in cells() {
@@ -245,7 +245,7 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
                     let render = |net: &NetworkWeights, mode| {
                         kernel.render(&ctx, &scene, net, &settings, a.frames, 5, mode, |_, _| {})
                     };
-                    // Each image is compared, then written if --images asks for it.
+                    // Each image is written if --images asks for it, then compared.
                     let keep = |img: mrpnn_imaging::Image, kind: &str| {
                         if let Some(dir) = &a.images {
                             img.write_exr(&image_path(dir, spec.name, lname, g, albedo, kind))?;
