@@ -101,11 +101,11 @@ struct Row {
     ours_brightness: f64,
 }
 
-/// Every (light name, g, albedo) cell of a volume.
-fn cells() -> impl Iterator<Item = (&'static str, f32, [f32; 3])> {
-    LIGHTS.into_iter().flat_map(|(light, _)| {
+/// Every (light name, light direction, g, albedo) cell of a volume, in the table's order.
+fn cells() -> impl Iterator<Item = (&'static str, [f32; 3], f32, [f32; 3])> {
+    LIGHTS.into_iter().flat_map(|(name, l)| {
         GS.into_iter()
-            .flat_map(move |g| ALBEDOS.into_iter().map(move |albedo| (light, g, albedo)))
+            .flat_map(move |g| ALBEDOS.into_iter().map(move |albedo| (name, l, g, albedo)))
     })
 }
 
@@ -152,7 +152,7 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
         }
         crate::output::check_dir(dir)?;
         for spec in &specs {
-            for (light, g, albedo) in cells() {
+            for (light, _, g, albedo) in cells() {
                 for kind in &kinds {
                     let path = image_path(dir, spec.name, light, g, albedo, kind);
                     crate::output::check_file(&path, a.force)?;
@@ -214,93 +214,89 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
         settings.height = a.size;
         settings.density_scale = a.density;
         settings.sky = mrpnn_render::Sky::constant([0.0; 3]);
-        for (lname, l) in LIGHTS {
+        for (lname, l, g, albedo) in cells() {
             settings.sun_direction = unit(l);
-            for g in GS {
-                settings.g = g;
-                scene.prepare(&ctx, &settings)?;
-                for albedo in ALBEDOS {
-                    settings.albedo = albedo;
-                    let trace = |seed| {
-                        tracer.render(
-                            &ctx,
-                            &scene,
-                            &settings,
-                            Sampling {
-                                spp: a.spp,
-                                seed,
-                                jitter: true,
-                            },
-                            |_, _| {},
-                        )
-                    };
-                    let reference = trace(REFERENCE_SEED)?;
-                    let noise = if a.reference_noise {
-                        let other = trace(REFERENCE_SEED + 1)?;
-                        let m = compare(&other.image, &reference.image)?;
-                        Some(m.tonemapped_rmse_x100 / std::f64::consts::SQRT_2)
-                    } else {
-                        None
-                    };
-                    let render = |net: &NetworkWeights, mode| {
-                        kernel.render(&ctx, &scene, net, &settings, a.frames, 5, mode, |_, _| {})
-                    };
-                    // Each image is written if --images asks for it, then compared.
-                    let keep = |img: mrpnn_imaging::Image, kind: &str| {
-                        if let Some(dir) = &a.images {
-                            img.write_exr(&image_path(dir, spec.name, lname, g, albedo, kind))?;
-                        }
-                        compare(&img, &reference.image).map_err(Box::<dyn std::error::Error>::from)
-                    };
-                    let single =
-                        keep(render(&net_ours, NetworkMode::SingleScatterOnly)?, "single")?
-                            .tonemapped_rmse_x100;
-                    let ours_m = keep(render(&net_ours, NetworkMode::Enabled)?, "ours")?;
-                    let ours = ours_m.tonemapped_rmse_x100;
-                    let base_m = match &net_base {
-                        Some(n) => Some(keep(render(n, NetworkMode::Enabled)?, "baseline")?),
-                        None => None,
-                    };
-                    if let Some(dir) = &a.images {
-                        let path = image_path(dir, spec.name, lname, g, albedo, "reference");
-                        reference.image.write_exr(&path)?;
-                    }
-                    let base = base_m.map(|m| m.tonemapped_rmse_x100);
-                    let base_brightness = base_m.map(|m| m.mean_ratio);
-                    let fmt = |v: Option<f64>, digits: usize| {
-                        v.map(|v| format!("{v:.digits$}")).unwrap_or("-".into())
-                    };
-                    let noise_cell = noise.map(|v| format!(" {v:.2} |")).unwrap_or_default();
-                    writeln!(
-                        md,
-                        "| {} | {lname} | {g} | {:?} | {single:.2} | {} | {ours:.2} | {} | {} | \
-                         {:.3} |{noise_cell}",
-                        spec.name,
-                        albedo,
-                        fmt(base, 2),
-                        fmt(base.map(|b| ours / b), 2),
-                        fmt(base_brightness, 3),
-                        ours_m.mean_ratio,
-                    )?;
-                    rows.push(Row {
-                        group: if spec.is_held_out_family() {
-                            1
-                        } else if spec.is_cloud() {
-                            0
-                        } else {
-                            2
-                        },
-                        light: lname,
-                        authors_setting: g == AUTHORS_G && albedo == [1.0; 3],
-                        single,
-                        base,
-                        ours,
-                        base_brightness,
-                        ours_brightness: ours_m.mean_ratio,
-                    });
-                    bar.inc(1);
+            settings.g = g;
+            // A cache: the features are rebuilt only when the light or g changed.
+            scene.prepare(&ctx, &settings)?;
+            settings.albedo = albedo;
+            let trace = |seed| {
+                tracer.render(
+                    &ctx,
+                    &scene,
+                    &settings,
+                    Sampling {
+                        spp: a.spp,
+                        seed,
+                        jitter: true,
+                    },
+                    |_, _| {},
+                )
+            };
+            let reference = trace(REFERENCE_SEED)?;
+            let noise = if a.reference_noise {
+                let other = trace(REFERENCE_SEED + 1)?;
+                let m = compare(&other.image, &reference.image)?;
+                Some(m.tonemapped_rmse_x100 / std::f64::consts::SQRT_2)
+            } else {
+                None
+            };
+            let render = |net: &NetworkWeights, mode| {
+                kernel.render(&ctx, &scene, net, &settings, a.frames, 5, mode, |_, _| {})
+            };
+            // Each image is written if --images asks for it, then compared.
+            let keep = |img: mrpnn_imaging::Image, kind: &str| {
+                if let Some(dir) = &a.images {
+                    img.write_exr(&image_path(dir, spec.name, lname, g, albedo, kind))?;
                 }
+                compare(&img, &reference.image).map_err(Box::<dyn std::error::Error>::from)
+            };
+            let single = keep(render(&net_ours, NetworkMode::SingleScatterOnly)?, "single")?
+                .tonemapped_rmse_x100;
+            let ours_m = keep(render(&net_ours, NetworkMode::Enabled)?, "ours")?;
+            let ours = ours_m.tonemapped_rmse_x100;
+            let base_m = match &net_base {
+                Some(n) => Some(keep(render(n, NetworkMode::Enabled)?, "baseline")?),
+                None => None,
+            };
+            if let Some(dir) = &a.images {
+                let path = image_path(dir, spec.name, lname, g, albedo, "reference");
+                reference.image.write_exr(&path)?;
             }
+            let base = base_m.map(|m| m.tonemapped_rmse_x100);
+            let base_brightness = base_m.map(|m| m.mean_ratio);
+            let fmt = |v: Option<f64>, digits: usize| {
+                v.map(|v| format!("{v:.digits$}")).unwrap_or("-".into())
+            };
+            let noise_cell = noise.map(|v| format!(" {v:.2} |")).unwrap_or_default();
+            writeln!(
+                md,
+                "| {} | {lname} | {g} | {:?} | {single:.2} | {} | {ours:.2} | {} | {} | \
+                         {:.3} |{noise_cell}",
+                spec.name,
+                albedo,
+                fmt(base, 2),
+                fmt(base.map(|b| ours / b), 2),
+                fmt(base_brightness, 3),
+                ours_m.mean_ratio,
+            )?;
+            rows.push(Row {
+                group: if spec.is_held_out_family() {
+                    1
+                } else if spec.is_cloud() {
+                    0
+                } else {
+                    2
+                },
+                light: lname,
+                authors_setting: g == AUTHORS_G && albedo == [1.0; 3],
+                single,
+                base,
+                ours,
+                base_brightness,
+                ours_brightness: ours_m.mean_ratio,
+            });
+            bar.inc(1);
         }
     }
     bar.finish_and_clear();
