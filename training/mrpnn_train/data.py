@@ -34,13 +34,16 @@ def load_manifests(paths):
     return shards, configs
 
 
-def draw_albedo(rng, n, at_one=0.0):
-    """Grey albedos in [0.05, 1], concentrated toward 1 where multiple scattering matters:
-    a = 1 - 0.95 u^2, and a fraction `at_one` of the samples at exactly 1 (the default scene
-    and clouds: at high g the target still grows ~40% from a = 0.95 to 1, which the network
-    underfit with the plain law). The model card documents this range."""
+ALBEDO_MIN = 0.05
+
+
+def draw_albedo(rng, n, at_one=0.0, albedo_min=ALBEDO_MIN):
+    """Grey albedos in [albedo_min, 1], concentrated toward 1 where multiple scattering
+    matters: a = 1 - (1 - albedo_min) u^2, and a fraction `at_one` of the samples at exactly 1
+    (the default scene and clouds: at high g the target still grows ~40% from a = 0.95 to 1,
+    which the network underfit with the plain law). The model card documents this range."""
     u = rng.random(n, dtype=np.float32)
-    a = (1.0 - 0.95 * u * u).astype(np.float32)
+    a = (1.0 - (1.0 - albedo_min) * u * u).astype(np.float32)
     a[rng.random(n) < at_one] = 1.0
     return a
 
@@ -100,7 +103,7 @@ def _draw_sets(shard, d_all, o_all, albedos_per_point, high_g_draws=0, high_orde
 
 
 def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.0,
-           high_order_draws=0, steepest_draws=0, dense_draws=0):
+           high_order_draws=0, steepest_draws=0, dense_draws=0, albedo_min=ALBEDO_MIN):
     """Yields (descriptor, albedo, S_ms) arrays of shuffled samples, `window` shards in memory
     at a time; each point is used `albedos_per_point` times with independent albedos, points
     of shards with density scale >= DENSE `dense_draws` times more, points with g >= HIGH_G
@@ -114,7 +117,7 @@ def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.
             d_all, o_all = read_shard(shards[i]["path"])
             for d, o in _draw_sets(shards[i], d_all, o_all, albedos_per_point, high_g_draws,
                                    high_order_draws, steepest_draws, dense_draws):
-                a = draw_albedo(rng, d.shape[0], at_one)
+                a = draw_albedo(rng, d.shape[0], at_one, albedo_min)
                 ds.append(d)
                 ars.append(a)
                 ss.append(s_ms_at(o, a))
@@ -126,7 +129,7 @@ def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.
 
 
 def fixed_set(shards, seed, limit=None, albedo=None, high_order_draws=0, steepest_draws=0,
-              dense_draws=0):
+              dense_draws=0, albedo_min=ALBEDO_MIN):
     """All points of `shards` with seeded albedos (or all at `albedo`): a fixed validation set.
     Points whose `steepness` is below HIGH_ORDER come `high_order_draws` more times, those
     below STEEPEST `steepest_draws` more again, and those of shards with density scale >= DENSE
@@ -139,7 +142,8 @@ def fixed_set(shards, seed, limit=None, albedo=None, high_order_draws=0, steepes
         for d, o in _draw_sets(s, d_all, o_all, 1, high_order_draws=high_order_draws,
                                steepest_draws=steepest_draws, dense_draws=dense_draws):
             n = d.shape[0]
-            a = draw_albedo(rng, n) if albedo is None else np.full(n, albedo, np.float32)
+            a = (draw_albedo(rng, n, albedo_min=albedo_min) if albedo is None
+                 else np.full(n, albedo, np.float32))
             ds.append(d)
             ars.append(a)
             ss.append(s_ms_at(o, a))

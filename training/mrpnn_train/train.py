@@ -64,6 +64,10 @@ def parse_args(argv):
     p.add_argument("--albedo-one", type=float, default=0.25,
                    help="fraction of training samples drawn at albedo exactly 1 (the rest: "
                         "a = 1 - 0.95 u^2); validation always uses the plain law")
+    p.add_argument("--albedo-min", type=float, default=data.ALBEDO_MIN,
+                   help="lowest albedo of the law a = 1 - (1 - min) u^2, in training and "
+                        "validation alike (below ~0.3 multiple scattering is a few %% of a "
+                        "pixel, yet those samples carry most of the loss)")
     p.add_argument("--window", type=int, default=16, help="shards held in memory at once")
     p.add_argument("--init", default=None,
                    help="start from these weights (.safetensors) instead of a random init; "
@@ -99,6 +103,8 @@ def main(argv=None):
             sys.exit(f"error: --{flag.replace('_', '-')} must be >= 0, got {getattr(a, flag)}")
     if a.albedos_per_point < 1:
         sys.exit("error: --albedos-per-point must be >= 1")
+    if not 0.0 < a.albedo_min <= 1.0:
+        sys.exit(f"error: --albedo-min must be in (0, 1], got {a.albedo_min}")
     if not 0.0 <= a.decay_start <= 1.0:
         sys.exit(f"error: --decay-start must be in [0, 1], got {a.decay_start}")
     try:
@@ -115,7 +121,8 @@ def main(argv=None):
     val_d, val_a, val_s = data.fixed_set(val, a.seed + 1000, a.val_limit,
                                          high_order_draws=a.high_order_draws,
                                          steepest_draws=a.steepest_draws,
-                                         dense_draws=a.dense_draws)
+                                         dense_draws=a.dense_draws,
+                                         albedo_min=a.albedo_min)
     val_t = np.asarray(model.target(val_s, val_a))
     # The paper's loss (algorithm.md section 7) is dominated by albedos below 0.3; the clouds live at albedo ~1, so the
     # log prints that fit too (it does not choose the exported weights).
@@ -185,7 +192,7 @@ def main(argv=None):
         passes += 1
         for d, alb, s in data.stream(train, rng, a.window, a.albedos_per_point, a.high_g_draws,
                                       a.albedo_one, a.high_order_draws, a.steepest_draws,
-                                      a.dense_draws):
+                                      a.dense_draws, a.albedo_min):
             for i in range(0, d.shape[0] - a.batch + 1, a.batch):
                 progress = steps / a.steps
                 if deadline:
