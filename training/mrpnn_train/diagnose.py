@@ -19,9 +19,10 @@ data.HIGH_ORDER (the ones --high-order-draws repeats) are split by g too. A fift
 ratio by the shard's density scale and g at albedo 1 and 0.9 (the quality table renders at 128;
 the points of shards at data.DENSE and above are the ones --dense-draws repeats). With
 --by-shard, a last table gives the ratio per shard (one volume, light, density scale and g
-each), with the share of the label the first 8 collision orders carry: whether a configuration
-a quality table renders is fit (label it with `mrpnn gen-data --density-range 128,128
---volumes ...`).
+each, at albedo 0.8, 0.9 and 1), with the share of the label the first 8 collision orders carry:
+whether a configuration a quality table renders is fit. `mrpnn quality --label-points DIR` labels
+exactly the points the table's cells render (one shard per volume, light and g); on them the
+ratio tracks the table's brightness of multiple scattering.
 """
 
 import argparse
@@ -168,10 +169,10 @@ def _density_table(predict, params, d, o, density):
 
 
 def _shard_table(predict, params, shards, sizes, d, o):
-    """Mean prediction / mean label at albedo 0.8 and 1 per shard and g value, in the order
-    listed."""
+    """Mean prediction / mean label at albedo 0.8, 0.9 and 1 per shard and g value, in the
+    order listed."""
     print("volume        light                density      g | points  orders 1-8 share |"
-          " pred/label at 0.8   1.0")
+          " pred/label at 0.8   0.9   1.0")
     start = 0
     for s, n in zip(shards, sizes):
         light = ", ".join(f"{float(c):5.2f}" for c in s["light"].strip("[]").split(","))
@@ -180,9 +181,9 @@ def _shard_table(predict, params, shards, sizes, d, o):
         for g in np.unique(d[rows, 576]):
             m = rows[d[rows, 576] == g]
             low = o[m, :8].sum() / max(o[m].sum(), 1e-12)  # S at albedo 1 is the orders' sum
-            r = [_ratio(predict, params, d[m], o[m], al) for al in (0.8, 1.0)]
+            r = [_ratio(predict, params, d[m], o[m], al) for al in (0.8, 0.9, 1.0)]
             print(f"{s['volume']:13s} [{light}] {s['density_scale']:8.2f} {g:6.3f} |"
-                  f" {len(m):6d} {low:17.2f} | {r[0]:17.2f} {r[1]:5.2f}")
+                  f" {len(m):6d} {low:17.2f} | {r[0]:17.2f} {r[1]:5.2f} {r[2]:5.2f}")
 
 
 def _predict(predict, params, d, albedo, output_relu=True):

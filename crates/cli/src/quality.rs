@@ -60,7 +60,18 @@ pub struct QualityArgs {
     /// the picture a cell's error is. Existing files are refused without --force.
     #[arg(long)]
     pub images: Option<PathBuf>,
-    /// Overwrite --out.
+    /// Instead of rendering the table, label the points its cells render and write them here
+    /// as a gen-data directory: per volume, light and g, the first collisions of the camera's
+    /// rays (3 x 3 per pixel of the --size image) with per-order labels, so every albedo is
+    /// scored from one file. `diagnose --data DIR --split test --by-shard` then gives each
+    /// network's mean prediction over the label on exactly those points, in a minute: what
+    /// the table's brightness column says of multiple scattering, without rendering.
+    #[arg(long)]
+    pub label_points: Option<PathBuf>,
+    /// Random walks per label for --label-points.
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..))]
+    pub walks: u32,
+    /// Overwrite --out, --images and --label-points files.
     #[arg(long)]
     pub force: bool,
 }
@@ -122,6 +133,86 @@ fn image_path(
     dir.join(format!("{volume}-{light}-g{g}-a{r}_{gr}_{b}-{kind}.exr"))
 }
 
+/// The (light name, light direction, g) views of a volume, in the table's order: what
+/// `--label-points` labels (the albedo needs no view of its own).
+fn views() -> impl Iterator<Item = (&'static str, [f32; 3], f32)> {
+    LIGHTS
+        .into_iter()
+        .flat_map(|(name, l)| GS.into_iter().map(move |g| (name, l, g)))
+}
+
+/// The shard `--label-points` writes for one view.
+fn view_file(volume: &str, light: &str, g: f32) -> String {
+    format!("{volume}-{light}-g{g}.safetensors")
+}
+
+/// `--label-points`: labels each view's camera points and writes a gen-data directory.
+fn label_points(
+    a: &QualityArgs,
+    specs: &[&'static volumes::VolumeSpec],
+    dir: &Path,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let side = a.size * mrpnn_datagen::VIEW_STRATA;
+    let config = mrpnn_datagen::DatasetConfig {
+        resolution: a.resolution,
+        groups_per_volume: views().count() as u32,
+        g_per_group: 1,
+        points_per_g: side * side,
+        walks: a.walks,
+        max_orders: mrpnn_datagen::DatasetConfig::default().max_orders,
+        seed: REFERENCE_SEED as u64,
+        ranges: mrpnn_datagen::Ranges {
+            density_scale: [a.density; 2],
+            ..Default::default()
+        },
+        volumes: specs.iter().map(|s| s.name.to_string()).collect(),
+    };
+    config.validate()?;
+    crate::output::check_dir(dir)?;
+    for spec in specs {
+        for (light, _, g) in views() {
+            crate::output::check_file(&dir.join(view_file(spec.name, light, g)), a.force)?;
+        }
+    }
+    let ctx = GpuContext::new()?;
+    eprintln!("adapter: {}", ctx.describe());
+    let mut settings = RenderSettings::from_scene(&mrpnn_scene::Scene::default_scene());
+    settings.width = a.size;
+    settings.height = a.size;
+    let mut generator = mrpnn_datagen::Generator::new(&ctx)?;
+    let bar = crate::progress::bar((specs.len() * views().count()) as u64, "views");
+    let (mut points, started) = (0, std::time::Instant::now());
+    for (vi, spec) in specs.iter().enumerate() {
+        for (index, (light, l, g)) in views().enumerate() {
+            let cell = mrpnn_datagen::ViewCell {
+                index: index as u32,
+                light: unit(l),
+                g,
+                camera: settings.camera,
+                size: a.size,
+            };
+            let (bytes, report) = generator.run_view(&ctx, &config, vi, &cell, |_| {})?;
+            mrpnn_datagen::write_shard(dir, &view_file(spec.name, light, g), &bytes)?;
+            points += report.points;
+            bar.inc(1);
+        }
+    }
+    bar.finish_and_clear();
+    let m = mrpnn_datagen::write_manifest(dir, &config)?;
+    println!(
+        "labelled {points} points in {:.1} s ({} walks each); {}: {} shards, {} points.\n\
+         Score networks on them: (cd training && .venv/bin/python -m mrpnn_train.diagnose \
+         --data {} --split test --by-shard --weights W ...)",
+        started.elapsed().as_secs_f64(),
+        a.walks,
+        dir.join("manifest.json").display(),
+        m.shards.len(),
+        m.points,
+        std::fs::canonicalize(dir)?.display(),
+    );
+    Ok(())
+}
+
 fn unit(v: [f32; 3]) -> [f32; 3] {
     let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
     v.map(|c| c / l)
@@ -144,6 +235,9 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
                 s.name
             );
         }
+    }
+    if let Some(dir) = &a.label_points {
+        return label_points(a, &specs, dir);
     }
     if let Some(dir) = &a.images {
         let mut kinds = vec!["reference", "single", "ours"];

@@ -231,6 +231,83 @@ fn quality_reference_noise_falls_with_samples() {
     std::fs::remove_dir_all(Path::new(&images).parent().unwrap()).unwrap();
 }
 
+/// The f32 tensor `name` of safetensors `bytes`: shape and values.
+fn tensor(bytes: &[u8], name: &str) -> (Vec<usize>, Vec<f32>) {
+    let st = safetensors::SafeTensors::deserialize(bytes).unwrap();
+    let t = st.tensor(name).unwrap();
+    let v = t
+        .data()
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect();
+    (t.shape().to_vec(), v)
+}
+
+#[test]
+fn quality_label_points_labels_the_points_its_cells_render() {
+    let test = "quality_label_points_labels_the_points_its_cells_render";
+    if mrpnn_testkit::gpu_or_skip(test, mrpnn_render::GpuContext::new()).is_none() {
+        return;
+    }
+    let dir = temp_dir("label-points").join("views");
+    let out = dir.to_string_lossy().into_owned();
+    let args = [
+        "quality",
+        "--volumes",
+        "cumulus-1",
+        "--size",
+        "8",
+        "--resolution",
+        "32",
+        "--walks",
+        "8",
+        "--label-points",
+        &out,
+    ];
+    let (ok, stdout, err) = mrpnn(&args);
+    assert!(ok, "{err}");
+    assert!(stdout.contains("9 shards"), "{stdout}");
+    // One shard per light and g, listed by the manifest as the test split.
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    let shards = manifest["shards"].as_array().unwrap();
+    assert_eq!(shards.len(), 9, "{manifest}");
+    // The default scene's camera, which the table renders with.
+    let eye = [0.0f32, 0.0, 1.6];
+    for s in shards {
+        assert_eq!(s["split"], "test", "{s}");
+        let bytes = std::fs::read(dir.join(s["file"].as_str().unwrap())).unwrap();
+        let (shape, query) = tensor(&bytes, "query");
+        let (_, labels) = tensor(&bytes, "label_mean");
+        let (dshape, descriptors) = tensor(&bytes, "descriptor");
+        let n = shape[0];
+        // 24^2 rays (3 x 3 per pixel); the cloud covers part of the image.
+        assert!(n > 50 && n < 576, "{n} points in {s}");
+        assert_eq!(dshape, [n, mrpnn_nn::DESCRIPTOR_WIDTH]);
+        assert!(descriptors.iter().all(|v| v.is_finite()), "{s}");
+        assert!(labels.iter().all(|v| v.is_finite() && *v >= 0.0), "{s}");
+        assert!(labels.iter().any(|v| *v > 0.0), "{s}");
+        for q in query.chunks_exact(7) {
+            // Inside the unit cube, on the camera ray of its view direction.
+            assert!(q[..3].iter().all(|c| c.abs() <= 0.5 + 1e-4), "{q:?}");
+            let to: Vec<f32> = (0..3).map(|k| q[k] - eye[k]).collect();
+            let len = to.iter().map(|v| v * v).sum::<f32>().sqrt();
+            let along: f32 = (0..3).map(|k| to[k] / len * q[3 + k]).sum();
+            assert!(along > 1.0 - 1e-4, "{q:?}");
+        }
+    }
+    // The side light's shards hold its direction.
+    let side = shards
+        .iter()
+        .find(|s| s["file"] == "cumulus-1-side-g0.5.safetensors")
+        .unwrap();
+    assert_eq!(side["light"], "[1.0, 0.0, 0.0]", "{side}");
+    // A rerun would overwrite them: refused without --force, before any work.
+    let (ok, _, err) = mrpnn(&args);
+    assert!(!ok && err.contains("--force"), "{err}");
+    std::fs::remove_dir_all(dir.parent().unwrap()).unwrap();
+}
+
 /// Every command that writes checks where before it works: a missing folder, an existing file
 /// without --force, before loading weights or opening the GPU (so within a second or two).
 #[test]

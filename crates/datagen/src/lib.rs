@@ -252,6 +252,37 @@ fn draw_g(rng: &mut Rng, r: &Ranges) -> f32 {
     }
 }
 
+/// A random unit vector orthogonal to `w`: the stencil roll.
+fn roll(rng: &mut Rng, w: [f32; 3]) -> [f32; 3] {
+    loop {
+        let c = cross(w, rng.unit_vector());
+        let l2 = c[0] * c[0] + c[1] * c[1] + c[2] * c[2];
+        if l2 > 1e-4 {
+            return normalize(c);
+        }
+    }
+}
+
+/// Rays per pixel side of a view cell ([`Generator::run_view`]): each pixel is cut into
+/// 3 x 3 strata with one jittered ray each, so a 40-px view gives enough points where the
+/// medium covers a fifth of the image.
+pub const VIEW_STRATA: u32 = 3;
+
+/// One view to label with [`Generator::run_view`]: a light, a g and the camera of a render.
+#[derive(Clone, Copy, Debug)]
+pub struct ViewCell {
+    /// Index of the cell within its volume (selects its random streams).
+    pub index: u32,
+    /// Unit vector toward the sun.
+    pub light: [f32; 3],
+    /// Henyey-Greenstein asymmetry.
+    pub g: f32,
+    /// The render's camera.
+    pub camera: mrpnn_render::camera::Camera,
+    /// Side of the (square) image, pixels.
+    pub size: u32,
+}
+
 /// Points drawn at the first collisions of camera rays from random viewpoints outside the
 /// volume, aimed at random points of its central region; each with a random stencil roll.
 fn sample_points(
@@ -289,19 +320,114 @@ fn sample_points(
                 break;
             }
             let u = [0, 1, 2].map(|a| ray.origin[a] + t * ray.direction[a]);
-            let w = ray.direction;
-            // A random unit vector orthogonal to omega: the stencil roll.
-            let y = loop {
-                let c = cross(w, rng.unit_vector());
-                let l2 = c[0] * c[0] + c[1] * c[1] + c[2] * c[2];
-                if l2 > 1e-4 {
-                    break normalize(c);
-                }
-            };
-            points.push(PointQuery::new(u, w, y));
+            points.push(PointQuery::new(u, ray.direction, roll(rng, ray.direction)));
         }
     }
     Ok(points)
+}
+
+/// Descriptors, queries and labels of labelled points, in the shard's layout.
+#[derive(Default)]
+struct Labelled {
+    descriptors: Vec<f32>,
+    queries: Vec<f32>,
+    labels: Vec<mrpnn_render::PointLabel>,
+}
+
+impl Labelled {
+    /// The shard file's bytes, with `meta` as its metadata.
+    fn into_shard(self, meta: HashMap<String, String>) -> Vec<u8> {
+        let n = self.labels.len();
+        let k = self
+            .labels
+            .iter()
+            .map(|l| l.orders.len())
+            .max()
+            .unwrap_or(0)
+            .max(1);
+        let mut orders = vec![0f32; n * k];
+        for (i, l) in self.labels.iter().enumerate() {
+            orders[i * k..i * k + l.orders.len()].copy_from_slice(&l.orders);
+        }
+        let mean: Vec<f32> = self.labels.iter().map(|l| l.mean).collect();
+        let err: Vec<f32> = self.labels.iter().map(|l| l.std_error).collect();
+        write_tensors(
+            &[
+                ("descriptor", vec![n, DESCRIPTOR_WIDTH], &self.descriptors),
+                ("orders", vec![n, k], &orders),
+                ("label_mean", vec![n], &mean),
+                ("label_std_error", vec![n], &err),
+                ("query", vec![n, 7], &self.queries),
+            ],
+            meta,
+        )
+    }
+}
+
+/// The passes that turn points into descriptors and labels.
+struct Labeller<'a> {
+    walker: &'a LabelWalker,
+    descriptors: &'a DescriptorPass,
+    batch: usize,
+}
+
+impl Labeller<'_> {
+    /// Gathers the descriptors of `points` and labels them by random walks (query ids from
+    /// `id_base`), appending both to `out`; `progress(points_done)` after each label batch.
+    #[allow(clippy::too_many_arguments)]
+    fn label(
+        &self,
+        ctx: &GpuContext,
+        scene: &GpuScene,
+        (inputs, walk): (&FeatureInputs, &WalkSettings),
+        points: &[PointQuery],
+        id_base: u32,
+        out: &mut Labelled,
+        report: &mut UnitReport,
+        progress: &mut impl FnMut(usize),
+    ) -> Result<(), DatagenError> {
+        let results = self.descriptors.gather(ctx, scene, inputs, points)?;
+        let walk_queries: Vec<WalkQuery> = points
+            .iter()
+            .enumerate()
+            .map(|(i, p)| WalkQuery {
+                u: p.u,
+                g: inputs.g,
+                omega: p.omega,
+                id: id_base.wrapping_add(i as u32),
+            })
+            .collect();
+        for chunk in walk_queries.chunks(self.batch.max(1)) {
+            let (l, s) = self.walker.walk(ctx, scene, walk, chunk)?;
+            out.labels.extend(l);
+            report.stats.walks += s.walks;
+            report.stats.collisions += s.collisions;
+            report.stats.lookups += s.lookups;
+            report.stats.bounce_capped += s.bounce_capped;
+            report.stats.step_capped += s.step_capped;
+            report.points += chunk.len();
+            progress(report.points);
+        }
+        for (d, q) in results.iter().zip(&walk_queries) {
+            out.descriptors.extend_from_slice(&d.density);
+            out.descriptors.extend_from_slice(&d.transmittance);
+            out.descriptors.extend_from_slice(&d.phase);
+            out.descriptors.push(d.g);
+            out.descriptors.push(d.gamma);
+            out.queries.extend_from_slice(&q.u);
+            out.queries.extend_from_slice(&q.omega);
+            out.queries.push(q.g);
+        }
+        Ok(())
+    }
+}
+
+fn split_name(split: volumes::Split) -> String {
+    serde_json::to_value(split)
+        .expect("serialises")
+        .as_str()
+        .unwrap_or("train")
+        .to_string()
 }
 
 /// The GPU state gen-data keeps between units.
@@ -335,6 +461,120 @@ impl Generator {
         })
     }
 
+    /// Builds `name` at the config's resolution into `self.current` unless it is there.
+    fn load_volume(
+        &mut self,
+        ctx: &GpuContext,
+        config: &DatasetConfig,
+        name: &str,
+    ) -> Result<&'static VolumeSpec, DatagenError> {
+        let spec = volumes::by_name(name)
+            .ok_or_else(|| DatagenError::Invalid(format!("unknown volume {name:?}")))?;
+        if self.current.as_ref().map(|c| c.0.as_str()) != Some(name) {
+            let grid = spec.build(config.resolution);
+            self.current = Some((name.to_string(), GpuScene::new(ctx, &grid)?));
+        }
+        Ok(spec)
+    }
+
+    /// Makes the shard of one view cell of `config.volumes[volume]`: the first collisions of
+    /// the camera's rays through a `cell.size`^2 image, [`VIEW_STRATA`]^2 jittered rays per
+    /// pixel (rays that miss the medium give no point), labelled at the config's density scale
+    /// (`ranges.density_scale[0]`), walks and collision cap. These are the points a render of
+    /// that view evaluates the network at, so a network's mean prediction over their labels
+    /// tracks the render's brightness of multiple scattering. `progress` as for `run_unit`.
+    pub fn run_view(
+        &mut self,
+        ctx: &GpuContext,
+        config: &DatasetConfig,
+        volume: usize,
+        cell: &ViewCell,
+        mut progress: impl FnMut(usize),
+    ) -> Result<(Vec<u8>, UnitReport), DatagenError> {
+        let started = std::time::Instant::now();
+        let name = config
+            .volumes
+            .get(volume)
+            .ok_or_else(|| DatagenError::Invalid(format!("volume index {volume} out of range")))?;
+        let spec = self.load_volume(ctx, config, name)?;
+        let scene = &mut self.current.as_mut().expect("set above").1;
+        let density_scale = config.ranges.density_scale[0];
+        let inputs = FeatureInputs {
+            light: cell.light,
+            density_scale,
+            g: cell.g,
+        };
+        scene.update(ctx, &inputs)?;
+        let mut rng = Rng::new(config.seed, volume as u64, cell.index as u64, 0);
+        let n = VIEW_STRATA;
+        let side = cell.size * n;
+        let mut rays = Vec::with_capacity((side * side) as usize);
+        for y in 0..side {
+            for x in 0..side {
+                let (px, py) = (x as f32 + rng.uniform(), y as f32 + rng.uniform());
+                rays.push(CollisionRay {
+                    origin: cell.camera.origin,
+                    id: y * side + x,
+                    direction: cell
+                        .camera
+                        .ray(cell.size, cell.size, px / n as f32, py / n as f32),
+                    _pad: 0,
+                });
+            }
+        }
+        let seed = (config.seed as u32) ^ cell.index.wrapping_mul(0x9E37_79B9);
+        let hits = self
+            .walker
+            .first_collisions(ctx, scene, density_scale, &rays, seed)?;
+        let points: Vec<PointQuery> = rays
+            .iter()
+            .zip(hits)
+            .filter_map(|(ray, t)| {
+                let t = t?;
+                let u = [0, 1, 2].map(|a| ray.origin[a] + t * ray.direction[a]);
+                Some(PointQuery::new(
+                    u,
+                    ray.direction,
+                    roll(&mut rng, ray.direction),
+                ))
+            })
+            .collect();
+        let walk = WalkSettings {
+            sun_direction: cell.light,
+            density_scale,
+            walks: config.walks,
+            max_orders: config.max_orders,
+            walk_albedo: 1.0,
+            seed: seed ^ 0x5EED,
+        };
+        let mut labelled = Labelled::default();
+        let mut report = UnitReport::default();
+        let labeller = Labeller {
+            walker: &self.walker,
+            descriptors: &self.descriptors,
+            batch: self.batch,
+        };
+        labeller.label(
+            ctx,
+            scene,
+            (&inputs, &walk),
+            &points,
+            0,
+            &mut labelled,
+            &mut report,
+            &mut progress,
+        )?;
+        let mut meta = HashMap::new();
+        meta.insert("volume".to_string(), name.clone());
+        meta.insert("split".to_string(), split_name(spec.split));
+        meta.insert("group".to_string(), cell.index.to_string());
+        meta.insert("light".to_string(), format!("{:?}", cell.light));
+        meta.insert("density_scale".to_string(), density_scale.to_string());
+        meta.insert("config".to_string(), config_fingerprint(config));
+        report.seconds = started.elapsed().as_secs_f64();
+        Ok((labelled.into_shard(meta), report))
+    }
+
     /// Makes one unit's shard bytes. `progress(points_done)` is called after each label batch.
     pub fn run_unit(
         &mut self,
@@ -345,12 +585,7 @@ impl Generator {
     ) -> Result<(Vec<u8>, UnitReport), DatagenError> {
         let started = std::time::Instant::now();
         let name = &config.volumes[unit.volume as usize];
-        let spec = volumes::by_name(name)
-            .ok_or_else(|| DatagenError::Invalid(format!("unknown volume {name:?}")))?;
-        if self.current.as_ref().map(|c| &c.0) != Some(name) {
-            let grid = spec.build(config.resolution);
-            self.current = Some((name.clone(), GpuScene::new(ctx, &grid)?));
-        }
+        let spec = self.load_volume(ctx, config, name)?;
         let scene = &mut self.current.as_mut().expect("set above").1;
         let (light, density_scale) = group_parameters(config, unit);
         let walk = WalkSettings {
@@ -361,9 +596,7 @@ impl Generator {
             walk_albedo: 1.0,
             seed: (config.seed as u32) ^ 0x5EED,
         };
-        let mut descriptors = Vec::new();
-        let mut queries_out = Vec::new();
-        let mut labels = Vec::new();
+        let mut labelled = Labelled::default();
         let mut report = UnitReport::default();
         for gi in 0..config.g_per_group {
             let mut rng = Rng::new(
@@ -391,77 +624,31 @@ impl Generator {
                 config.points_per_g as usize,
                 id_base ^ (config.seed as u32),
             )?;
-            let results = self.descriptors.gather(ctx, scene, &inputs, &points)?;
-            let walk_queries: Vec<WalkQuery> = points
-                .iter()
-                .enumerate()
-                .map(|(i, p)| WalkQuery {
-                    u: p.u,
-                    g,
-                    omega: p.omega,
-                    id: id_base.wrapping_add(i as u32),
-                })
-                .collect();
-            for chunk in walk_queries.chunks(self.batch.max(1)) {
-                let (l, s) = self.walker.walk(ctx, scene, &walk, chunk)?;
-                labels.extend(l);
-                report.stats.walks += s.walks;
-                report.stats.collisions += s.collisions;
-                report.stats.lookups += s.lookups;
-                report.stats.bounce_capped += s.bounce_capped;
-                report.stats.step_capped += s.step_capped;
-                report.points += chunk.len();
-                progress(report.points);
-            }
-            for (d, q) in results.iter().zip(&walk_queries) {
-                descriptors.extend_from_slice(&d.density);
-                descriptors.extend_from_slice(&d.transmittance);
-                descriptors.extend_from_slice(&d.phase);
-                descriptors.push(d.g);
-                descriptors.push(d.gamma);
-                queries_out.extend_from_slice(&q.u);
-                queries_out.extend_from_slice(&q.omega);
-                queries_out.push(q.g);
-            }
+            let labeller = Labeller {
+                walker: &self.walker,
+                descriptors: &self.descriptors,
+                batch: self.batch,
+            };
+            labeller.label(
+                ctx,
+                scene,
+                (&inputs, &walk),
+                &points,
+                id_base,
+                &mut labelled,
+                &mut report,
+                &mut progress,
+            )?;
         }
-        let n = labels.len();
-        let k = labels
-            .iter()
-            .map(|l| l.orders.len())
-            .max()
-            .unwrap_or(0)
-            .max(1);
-        let mut orders = vec![0f32; n * k];
-        for (i, l) in labels.iter().enumerate() {
-            orders[i * k..i * k + l.orders.len()].copy_from_slice(&l.orders);
-        }
-        let mean: Vec<f32> = labels.iter().map(|l| l.mean).collect();
-        let err: Vec<f32> = labels.iter().map(|l| l.std_error).collect();
         let mut meta = HashMap::new();
         meta.insert("volume".to_string(), name.clone());
-        meta.insert(
-            "split".to_string(),
-            serde_json::to_value(spec.split)
-                .expect("serialises")
-                .as_str()
-                .unwrap_or("train")
-                .to_string(),
-        );
+        meta.insert("split".to_string(), split_name(spec.split));
         meta.insert("group".to_string(), unit.group.to_string());
         meta.insert("light".to_string(), format!("{light:?}"));
         meta.insert("density_scale".to_string(), density_scale.to_string());
         meta.insert("config".to_string(), config_fingerprint(config));
         report.seconds = started.elapsed().as_secs_f64();
-        let bytes = write_tensors(
-            &[
-                ("descriptor", vec![n, DESCRIPTOR_WIDTH], &descriptors),
-                ("orders", vec![n, k], &orders),
-                ("label_mean", vec![n], &mean),
-                ("label_std_error", vec![n], &err),
-                ("query", vec![n, 7], &queries_out),
-            ],
-            meta,
-        );
+        let bytes = labelled.into_shard(meta);
         Ok((bytes, report))
     }
 }

@@ -240,7 +240,8 @@ fn gen_data_train_export_and_parity() {
             .nth(1)
             .and_then(|c| c.split_whitespace().next());
         assert_eq!(points, Some("48"), "{row}");
-        for ratio in &cells[cells.len() - 2..] {
+        // Albedo 0.8, 0.9 and 1.
+        for ratio in &cells[cells.len() - 3..] {
             let r: f64 = ratio.parse().unwrap_or(f64::NAN);
             assert!(r.is_finite() && r >= 0.0, "{row}");
         }
