@@ -13,7 +13,8 @@
 //
 // Each invocation runs `walks_per_thread` walks of one query and owns one slice of `orders`
 // (max_orders floats) and one entry of `moments`, so no atomics on floats are needed; the host
-// sums the slices of a query.
+// sums the slices of a query. The host runs one walk per invocation: on lavapipe, later walks of
+// a loop in one invocation came out wrong in dense media (`WALKS_PER_THREAD` in label_walks.rs).
 
 struct LabelParams {
     sun_dir: vec3<f32>,

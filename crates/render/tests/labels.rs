@@ -46,31 +46,56 @@ fn labels_match_finite_differenced_path_traced_renders() {
     ) else {
         return;
     };
-    let grid = procedural::cumulus(32, 5);
-    let size = 8u32;
-    let s = settings(size, 24.0);
-    let volume = GpuScene::new(&ctx, &grid).unwrap();
-    let tracer = PathTracer::new(&ctx).unwrap();
-    let spp = 4096;
+    let s = settings(8, 24.0);
+    labels_match_renders(&ctx, &procedural::cumulus(32, 5), &s, 4096);
+}
+
+/// The same in a dense medium, where walks are long: the default cloud (128^3) at density
+/// scale 128, the quality table's. With 32 walks per invocation this measured the labels 11%
+/// low on lavapipe (mean z^2 4.6); with one walk per invocation, mean z^2 1.14.
+#[test]
+fn labels_match_path_traced_renders_in_dense_media() {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(
+        "labels_match_path_traced_renders_in_dense_media",
+        GpuContext::new(),
+    ) else {
+        return;
+    };
+    let s = settings(8, 128.0);
+    labels_match_renders(&ctx, &procedural::default_cloud(), &s, 1024);
+}
+
+/// Test 1 of the module docs on `grid` seen with `s` (an 8 x 8 image), `spp` paths per pixel.
+fn labels_match_renders(
+    ctx: &GpuContext,
+    grid: &mrpnn_volume::DenseGrid,
+    s: &RenderSettings,
+    spp: u32,
+) {
+    let size = s.width;
+    let volume = GpuScene::new(ctx, grid).unwrap();
+    let tracer = PathTracer::new(ctx).unwrap();
     let sampling = |seed| Sampling {
         spp,
         seed,
         jitter: false,
     };
     let full = tracer
-        .render(&ctx, &volume, &s, sampling(1), |_, _| {})
+        .render(ctx, &volume, s, sampling(1), |_, _| {})
         .unwrap();
     let mut single_settings = s.clone();
     single_settings.max_bounces = 1;
     let single = tracer
-        .render(&ctx, &volume, &single_settings, sampling(2), |_, _| {})
+        .render(ctx, &volume, &single_settings, sampling(2), |_, _| {})
         .unwrap();
-    assert_eq!(
-        full.stats.bounce_capped, 0,
-        "full render hit the bounce cap"
+    // Truncation must not matter: in the dense case 22 of 65,536 paths reach 1024 vertices.
+    assert!(
+        full.stats.bounce_capped * 1000 <= full.stats.paths,
+        "full render hit the bounce cap {} times",
+        full.stats.bounce_capped
     );
 
-    let walker = LabelWalker::new(&ctx).unwrap();
+    let walker = LabelWalker::new(ctx).unwrap();
     let per_pixel = 48usize;
     let mut rays = Vec::new();
     for py in 0..size {
@@ -87,7 +112,7 @@ fn labels_match_finite_differenced_path_traced_renders() {
         }
     }
     let hits = walker
-        .first_collisions(&ctx, &volume, s.density_scale, &rays, 3)
+        .first_collisions(ctx, &volume, s.density_scale, &rays, 3)
         .unwrap();
     let queries: Vec<WalkQuery> = rays
         .iter()
@@ -111,8 +136,8 @@ fn labels_match_finite_differenced_path_traced_renders() {
     };
     let mut labels = Vec::new();
     for chunk in queries.chunks(256) {
-        let (l, stats) = walker.walk(&ctx, &volume, &walk, chunk).unwrap();
-        assert_eq!(stats.bounce_capped, 0);
+        let (l, stats) = walker.walk(ctx, &volume, &walk, chunk).unwrap();
+        assert!(stats.bounce_capped * 1000 <= stats.walks, "{stats:?}");
         assert_eq!(stats.step_capped, 0);
         labels.extend(l);
     }

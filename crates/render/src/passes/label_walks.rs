@@ -181,9 +181,13 @@ impl PointLabel {
     }
 }
 
-/// Walks per invocation: long enough to amortise a dispatch, short enough that a query's walks
-/// spread over many invocations.
-const WALKS_PER_THREAD: u32 = 32;
+/// Walks per invocation: one, as the path tracer runs one path per invocation. On lavapipe
+/// (Mesa 22.3) a loop over walks in one invocation returned wrong later walks in dense media:
+/// at 32 walks per invocation, the labels of the default cloud at density 128 came out 11%
+/// below the finite-differenced path-traced renders (mean z^2 4.6 over 54 pixels), and at
+/// density 24 they agreed (`labels_match_path_traced_renders_in_dense_media`). Every data set
+/// made before 2026-12-21 has that bias where the walks are long.
+const WALKS_PER_THREAD: u32 = 1;
 
 /// The label kernels.
 pub struct LabelWalker {
@@ -264,6 +268,8 @@ impl LabelWalker {
     }
 
     /// Estimates the label at each query with `settings.walks` walks (see the module docs).
+    /// Queries go through in dispatches that fit the adapter's storage-buffer limit (each walk
+    /// keeps its own `max_orders` sums).
     pub fn walk(
         &self,
         ctx: &GpuContext,
@@ -272,6 +278,31 @@ impl LabelWalker {
         queries: &[WalkQuery],
     ) -> Result<(Vec<PointLabel>, WalkStats), RenderError> {
         validate(settings)?;
+        let limit = ctx.device.limits().max_storage_buffer_binding_size;
+        let per_query = settings.walks as u64 * settings.max_orders as u64 * 4;
+        let per_dispatch = (limit / per_query.max(1)).max(1) as usize;
+        let mut labels = Vec::with_capacity(queries.len());
+        let mut stats = WalkStats::default();
+        for chunk in queries.chunks(per_dispatch) {
+            let (l, s) = self.walk_dispatch(ctx, scene, settings, chunk)?;
+            labels.extend(l);
+            stats.walks += s.walks;
+            stats.collisions += s.collisions;
+            stats.lookups += s.lookups;
+            stats.bounce_capped += s.bounce_capped;
+            stats.step_capped += s.step_capped;
+        }
+        Ok((labels, stats))
+    }
+
+    /// One dispatch of [`Self::walk`].
+    fn walk_dispatch(
+        &self,
+        ctx: &GpuContext,
+        scene: &GpuScene,
+        settings: &WalkSettings,
+        queries: &[WalkQuery],
+    ) -> Result<(Vec<PointLabel>, WalkStats), RenderError> {
         if queries.is_empty() {
             return Ok((Vec::new(), WalkStats::default()));
         }
@@ -291,7 +322,7 @@ impl LabelWalker {
         if order_bytes > limit {
             return Err(RenderError::InvalidParameter(format!(
                 "{} queries x {} walks x {} orders need {order_bytes} bytes; this adapter allows \
-                 {limit}: use smaller batches",
+                 {limit}: use fewer walks or collision orders",
                 queries.len(),
                 settings.walks,
                 settings.max_orders
