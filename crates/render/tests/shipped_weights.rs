@@ -8,12 +8,15 @@
 //! relative standard error ~30%, so the mean over the ~60-80 lit points is known to ~4%). The
 //! network runs in point mode (the render kernel's own descriptor and network code).
 //! Tolerances are the network's, not the noise's: its mean prediction within [0.8, 1.25] of
-//! the mean label (the authors' network gives 1.08 here), and at most 10% of the points with a
+//! the mean label (the authors' network gives 1.06 here), and at most 10% of the points with a
 //! clear label (> 0.05) predicted at under a tenth of it. The weights shipped on 2026-12-14
 //! failed both (0.40 over 111 points; exact zeros at most shadowed points, a dead output
 //! ReLU); the stage-5 weights of 2026-12-16 gave 0.49 (an underfit near albedo 1 at high g);
 //! those of that evening (one long run with a decaying rate) gave 0.77; the fine-tune of
-//! 2026-12-17 (high-order points drawn 48 more times per pass) gives 0.84, 1 of 72 missed.
+//! 2026-12-17 (high-order points drawn 48 more times per pass) gave 0.84, 1 of 72 missed,
+//! against labels from the walker before 2026-12-21, which were dark in dense media like these
+//! (density 128); against the fixed walker's labels it gives 0.800 (authors' 1.062): at the
+//! bound, because it was trained on the dark labels (model card, first section).
 
 use glam::Vec3;
 use mrpnn_nn::Weights;
