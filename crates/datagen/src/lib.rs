@@ -400,11 +400,7 @@ impl Labeller<'_> {
         for chunk in walk_queries.chunks(self.batch.max(1)) {
             let (l, s) = self.walker.walk(ctx, scene, walk, chunk)?;
             out.labels.extend(l);
-            report.stats.walks += s.walks;
-            report.stats.collisions += s.collisions;
-            report.stats.lookups += s.lookups;
-            report.stats.bounce_capped += s.bounce_capped;
-            report.stats.step_capped += s.step_capped;
+            report.stats += s;
             report.points += chunk.len();
             progress(report.points);
         }

@@ -153,6 +153,16 @@ pub struct WalkStats {
     pub step_capped: u64,
 }
 
+impl std::ops::AddAssign for WalkStats {
+    fn add_assign(&mut self, o: WalkStats) {
+        self.walks += o.walks;
+        self.collisions += o.collisions;
+        self.lookups += o.lookups;
+        self.bounce_capped += o.bounce_capped;
+        self.step_capped += o.step_capped;
+    }
+}
+
 /// The label estimate at one query.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PointLabel {
@@ -286,11 +296,7 @@ impl LabelWalker {
         for chunk in queries.chunks(per_dispatch) {
             let (l, s) = self.walk_dispatch(ctx, scene, settings, chunk)?;
             labels.extend(l);
-            stats.walks += s.walks;
-            stats.collisions += s.collisions;
-            stats.lookups += s.lookups;
-            stats.bounce_capped += s.bounce_capped;
-            stats.step_capped += s.step_capped;
+            stats += s;
         }
         Ok((labels, stats))
     }
