@@ -231,18 +231,6 @@ fn quality_reference_noise_falls_with_samples() {
     std::fs::remove_dir_all(Path::new(&images).parent().unwrap()).unwrap();
 }
 
-/// The f32 tensor `name` of safetensors `bytes`: shape and values.
-fn tensor(bytes: &[u8], name: &str) -> (Vec<usize>, Vec<f32>) {
-    let st = safetensors::SafeTensors::deserialize(bytes).unwrap();
-    let t = st.tensor(name).unwrap();
-    let v = t
-        .data()
-        .chunks_exact(4)
-        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-        .collect();
-    (t.shape().to_vec(), v)
-}
-
 #[test]
 fn quality_label_points_labels_the_points_its_cells_render() {
     let test = "quality_label_points_labels_the_points_its_cells_render";
@@ -277,9 +265,9 @@ fn quality_label_points_labels_the_points_its_cells_render() {
     for s in shards {
         assert_eq!(s["split"], "test", "{s}");
         let bytes = std::fs::read(dir.join(s["file"].as_str().unwrap())).unwrap();
-        let (shape, query) = tensor(&bytes, "query");
-        let (_, labels) = tensor(&bytes, "label_mean");
-        let (dshape, descriptors) = tensor(&bytes, "descriptor");
+        let (shape, query) = mrpnn_testkit::f32_tensor(&bytes, "query");
+        let (_, labels) = mrpnn_testkit::f32_tensor(&bytes, "label_mean");
+        let (dshape, descriptors) = mrpnn_testkit::f32_tensor(&bytes, "descriptor");
         let n = shape[0];
         // 24^2 rays (3 x 3 per pixel); the cloud covers part of the image.
         assert!(n > 50 && n < 576, "{n} points in {s}");

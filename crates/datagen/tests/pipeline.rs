@@ -11,7 +11,7 @@ use mrpnn_datagen::{
 };
 use mrpnn_nn::{DESCRIPTOR_WIDTH, Descriptor, FEATURES, Network, POINTS, Weights, decode};
 use mrpnn_render::{GpuContext, NetworkPass, NetworkWeights};
-use mrpnn_testkit::repository as repo_root;
+use mrpnn_testkit::{f32_tensor as tensor, repository as repo_root};
 use std::path::{Path, PathBuf};
 
 fn python_or_skip(test: &str) -> Option<PathBuf> {
@@ -60,17 +60,6 @@ fn tiny_config() -> DatasetConfig {
         volumes: vec!["cumulus-101".into(), "cumulus-104".into()],
         ..DatasetConfig::default()
     }
-}
-
-fn tensor(bytes: &[u8], name: &str) -> (Vec<usize>, Vec<f32>) {
-    let st = safetensors::SafeTensors::deserialize(bytes).unwrap();
-    let t = st.tensor(name).unwrap();
-    let v = t
-        .data()
-        .chunks_exact(4)
-        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-        .collect();
-    (t.shape().to_vec(), v)
 }
 
 /// A stored descriptor: the stencil features, then g and gamma.

@@ -124,3 +124,17 @@ impl Lcg {
         }
     }
 }
+
+/// The f32 tensor `name` of safetensors file `bytes`: its shape and values (panics, naming
+/// nothing more, if it is missing or not f32: a test failure).
+pub fn f32_tensor(bytes: &[u8], name: &str) -> (Vec<usize>, Vec<f32>) {
+    let st = safetensors::SafeTensors::deserialize(bytes).unwrap();
+    let t = st.tensor(name).unwrap();
+    assert_eq!(t.dtype(), safetensors::Dtype::F32, "{name}");
+    let v = t
+        .data()
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect();
+    (t.shape().to_vec(), v)
+}
