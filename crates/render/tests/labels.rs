@@ -14,13 +14,19 @@
 //!    walks (sum a^k c_k) equal labels walked directly at that albedo, within 5 combined
 //!    standard errors per point. The albedo-1 error bar is used for the reconstruction: it
 //!    bounds the error at a < 1 (every order's weight shrinks), so this test is conservative.
+//! 3. An independent walker: the same walks written in plain Rust on the CPU (global majorant,
+//!    its own random numbers), from the same points, in a dense back-lit cloud. It shares no
+//!    GPU code with the walker or the path tracer, so a fault common to both (like lavapipe's
+//!    long-loop fault, which made the labels 11% dark where walks are long) cannot hide.
 
+use glam::Vec3;
+use mrpnn_render::twin;
 use mrpnn_render::{
     CollisionRay, GpuContext, GpuScene, LabelWalker, PathTracer, RenderSettings, Sampling,
     WalkQuery, WalkSettings,
 };
 use mrpnn_scene::Scene;
-use mrpnn_volume::procedural;
+use mrpnn_volume::{DenseGrid, procedural};
 
 fn settings(size: u32, density: f32) -> RenderSettings {
     let mut scene = Scene::default_scene();
@@ -265,4 +271,217 @@ fn per_order_sums_reconstruct_labels_walked_at_lower_albedo() {
             );
         }
     }
+}
+
+/// Test 3 of the module docs: the default cloud at density 128, lit from behind (the quality
+/// table's back light), g 0, albedo-1 walks from the first collisions of a 16 x 16 grid of the
+/// camera's rays. The two totals over the ~200 points are independent unbiased estimates of
+/// one number; their difference over the combined standard error (the walks' sample
+/// variances) is ~N(0, 1), so |z| < 4 (false alarm < 1e-4). The combined error is ~2% of the
+/// total, so an 11% bias (the lavapipe fault) reads z ~ 5. The CPU walker samples the density
+/// with exact trilinear weights, the GPU with its texture filter; their difference is far
+/// below that error. On lavapipe it reads ratio 1.046, z 2.06 (209 points; deterministic: both
+/// walkers' random numbers are seeded).
+#[test]
+fn labels_match_an_independent_cpu_walker_in_back_light() {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(
+        "labels_match_an_independent_cpu_walker_in_back_light",
+        GpuContext::new(),
+    ) else {
+        return;
+    };
+    let size = 16;
+    let mut s = settings(size, 128.0);
+    s.sun_direction = Vec3::new(0.3, 0.3, -0.9).normalize().to_array();
+    s.g = 0.0;
+    let grid = procedural::default_cloud();
+    let volume = GpuScene::new(&ctx, &grid).unwrap();
+    let walker = LabelWalker::new(&ctx).unwrap();
+    let rays: Vec<CollisionRay> = (0..size * size)
+        .map(|i| CollisionRay {
+            origin: s.camera.origin,
+            id: i,
+            direction: s
+                .camera
+                .ray(size, size, (i % size) as f32 + 0.5, (i / size) as f32 + 0.5),
+            _pad: 0,
+        })
+        .collect();
+    let hits = walker
+        .first_collisions(&ctx, &volume, s.density_scale, &rays, 3)
+        .unwrap();
+    let queries: Vec<WalkQuery> = rays
+        .iter()
+        .zip(&hits)
+        .filter_map(|(r, t)| {
+            t.map(|t| WalkQuery {
+                u: [0, 1, 2].map(|a| r.origin[a] + t * r.direction[a]),
+                g: s.g,
+                omega: r.direction,
+                id: r.id,
+            })
+        })
+        .collect();
+    assert!(queries.len() >= 150, "{} points", queries.len());
+    let max_orders = 1024;
+    let walk = WalkSettings {
+        sun_direction: s.sun_direction,
+        density_scale: s.density_scale,
+        walks: 1024,
+        max_orders,
+        walk_albedo: 1.0,
+        seed: 12,
+    };
+    let (mut gpu_total, mut gpu_var) = (0.0f64, 0.0f64);
+    for chunk in queries.chunks(64) {
+        for l in walker.walk(&ctx, &volume, &walk, chunk).unwrap().0 {
+            gpu_total += l.mean as f64;
+            gpu_var += (l.std_error as f64).powi(2);
+        }
+    }
+    let medium = CpuMedium::new(&grid, s.density_scale);
+    let sun = Vec3::from(s.sun_direction);
+    let cpu_walks = 512;
+    let mut rng = SplitMix(0x5eed);
+    let (mut cpu_total, mut cpu_var) = (0.0f64, 0.0f64);
+    for q in &queries {
+        let (mut sum, mut sum_sq) = (0.0f64, 0.0f64);
+        for _ in 0..cpu_walks {
+            let v = medium.walk(q, sun, max_orders, &mut rng);
+            sum += v;
+            sum_sq += v * v;
+        }
+        let n = cpu_walks as f64;
+        let mean = sum / n;
+        cpu_total += mean;
+        cpu_var += (sum_sq / n - mean * mean) / (n - 1.0);
+    }
+    let z = (gpu_total - cpu_total) / (gpu_var + cpu_var).sqrt();
+    eprintln!(
+        "labels vs CPU walker, {} points: ratio {:.4}, z = {z:.2} (combined error {:.2}%)",
+        queries.len(),
+        gpu_total / cpu_total,
+        100.0 * (gpu_var + cpu_var).sqrt() / cpu_total
+    );
+    assert!(
+        z.abs() < 4.0,
+        "GPU labels {gpu_total:.4} vs CPU walker {cpu_total:.4}: z = {z:.2}"
+    );
+}
+
+/// SplitMix64: the CPU walker's random numbers, uniform in [0, 1).
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next(&mut self) -> f32 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^= z >> 31;
+        (z >> 40) as f32 / (1u64 << 24) as f32
+    }
+}
+
+/// The medium of `shaders/medium.wgsl` on the CPU, with one global majorant instead of the
+/// majorant grid (slower, and independent of it).
+struct CpuMedium<'a> {
+    grid: &'a DenseGrid,
+    box_min: Vec3,
+    box_size: Vec3,
+    dims: Vec3,
+    density_scale: f32,
+    majorant: f32,
+}
+
+impl<'a> CpuMedium<'a> {
+    fn new(grid: &'a DenseGrid, density_scale: f32) -> Self {
+        let p = grid.placement();
+        CpuMedium {
+            grid,
+            box_min: Vec3::from(p.min),
+            box_size: Vec3::from(p.max) - Vec3::from(p.min),
+            dims: Vec3::from(grid.dims().map(|v| v as f32)),
+            density_scale,
+            majorant: density_scale * grid.stats().max,
+        }
+    }
+
+    fn sigma(&self, p: Vec3) -> f32 {
+        let uvw = (p - self.box_min) / self.box_size;
+        if uvw.min_element() < 0.0 || uvw.max_element() > 1.0 {
+            return 0.0;
+        }
+        self.density_scale * twin::trilinear_clamp(self.grid, (uvw * self.dims).to_array())
+    }
+
+    /// Start and end of the ray's overlap with the grid's box (start >= end: none).
+    fn span(&self, o: Vec3, d: Vec3) -> (f32, f32) {
+        let a = (self.box_min - o) / d;
+        let b = (self.box_min + self.box_size - o) / d;
+        (a.min(b).max_element().max(0.0), a.max(b).min_element())
+    }
+
+    /// Delta tracking: the distance to the next collision, None if the ray leaves.
+    fn collision(&self, o: Vec3, d: Vec3, rng: &mut SplitMix) -> Option<f32> {
+        let (mut t, end) = self.span(o, d);
+        loop {
+            t -= (1.0 - rng.next()).ln() / self.majorant;
+            if t >= end {
+                return None;
+            }
+            if rng.next() * self.majorant < self.sigma(o + t * d) {
+                return Some(t);
+            }
+        }
+    }
+
+    /// Ratio tracking with Russian roulette below 0.1, as the shader's mode 1.
+    fn transmittance(&self, o: Vec3, d: Vec3, rng: &mut SplitMix) -> f32 {
+        let (mut t, end) = self.span(o, d);
+        let mut tr = 1.0f32;
+        loop {
+            t -= (1.0 - rng.next()).ln() / self.majorant;
+            if t >= end {
+                return tr;
+            }
+            tr *= 1.0 - self.sigma(o + t * d) / self.majorant;
+            if tr < 0.1 {
+                if rng.next() >= 0.5 {
+                    return 0.0;
+                }
+                tr *= 2.0;
+            }
+        }
+    }
+
+    /// One albedo-1 walk of `shaders/label_walks.wgsl` from query `q`: its total.
+    fn walk(&self, q: &WalkQuery, sun: Vec3, max_orders: u32, rng: &mut SplitMix) -> f64 {
+        let mut x = Vec3::from(q.u);
+        let mut d = sample_hg(Vec3::from(q.omega), q.g, rng);
+        let mut total = 0.0f64;
+        for _ in 0..max_orders {
+            let Some(t) = self.collision(x, d, rng) else {
+                break;
+            };
+            x += t * d;
+            total += (twin::hg_pi(d.dot(sun), q.g) * self.transmittance(x, sun, rng)) as f64;
+            d = sample_hg(d, q.g, rng);
+        }
+        total
+    }
+}
+
+/// A direction from the normalized HG phase about `w` (any basis about `w` will do).
+fn sample_hg(w: Vec3, g: f32, rng: &mut SplitMix) -> Vec3 {
+    let (u1, u2) = (rng.next(), rng.next());
+    let mut cos_t = 1.0 - 2.0 * u1;
+    if g.abs() > 1e-3 {
+        let q = (1.0 - g * g) / (1.0 - g + 2.0 * g * u1);
+        cos_t = ((1.0 + g * g - q * q) / (2.0 * g)).clamp(-1.0, 1.0);
+    }
+    let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+    let phi = std::f32::consts::TAU * u2;
+    let (a, b) = w.any_orthonormal_pair();
+    (sin_t * phi.cos() * a + sin_t * phi.sin() * b + cos_t * w).normalize()
 }
