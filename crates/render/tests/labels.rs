@@ -20,10 +20,9 @@
 //!    long-loop fault, which made the labels 11% dark where walks are long) cannot hide.
 
 use glam::Vec3;
-use mrpnn_render::twin;
 use mrpnn_render::{
     CollisionRay, GpuContext, GpuScene, LabelWalker, PathTracer, RenderSettings, Sampling,
-    WalkQuery, WalkSettings,
+    WalkQuery, WalkSettings, twin,
 };
 use mrpnn_scene::Scene;
 use mrpnn_volume::{DenseGrid, procedural};
