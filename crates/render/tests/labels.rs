@@ -116,21 +116,7 @@ fn labels_match_renders(
             }
         }
     }
-    let hits = walker
-        .first_collisions(ctx, &volume, s.density_scale, &rays, 3)
-        .unwrap();
-    let queries: Vec<WalkQuery> = rays
-        .iter()
-        .zip(&hits)
-        .filter_map(|(r, t)| {
-            t.map(|t| WalkQuery {
-                u: [0, 1, 2].map(|a| r.origin[a] + t * r.direction[a]),
-                g: s.g,
-                omega: r.direction,
-                id: r.id,
-            })
-        })
-        .collect();
+    let queries = first_collision_queries(ctx, &walker, &volume, s.density_scale, s.g, &rays, 3);
     let walk = WalkSettings {
         sun_direction: s.sun_direction,
         density_scale: s.density_scale,
@@ -192,6 +178,33 @@ fn labels_match_renders(
     assert!((0.5..=1.6).contains(&mean_z2), "mean z^2 = {mean_z2}");
 }
 
+/// Walk queries at phase g from the first collisions of `rays` (delta tracking, `seed`); rays
+/// that leave the medium give none.
+fn first_collision_queries(
+    ctx: &GpuContext,
+    walker: &LabelWalker,
+    volume: &GpuScene,
+    density_scale: f32,
+    g: f32,
+    rays: &[CollisionRay],
+    seed: u32,
+) -> Vec<WalkQuery> {
+    let hits = walker
+        .first_collisions(ctx, volume, density_scale, rays, seed)
+        .unwrap();
+    rays.iter()
+        .zip(&hits)
+        .filter_map(|(r, t)| {
+            t.map(|t| WalkQuery {
+                u: [0, 1, 2].map(|a| r.origin[a] + t * r.direction[a]),
+                g,
+                omega: r.direction,
+                id: r.id,
+            })
+        })
+        .collect()
+}
+
 #[test]
 fn per_order_sums_reconstruct_labels_walked_at_lower_albedo() {
     let Some(ctx) = mrpnn_testkit::gpu_or_skip(
@@ -219,22 +232,9 @@ fn per_order_sums_reconstruct_labels_walked_at_lower_albedo() {
             }
         })
         .collect();
-    let hits = walker
-        .first_collisions(&ctx, &volume, density_scale, &rays, 1)
-        .unwrap();
-    let queries: Vec<WalkQuery> = rays
-        .iter()
-        .zip(hits)
-        .filter_map(|(r, t)| {
-            t.map(|t| WalkQuery {
-                u: [0, 1, 2].map(|a| r.origin[a] + t * r.direction[a]),
-                g: 0.857,
-                omega: r.direction,
-                id: r.id,
-            })
-        })
-        .take(16)
-        .collect();
+    let mut queries =
+        first_collision_queries(&ctx, &walker, &volume, density_scale, 0.857, &rays, 1);
+    queries.truncate(16);
     assert!(queries.len() >= 12, "{} points", queries.len());
     let base = WalkSettings {
         sun_direction: [0.0, 0.6, 0.8],
@@ -306,21 +306,7 @@ fn labels_match_an_independent_cpu_walker_in_back_light() {
             _pad: 0,
         })
         .collect();
-    let hits = walker
-        .first_collisions(&ctx, &volume, s.density_scale, &rays, 3)
-        .unwrap();
-    let queries: Vec<WalkQuery> = rays
-        .iter()
-        .zip(&hits)
-        .filter_map(|(r, t)| {
-            t.map(|t| WalkQuery {
-                u: [0, 1, 2].map(|a| r.origin[a] + t * r.direction[a]),
-                g: s.g,
-                omega: r.direction,
-                id: r.id,
-            })
-        })
-        .collect();
+    let queries = first_collision_queries(&ctx, &walker, &volume, s.density_scale, s.g, &rays, 3);
     assert!(queries.len() >= 150, "{} points", queries.len());
     let max_orders = 1024;
     let walk = WalkSettings {
