@@ -37,13 +37,13 @@ def load_manifests(paths):
 ALBEDO_MIN = 0.05
 
 
-def draw_albedo(rng, n, at_one=0.0, albedo_min=ALBEDO_MIN):
-    """Grey albedos in [albedo_min, 1], concentrated toward 1 where multiple scattering
-    matters: a = 1 - (1 - albedo_min) u^2, and a fraction `at_one` of the samples at exactly 1
-    (the default scene and clouds: at high g the target still grows ~40% from a = 0.95 to 1,
-    which the network underfit with the plain law). The model card documents this range."""
+def draw_albedo(rng, n, at_one=0.0, albedo_min=ALBEDO_MIN, albedo_max=1.0):
+    """Grey albedos in [albedo_min, albedo_max], concentrated toward the top where multiple
+    scattering matters: a = max - (max - min) u^2, and a fraction `at_one` of the samples at
+    exactly 1 (the default scene and clouds: at high g the target still grows ~40% from a = 0.95
+    to 1, which the network underfit with the plain law). The model card documents this range."""
     u = rng.random(n, dtype=np.float32)
-    a = (1.0 - (1.0 - albedo_min) * u * u).astype(np.float32)
+    a = (albedo_max - (albedo_max - albedo_min) * u * u).astype(np.float32)
     a[rng.random(n) < at_one] = 1.0
     return a
 
@@ -83,41 +83,48 @@ def steepness(orders):
 
 
 def _draw_sets(shard, d_all, o_all, albedos_per_point, high_g_draws=0, high_order_draws=0,
-               steepest_draws=0, dense_draws=0):
-    """The (descriptor, orders) arrays of one shard, one per albedo draw: all its points
-    `albedos_per_point` times (plus `dense_draws` times if the shard's density scale is at
-    least DENSE), then those with g >= HIGH_G `high_g_draws` times, then those whose
-    `steepness` is below HIGH_ORDER `high_order_draws` times, then those below STEEPEST
-    `steepest_draws` times more."""
+               steepest_draws=0, dense_draws=0, steep_albedo_max=1.0):
+    """The (descriptor, orders, albedo_max) triples of one shard, one per albedo draw: all its
+    points `albedos_per_point` times (plus `dense_draws` times if the shard's density scale is
+    at least DENSE), then those with g >= HIGH_G `high_g_draws` times, all up to albedo 1; then
+    those whose `steepness` is below HIGH_ORDER `high_order_draws` times and those below
+    STEEPEST `steepest_draws` times more, with albedos up to `steep_albedo_max`."""
     dense = dense_draws if shard["density_scale"] >= DENSE else 0
-    sets = [(d_all, o_all)] * (albedos_per_point + dense)
+    sets = [(d_all, o_all, 1.0)] * (albedos_per_point + dense)
     if high_g_draws:
         m = d_all[:, 576] >= HIGH_G
-        sets += [(d_all[m], o_all[m])] * high_g_draws
+        sets += [(d_all[m], o_all[m], 1.0)] * high_g_draws
     if high_order_draws or steepest_draws:
         st = steepness(o_all)
         for edge, draws in ((HIGH_ORDER, high_order_draws), (STEEPEST, steepest_draws)):
             m = st < edge
-            sets += [(d_all[m], o_all[m])] * draws
+            sets += [(d_all[m], o_all[m], steep_albedo_max)] * draws
     return sets
 
 
+def _albedos(rng, n, albedo_max, at_one, albedo_min):
+    """`draw_albedo` for one draw set: a set capped below 1 gets no samples at exactly 1."""
+    return draw_albedo(rng, n, at_one if albedo_max >= 1.0 else 0.0, albedo_min, albedo_max)
+
+
 def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.0,
-           high_order_draws=0, steepest_draws=0, dense_draws=0, albedo_min=ALBEDO_MIN):
+           high_order_draws=0, steepest_draws=0, dense_draws=0, albedo_min=ALBEDO_MIN,
+           steep_albedo_max=1.0):
     """Yields (descriptor, albedo, S_ms) arrays of shuffled samples, `window` shards in memory
     at a time; each point is used `albedos_per_point` times with independent albedos, points
     of shards with density scale >= DENSE `dense_draws` times more, points with g >= HIGH_G
     `high_g_draws` times more, points whose `steepness` is below HIGH_ORDER `high_order_draws`
-    times more and those below STEEPEST `steepest_draws` times more again (see `draw_albedo`
-    for `at_one`)."""
+    times more and those below STEEPEST `steepest_draws` times more again, these two with
+    albedos at most `steep_albedo_max` (see `draw_albedo` for `at_one`)."""
     order = rng.permutation(len(shards))
     for w in range(0, len(order), window):
         ds, ars, ss = [], [], []
         for i in order[w : w + window]:
             d_all, o_all = read_shard(shards[i]["path"])
-            for d, o in _draw_sets(shards[i], d_all, o_all, albedos_per_point, high_g_draws,
-                                   high_order_draws, steepest_draws, dense_draws):
-                a = draw_albedo(rng, d.shape[0], at_one, albedo_min)
+            for d, o, top in _draw_sets(shards[i], d_all, o_all, albedos_per_point,
+                                        high_g_draws, high_order_draws, steepest_draws,
+                                        dense_draws, steep_albedo_max):
+                a = _albedos(rng, d.shape[0], top, at_one, albedo_min)
                 ds.append(d)
                 ars.append(a)
                 ss.append(s_ms_at(o, a))
@@ -129,20 +136,21 @@ def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.
 
 
 def fixed_set(shards, seed, limit=None, albedo=None, high_order_draws=0, steepest_draws=0,
-              dense_draws=0, albedo_min=ALBEDO_MIN):
+              dense_draws=0, albedo_min=ALBEDO_MIN, steep_albedo_max=1.0):
     """All points of `shards` with seeded albedos (or all at `albedo`): a fixed validation set.
     Points whose `steepness` is below HIGH_ORDER come `high_order_draws` more times, those
     below STEEPEST `steepest_draws` more again, and those of shards with density scale >= DENSE
-    `dense_draws` more, each with its own albedo, so that the checkpoint chosen on this set
-    weighs them as training does."""
+    `dense_draws` more, each with its own albedo (the steep ones up to `steep_albedo_max`), so
+    that the checkpoint chosen on this set weighs them as training does."""
     rng = np.random.default_rng(seed)
     ds, ars, ss = [], [], []
     for s in shards:
         d_all, o_all = read_shard(s["path"])
-        for d, o in _draw_sets(s, d_all, o_all, 1, high_order_draws=high_order_draws,
-                               steepest_draws=steepest_draws, dense_draws=dense_draws):
+        for d, o, top in _draw_sets(s, d_all, o_all, 1, high_order_draws=high_order_draws,
+                                    steepest_draws=steepest_draws, dense_draws=dense_draws,
+                                    steep_albedo_max=steep_albedo_max):
             n = d.shape[0]
-            a = (draw_albedo(rng, n, albedo_min=albedo_min) if albedo is None
+            a = (_albedos(rng, n, top, 0.0, albedo_min) if albedo is None
                  else np.full(n, albedo, np.float32))
             ds.append(d)
             ars.append(a)

@@ -61,6 +61,11 @@ def parse_args(argv):
                         f"scale is at least {data.DENSE:g} (dense media, where quality tables and "
                         "the viewer render and networks fit 2-11%% dark at albedo 1); the "
                         "validation set draws them as often")
+    p.add_argument("--steep-albedo-max", type=float, default=1.0,
+                   help="highest albedo of the --high-order-draws and --steepest-draws (law "
+                        "a = max - (max - min) u^2, none at exactly 1 when below 1): they then "
+                        "weigh how steeply those labels fall with albedo, not their level at 1, "
+                        "which the other draws carry; the validation set draws them alike")
     p.add_argument("--albedo-one", type=float, default=0.25,
                    help="fraction of training samples drawn at albedo exactly 1 (the rest: "
                         "a = 1 - 0.95 u^2); validation always uses the plain law")
@@ -105,6 +110,9 @@ def main(argv=None):
         sys.exit("error: --albedos-per-point must be >= 1")
     if not 0.0 < a.albedo_min <= 1.0:
         sys.exit(f"error: --albedo-min must be in (0, 1], got {a.albedo_min}")
+    if not a.albedo_min <= a.steep_albedo_max <= 1.0:
+        sys.exit(f"error: --steep-albedo-max must be in [--albedo-min, 1], got "
+                 f"{a.steep_albedo_max}")
     if not 0.0 <= a.decay_start <= 1.0:
         sys.exit(f"error: --decay-start must be in [0, 1], got {a.decay_start}")
     try:
@@ -122,7 +130,8 @@ def main(argv=None):
                                          high_order_draws=a.high_order_draws,
                                          steepest_draws=a.steepest_draws,
                                          dense_draws=a.dense_draws,
-                                         albedo_min=a.albedo_min)
+                                         albedo_min=a.albedo_min,
+                                         steep_albedo_max=a.steep_albedo_max)
     val_t = np.asarray(model.target(val_s, val_a))
     # The paper's loss (algorithm.md section 7) is dominated by albedos below 0.3; the clouds live at albedo ~1, so the
     # log prints that fit too (it does not choose the exported weights).
@@ -192,7 +201,7 @@ def main(argv=None):
         passes += 1
         for d, alb, s in data.stream(train, rng, a.window, a.albedos_per_point, a.high_g_draws,
                                       a.albedo_one, a.high_order_draws, a.steepest_draws,
-                                      a.dense_draws, a.albedo_min):
+                                      a.dense_draws, a.albedo_min, a.steep_albedo_max):
             for i in range(0, d.shape[0] - a.batch + 1, a.batch):
                 progress = steps / a.steps
                 if deadline:
