@@ -165,6 +165,8 @@ fn gen_data_train_export_and_parity() {
             "1",
             "--dense-draws",
             "1",
+            "--steep-albedo-max",
+            "0.9",
         ],
     );
     assert!(log.contains("parameters: 49,673"), "{log}");
@@ -283,6 +285,46 @@ fn gen_data_train_export_and_parity() {
         "GPU kernel differs from the trainer: {worst_gpu}"
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `--steep-albedo-max`: the high-order and steepest draws take albedos up to the cap and none at
+/// exactly 1, while the other draws keep the full law (with its share at exactly 1).
+#[test]
+fn steep_draws_keep_below_their_albedo_cap() {
+    let test = "steep_draws_keep_below_their_albedo_cap";
+    let Some(python) = python_or_skip(test) else {
+        return;
+    };
+    // 64 points whose light comes at collision order 200 (steepest: S(0.9) / S(1) ~ 0), and 64
+    // lit at order 1 (not steep), all at g 0.
+    let script = "import json\nimport numpy as np\nfrom mrpnn_train import data\n\
+        o = np.zeros((128, 256), np.float32); o[:64, 199] = 1.0; o[64:, 0] = 1.0\n\
+        d = np.zeros((128, 578), np.float32)\n\
+        sets = data._draw_sets({'density_scale': 1.0}, d, o, 2, high_order_draws=2, \
+        steepest_draws=3, steep_albedo_max=0.9)\n\
+        rng = np.random.default_rng(5)\nout = []\n\
+        for dd, oo, top in sets:\n\
+        \x20   a = data._albedos(rng, dd.shape[0], top, 0.25, 0.05)\n\
+        \x20   out.append([dd.shape[0], top, float(a.min()), float(a.max()), int((a == 1).sum())])\n\
+        print(json.dumps(out))";
+    let out = mrpnn_testkit::output_of(
+        std::process::Command::new(&python)
+            .current_dir(repo_root().join("training"))
+            .args(["-c", script]),
+    );
+    let sets: Vec<(usize, f32, f32, f32, usize)> = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(sets.len(), 2 + 2 + 3, "{sets:?}");
+    for &(n, top, lo, hi, at_one) in &sets[..2] {
+        assert_eq!((n, top), (128, 1.0), "{sets:?}");
+        assert!(lo >= 0.05 && hi == 1.0 && at_one > 10, "{sets:?}");
+    }
+    for &(n, top, lo, hi, at_one) in &sets[2..] {
+        assert_eq!((n, top), (64, 0.9), "{sets:?}");
+        assert!(
+            lo >= 0.05 && hi <= 0.9 && hi > 0.85 && at_one == 0,
+            "{sets:?}"
+        );
+    }
 }
 
 /// The trainer keeps its own copy of the network's tables (`training/mrpnn_train/model.py`): the
