@@ -40,11 +40,14 @@ ALBEDO_MIN = 0.05
 def draw_albedo(rng, n, at_one=0.0, albedo_min=ALBEDO_MIN, albedo_max=1.0):
     """Grey albedos in [albedo_min, albedo_max], concentrated toward the top where multiple
     scattering matters: a = max - (max - min) u^2, and a fraction `at_one` of the samples at
-    exactly 1 (the default scene and clouds: at high g the target still grows ~40% from a = 0.95
-    to 1, which the network underfit with the plain law). The model card documents this range."""
+    exactly 1 if max is 1 (the default scene and clouds: at high g the target still grows ~40%
+    from a = 0.95 to 1, which the network underfit with the plain law). The model card
+    documents this range."""
     u = rng.random(n, dtype=np.float32)
     a = (albedo_max - (albedo_max - albedo_min) * u * u).astype(np.float32)
-    a[rng.random(n) < at_one] = 1.0
+    one = rng.random(n) < at_one
+    if albedo_max >= 1.0:
+        a[one] = 1.0
     return a
 
 
@@ -102,10 +105,6 @@ def _draw_sets(shard, d_all, o_all, albedos_per_point, high_g_draws=0, high_orde
     return sets
 
 
-def _albedos(rng, n, albedo_max, at_one, albedo_min):
-    """`draw_albedo` for one draw set: a set capped below 1 gets no samples at exactly 1."""
-    return draw_albedo(rng, n, at_one if albedo_max >= 1.0 else 0.0, albedo_min, albedo_max)
-
 
 def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.0,
            high_order_draws=0, steepest_draws=0, dense_draws=0, albedo_min=ALBEDO_MIN,
@@ -124,7 +123,7 @@ def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.
             for d, o, top in _draw_sets(shards[i], d_all, o_all, albedos_per_point,
                                         high_g_draws, high_order_draws, steepest_draws,
                                         dense_draws, steep_albedo_max):
-                a = _albedos(rng, d.shape[0], top, at_one, albedo_min)
+                a = draw_albedo(rng, d.shape[0], at_one, albedo_min, top)
                 ds.append(d)
                 ars.append(a)
                 ss.append(s_ms_at(o, a))
@@ -150,7 +149,7 @@ def fixed_set(shards, seed, limit=None, albedo=None, high_order_draws=0, steepes
                                     steepest_draws=steepest_draws, dense_draws=dense_draws,
                                     steep_albedo_max=steep_albedo_max):
             n = d.shape[0]
-            a = (_albedos(rng, n, top, 0.0, albedo_min) if albedo is None
+            a = (draw_albedo(rng, n, albedo_min=albedo_min, albedo_max=top) if albedo is None
                  else np.full(n, albedo, np.float32))
             ds.append(d)
             ars.append(a)

@@ -304,7 +304,7 @@ fn steep_draws_keep_below_their_albedo_cap() {
         steepest_draws=3, steep_albedo_max=0.9)\n\
         rng = np.random.default_rng(5)\nout = []\n\
         for dd, oo, top in sets:\n\
-        \x20   a = data._albedos(rng, dd.shape[0], top, 0.25, 0.05)\n\
+        \x20   a = data.draw_albedo(rng, dd.shape[0], 0.25, 0.05, top)\n\
         \x20   out.append([dd.shape[0], top, float(a.min()), float(a.max()), int((a == 1).sum())])\n\
         print(json.dumps(out))";
     let out = mrpnn_testkit::output_of(
