@@ -45,6 +45,7 @@ def draw_albedo(rng, n, at_one=0.0, albedo_min=ALBEDO_MIN, albedo_max=1.0):
     documents this range."""
     u = rng.random(n, dtype=np.float32)
     a = (albedo_max - (albedo_max - albedo_min) * u * u).astype(np.float32)
+    # Drawn even when capped: the random numbers stay those the model card's E1-E4 runs used.
     one = rng.random(n) < at_one
     if albedo_max >= 1.0:
         a[one] = 1.0
