@@ -106,7 +106,6 @@ def _draw_sets(shard, d_all, o_all, albedos_per_point, high_g_draws=0, high_orde
     return sets
 
 
-
 def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.0,
            high_order_draws=0, steepest_draws=0, dense_draws=0, albedo_min=ALBEDO_MIN,
            steep_albedo_max=1.0):
