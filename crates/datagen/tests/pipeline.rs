@@ -238,6 +238,50 @@ fn gen_data_train_export_and_parity() {
         }
     }
 
+    // The view score's ratios are diagnose's --by-shard ratios (mean prediction / mean label
+    // per shard and g at albedo 0.8, 0.9, 1), computed by other code on the same points.
+    let views = run_module(
+        &python,
+        "mrpnn_train.views",
+        &[
+            "--data",
+            path(&dir),
+            "--weights",
+            path(&weights),
+            "--worst",
+            "4",
+        ],
+    );
+    assert!(views.contains("4 views, 192 points"), "{views}");
+    let mut matched = 0;
+    for row in log.lines().filter(|l| l.starts_with("cumulus-104")) {
+        let cells: Vec<&str> = row.split_whitespace().collect();
+        let g = row
+            .split('|')
+            .next()
+            .unwrap()
+            .split_whitespace()
+            .last()
+            .unwrap();
+        let line = views
+            .lines()
+            .find(|l| l.contains("cumulus-104") && l.contains(&format!("(g {g}):")))
+            .unwrap_or_else(|| panic!("no view at g {g}: {views}"));
+        let ratios: Vec<f64> = line
+            .rsplit(':')
+            .next()
+            .unwrap()
+            .split(',')
+            .map(|r| r.trim().parse().unwrap())
+            .collect();
+        for (ours, theirs) in ratios.iter().zip(&cells[cells.len() - 3..]) {
+            let theirs: f64 = theirs.parse().unwrap();
+            assert!((ours - theirs).abs() <= 0.006, "{line} against {row}");
+        }
+        matched += 1;
+    }
+    assert_eq!(matched, 2, "{log}\n{views}");
+
     // The Rust loader accepts the export unchanged.
     let w = Weights::load(&weights).unwrap();
     let p = std::fs::read(&parity).unwrap();
