@@ -199,16 +199,27 @@ fn label_points(
     }
     bar.finish_and_clear();
     let m = mrpnn_datagen::write_manifest(dir, &config)?;
+    let data = std::fs::canonicalize(dir)?;
+    // diagnose reads one split at a time: the volumes' own (validation volumes are not test).
+    let mut splits: Vec<String> = specs
+        .iter()
+        .map(|s| format!("{:?}", s.split).to_lowercase())
+        .collect();
+    splits.sort();
+    splits.dedup();
     println!(
         "labelled {points} points in {:.1} s ({} walks each); {}: {} shards, {} points.\n\
-         Score networks on them: (cd training && .venv/bin/python -m mrpnn_train.diagnose \
-         --data {} --split test --by-shard --weights W ...)",
+         Score networks on them: (cd training && .venv/bin/python -m mrpnn_train.views \
+         --data {} --weights W ...), or per view with mrpnn_train.diagnose --data {} --split \
+         {} --by-shard --weights W ...",
         started.elapsed().as_secs_f64(),
         a.walks,
         dir.join("manifest.json").display(),
         m.shards.len(),
         m.points,
-        std::fs::canonicalize(dir)?.display(),
+        data.display(),
+        data.display(),
+        splits.join("|"),
     );
     Ok(())
 }

@@ -255,6 +255,8 @@ fn quality_label_points_labels_the_points_its_cells_render() {
     let (ok, stdout, err) = mrpnn(&args);
     assert!(ok, "{err}");
     assert!(stdout.contains("9 shards"), "{stdout}");
+    // The hint names the split diagnose must read: the volume's own.
+    assert!(stdout.contains("--split test --by-shard"), "{stdout}");
     // One shard per light and g, listed by the manifest as the test split.
     let manifest: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
