@@ -86,11 +86,10 @@ def ratios(params, views, batch=4096):
     return sums / views.label_sums, np.sqrt(sq / n) / (views.label_sums / n)
 
 
-def score(params, views):
-    """(RMS of ln(mean prediction / mean label) over views and ALBEDOS, the number of pairs
-    outside [0.9, 1.1], the number of pairs, the mean relative point error)."""
-    r, e = ratios(params, views)
-    r = np.maximum(r, 1e-6)
+def score(r, e):
+    """From `ratios`' two arrays: (RMS of ln(mean prediction / mean label) over views and
+    ALBEDOS, the number of pairs outside [0.9, 1.1], the number of pairs, the mean relative
+    point error)."""
     return (float(np.sqrt(np.mean(np.log(r) ** 2))), int(((r < 0.9) | (r > 1.1)).sum()), r.size,
             float(e.mean()))
 
@@ -111,9 +110,10 @@ def main(argv=None):
           f"label) over views x albedos {ALBEDOS}")
     for w in a.weights:
         params = {n: jnp.asarray(v) for n, v in load_file(w).items()}
-        rms, out, pairs, err = score(params, views)
+        r, e = ratios(params, views)
+        r = np.maximum(r, 1e-6)
+        rms, out, pairs, err = score(r, e)
         print(f"{w}: score {rms:.4f}; {out} of {pairs} outside [0.9, 1.1]; point error {err:.4f}")
-        r = np.maximum(ratios(params, views)[0], 1e-6)
         worst = np.argsort(-np.abs(np.log(r)).max(axis=0))[:a.worst]
         for v in worst:
             print(f"  {views.names[v]}: " + ", ".join(f"{x:.3f}" for x in r[:, v]))
