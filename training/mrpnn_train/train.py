@@ -8,6 +8,7 @@ AdaBound, lr 1e-3, final lr 0.1, batch 64 (the paper's settings). The weights wi
 """
 
 import argparse
+import glob
 import json
 import os
 import sys
@@ -77,6 +78,10 @@ def parse_args(argv):
     p.add_argument("--init", default=None,
                    help="start from these weights (.safetensors) instead of a random init; "
                         "the export is then the best checkpoint after step 0")
+    p.add_argument("--checkpoint-every", type=int, default=0,
+                   help="also save the weights every N steps beside --out, as OUT-stepN.safetensors "
+                        "(to choose among them by rendering: model card, \"View points of the "
+                        "validation volumes\"); 0 = none")
     p.add_argument("--report", default=None, help="write a JSON training report here")
     p.add_argument("--parity", default=None,
                    help="write validation descriptors with the exported model's outputs here "
@@ -87,6 +92,12 @@ def parse_args(argv):
 def refuse_overwrite(path, force):
     if path and os.path.exists(path) and not force:
         sys.exit(f"error: {path} exists; pass --force to overwrite it")
+
+
+def checkpoint_path(out, step):
+    """Where --checkpoint-every saves step `step`: beside `out`, OUT-stepN.safetensors."""
+    stem, ext = os.path.splitext(out)
+    return f"{stem}-step{step}{ext or '.safetensors'}"
 
 
 def export(params, path, meta):
@@ -103,6 +114,14 @@ def main(argv=None):
     refuse_overwrite(a.parity, a.force)
     if a.batch < 1 or a.steps < 1:
         sys.exit("error: --batch and --steps must be >= 1")
+    if a.checkpoint_every < 0:
+        sys.exit(f"error: --checkpoint-every must be >= 0, got {a.checkpoint_every}")
+    if a.checkpoint_every:
+        # Checked before training: a run must not stop on an old checkpoint an hour in.
+        old = glob.glob(checkpoint_path(glob.escape(a.out), "*"))
+        if old and not a.force:
+            sys.exit(f"error: {sorted(old)[0]} exists (a checkpoint of an earlier run); pass "
+                     "--force to overwrite such files")
     for flag in ("high_g_draws", "high_order_draws", "steepest_draws", "dense_draws"):
         if getattr(a, flag) < 0:
             sys.exit(f"error: --{flag.replace('_', '-')} must be >= 0, got {getattr(a, flag)}")
@@ -212,6 +231,10 @@ def main(argv=None):
                                                np.float32(scale))
                 running.append(loss)
                 steps += 1
+                if a.checkpoint_every and steps % a.checkpoint_every == 0:
+                    export(params, checkpoint_path(a.out, steps),
+                           dict(format="mrpnn weights, layout of algorithm.md section 5",
+                                step=steps, init=a.init or "random", seed=a.seed))
                 if steps % a.val_every == 0 or steps == a.steps:
                     v = validate(params)
                     v1 = validate(params, one_d, one_a, one_s)

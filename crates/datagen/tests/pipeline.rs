@@ -167,9 +167,17 @@ fn gen_data_train_export_and_parity() {
             "1",
             "--steep-albedo-max",
             "0.9",
+            "--checkpoint-every",
+            "8",
         ],
     );
     assert!(log.contains("parameters: 49,673"), "{log}");
+    // --checkpoint-every 8: steps 8, 16 and 24 beside the export, each a loadable network.
+    for step in [8, 16, 24] {
+        let checkpoint = dir.join(format!("weights-step{step}.safetensors"));
+        Weights::load(&checkpoint).unwrap_or_else(|e| panic!("{}: {e}", checkpoint.display()));
+    }
+    assert!(!dir.join("weights-step32.safetensors").exists());
     // The rates hold for the first half, then decay: at the last step (23 of 24) to ~0.03.
     let scales: Vec<f32> = log
         .split("lr x")
