@@ -79,9 +79,9 @@ def parse_args(argv):
                    help="start from these weights (.safetensors) instead of a random init; "
                         "the export is then the best checkpoint after step 0")
     p.add_argument("--checkpoint-every", type=int, default=0,
-                   help="also save the weights every N steps beside --out, as OUT-stepN.safetensors "
-                        "(to choose among them by rendering: model card, \"View points of the "
-                        "validation volumes\"); 0 = none")
+                   help="also save the weights every N steps beside --out, as "
+                        "OUT-stepN.safetensors (to choose among them by rendering: model card, "
+                        "\"View points of the validation volumes\"); 0 = none")
     p.add_argument("--report", default=None, help="write a JSON training report here")
     p.add_argument("--parity", default=None,
                    help="write validation descriptors with the exported model's outputs here "
