@@ -94,6 +94,10 @@ def refuse_overwrite(path, force):
         sys.exit(f"error: {path} exists; pass --force to overwrite it")
 
 
+# The `format` metadata of every file this trainer writes.
+FORMAT = "mrpnn weights, layout of algorithm.md section 5"
+
+
 def checkpoint_path(out, step):
     """Where --checkpoint-every saves step `step`: beside `out`, OUT-stepN.safetensors."""
     stem, ext = os.path.splitext(out)
@@ -233,8 +237,7 @@ def main(argv=None):
                 steps += 1
                 if a.checkpoint_every and steps % a.checkpoint_every == 0:
                     export(params, checkpoint_path(a.out, steps),
-                           dict(format="mrpnn weights, layout of algorithm.md section 5",
-                                step=steps, init=a.init or "random", seed=a.seed))
+                           dict(format=FORMAT, step=steps, init=a.init or "random", seed=a.seed))
                 if steps % a.val_every == 0 or steps == a.steps:
                     v = validate(params)
                     v1 = validate(params, one_d, one_a, one_s)
@@ -267,7 +270,7 @@ def main(argv=None):
         history.append(dict(step=steps, val_loss=v, seconds=time.time() - started))
     val_loss, best_step, params = best
     seconds = time.time() - started
-    meta = dict(format="mrpnn weights, layout of algorithm.md section 5", steps=steps,
+    meta = dict(format=FORMAT, steps=steps,
                 init=a.init or "random", best_step=best_step, validation_loss=f"{val_loss:.6f}",
                 train_points=n_train, batch=a.batch, seed=a.seed)
     export(params, a.out, meta)
