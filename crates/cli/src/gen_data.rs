@@ -34,8 +34,9 @@ pub struct GenDataArgs {
     /// Master seed.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Comma-separated volume names (default: every training and validation volume);
-    /// `first-data-sets`: the 17 volumes the model card's first data sets (v1, v2) sampled.
+    /// Comma-separated volume names (default: the 31 training and validation volumes of data
+    /// sets v7 and v8); `first-data-sets`: the 17 volumes the model card's first data sets (v1,
+    /// v2) sampled; `more-seeds`: 26 more training volumes of the same families (v9).
     #[arg(long, value_delimiter = ',')]
     pub volumes: Option<Vec<String>>,
     /// This run's part, K/N: units i with i % N == K (independent, mergeable pieces).
@@ -96,14 +97,12 @@ pub fn run(a: &GenDataArgs) -> Result<(), Box<dyn std::error::Error>> {
         config.ranges.density_scale = [lo, hi];
     }
     if let Some(v) = &a.volumes {
-        config.volumes = if v == &["first-data-sets"] {
-            mrpnn_datagen::volumes::FIRST_DATA_SETS
-                .iter()
-                .map(|s| s.to_string())
-                .collect()
-        } else {
-            v.clone()
-        };
+        config.volumes = match v.as_slice() {
+            [one] => mrpnn_datagen::volumes::named_set(one)
+                .map(|set| set.iter().map(|s| s.to_string()).collect()),
+            _ => None,
+        }
+        .unwrap_or_else(|| v.clone());
     }
     config.validate()?;
     crate::output::check_dir(&a.out)?;

@@ -98,7 +98,57 @@ pub const ALL: &[VolumeSpec] = &[
     spec("cellular-2", Split::Test, Kind::Cellular(2)),
     spec("plume-1", Split::Test, Kind::Plume(1)),
     spec("plume-2", Split::Test, Kind::Plume(2)),
+    // More seeds of the training families (the `more-seeds` set): sampled only when named, so
+    // the default list, and the model card's data sets made from it, stay what they were.
+    spec("cumulus-105", Split::Train, Kind::Cumulus(105)),
+    spec("cumulus-106", Split::Train, Kind::Cumulus(106)),
+    spec("cumulus-107", Split::Train, Kind::Cumulus(107)),
+    spec("stratus-204", Split::Train, Kind::Stratus(204)),
+    spec("stratus-205", Split::Train, Kind::Stratus(205)),
+    spec("stratus-206", Split::Train, Kind::Stratus(206)),
+    spec("wispy-304", Split::Train, Kind::Wispy(304)),
+    spec("wispy-305", Split::Train, Kind::Wispy(305)),
+    spec("wispy-306", Split::Train, Kind::Wispy(306)),
+    spec("dense-core-404", Split::Train, Kind::DenseCore(404)),
+    spec("dense-core-405", Split::Train, Kind::DenseCore(405)),
+    spec("dense-core-406", Split::Train, Kind::DenseCore(406)),
+    spec("blurred-503", Split::Train, Kind::Augmented(503, 2, 0.0)),
+    spec("noisy-504", Split::Train, Kind::Augmented(504, 1, 0.4)),
+    spec("ridged-604", Split::Train, Kind::Ridged(604)),
+    spec("ridged-605", Split::Train, Kind::Ridged(605)),
+    spec("ridged-606", Split::Train, Kind::Ridged(606)),
+    spec("deck-704", Split::Train, Kind::Deck(704)),
+    spec("deck-705", Split::Train, Kind::Deck(705)),
+    spec("deck-706", Split::Train, Kind::Deck(706)),
+    spec("fragments-804", Split::Train, Kind::Fragments(804)),
+    spec("fragments-805", Split::Train, Kind::Fragments(805)),
+    spec("fragments-806", Split::Train, Kind::Fragments(806)),
+    spec("eroded-904", Split::Train, Kind::Eroded(904)),
+    spec("eroded-905", Split::Train, Kind::Eroded(905)),
+    spec("eroded-906", Split::Train, Kind::Eroded(906)),
 ];
+
+/// The first volume of the `more-seeds` set in [`ALL`]: it and every volume after it.
+const MORE_SEEDS_FROM: &str = "cumulus-105";
+
+/// The `more-seeds` set: three more seeds of every cloud family trained on and two more
+/// augmented clouds (26 training volumes, data set v9 of the model card).
+pub fn more_seeds() -> Vec<&'static VolumeSpec> {
+    let start = ALL
+        .iter()
+        .position(|v| v.name == MORE_SEEDS_FROM)
+        .expect("listed");
+    ALL[start..].iter().collect()
+}
+
+/// The volumes of a named set (`first-data-sets`, `more-seeds`) by name; `None` for any other.
+pub fn named_set(name: &str) -> Option<Vec<&'static str>> {
+    match name {
+        "first-data-sets" => Some(FIRST_DATA_SETS.to_vec()),
+        "more-seeds" => Some(more_seeds().iter().map(|v| v.name).collect()),
+        _ => None,
+    }
+}
 
 /// The volumes the first data sets (v1, v2 of the model card) sampled, in their order: what
 /// `sampled()` gave before the generators made differently were added.
@@ -177,9 +227,13 @@ pub fn by_name(name: &str) -> Option<&'static VolumeSpec> {
     ALL.iter().find(|v| v.name == name)
 }
 
-/// The volumes gen-data samples: training and validation, in a fixed order.
+/// The volumes gen-data samples by default: training and validation, in a fixed order, less
+/// the `more-seeds` set (named to sample it).
 pub fn sampled() -> Vec<&'static VolumeSpec> {
-    ALL.iter().filter(|v| v.split != Split::Test).collect()
+    let more = more_seeds();
+    ALL.iter()
+        .filter(|v| v.split != Split::Test && !more.contains(v))
+        .collect()
 }
 
 #[cfg(test)]
@@ -228,6 +282,14 @@ mod tests {
                 "no validation volume of {family}"
             );
         }
+        assert_eq!(
+            sampled().len(),
+            31,
+            "the default list of data sets v7 and v8"
+        );
+        let more = more_seeds();
+        assert_eq!(more.len(), 26);
+        assert!(more.iter().all(|v| v.split == Split::Train && v.is_cloud()));
         for name in FIRST_DATA_SETS {
             assert!(
                 by_name(name).is_some_and(|v| v.split != Split::Test),
