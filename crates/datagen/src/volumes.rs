@@ -299,6 +299,22 @@ mod tests {
     }
 
     #[test]
+    fn named_sets_list_known_volumes_outside_the_default() {
+        let more = named_set("more-seeds").expect("named");
+        assert_eq!(more.len(), 26);
+        let default: Vec<&str> = sampled().iter().map(|v| v.name).collect();
+        for name in &more {
+            assert!(
+                by_name(name).is_some_and(|v| v.split == Split::Train),
+                "{name}"
+            );
+            assert!(!default.contains(name), "{name} is in the default list");
+        }
+        assert_eq!(named_set("first-data-sets").map(|s| s.len()), Some(17));
+        assert_eq!(named_set("cumulus-101"), None);
+    }
+
+    #[test]
     fn every_volume_builds_with_density_in_it() {
         for v in ALL {
             let g = v.build(32);
