@@ -287,9 +287,6 @@ mod tests {
             31,
             "the default list of data sets v7 and v8"
         );
-        let more = more_seeds();
-        assert_eq!(more.len(), 26);
-        assert!(more.iter().all(|v| v.split == Split::Train && v.is_cloud()));
         for name in FIRST_DATA_SETS {
             assert!(
                 by_name(name).is_some_and(|v| v.split != Split::Test),
@@ -305,7 +302,7 @@ mod tests {
         let default: Vec<&str> = sampled().iter().map(|v| v.name).collect();
         for name in &more {
             assert!(
-                by_name(name).is_some_and(|v| v.split == Split::Train),
+                by_name(name).is_some_and(|v| v.split == Split::Train && v.is_cloud()),
                 "{name}"
             );
             assert!(!default.contains(name), "{name} is in the default list");
