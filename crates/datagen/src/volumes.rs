@@ -134,11 +134,14 @@ const MORE_SEEDS_FROM: &str = "cumulus-105";
 /// The `more-seeds` set: three more seeds of every cloud family trained on and two more
 /// augmented clouds (26 training volumes, data set v9 of the model card).
 pub fn more_seeds() -> Vec<&'static VolumeSpec> {
-    let start = ALL
-        .iter()
+    ALL[more_seeds_start()..].iter().collect()
+}
+
+/// Where the `more-seeds` set begins in [`ALL`].
+fn more_seeds_start() -> usize {
+    ALL.iter()
         .position(|v| v.name == MORE_SEEDS_FROM)
-        .expect("listed");
-    ALL[start..].iter().collect()
+        .expect("listed")
 }
 
 /// The volumes of a named set (`first-data-sets`, `more-seeds`) by name; `None` for any other.
@@ -230,9 +233,9 @@ pub fn by_name(name: &str) -> Option<&'static VolumeSpec> {
 /// The volumes gen-data samples by default: training and validation, in a fixed order, less
 /// the `more-seeds` set (named to sample it).
 pub fn sampled() -> Vec<&'static VolumeSpec> {
-    let more = more_seeds();
-    ALL.iter()
-        .filter(|v| v.split != Split::Test && !more.contains(v))
+    ALL[..more_seeds_start()]
+        .iter()
+        .filter(|v| v.split != Split::Test)
         .collect()
 }
 
