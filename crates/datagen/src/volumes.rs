@@ -45,6 +45,8 @@ enum Kind {
     Plume(u64),
     /// Cumulus with blur passes and noise mixing (the paper's augmentation).
     Augmented(u64, u32, f32),
+    /// Another family's cloud with its density raised to a power (`procedural::remap`).
+    Remapped(&'static Kind, f32),
     Shape(Shape),
 }
 
@@ -126,29 +128,89 @@ pub const ALL: &[VolumeSpec] = &[
     spec("eroded-904", Split::Train, Kind::Eroded(904)),
     spec("eroded-905", Split::Train, Kind::Eroded(905)),
     spec("eroded-906", Split::Train, Kind::Eroded(906)),
+    // Edge profiles the generators above do not make (the `remapped` set): density^0.35 gives
+    // a hard edge with the interior's variation kept, density^2.5 a wide faint fringe.
+    spec(
+        "sharp-cumulus-108",
+        Split::Train,
+        sharp(&Kind::Cumulus(108)),
+    ),
+    spec("sharp-wispy-307", Split::Train, sharp(&Kind::Wispy(307))),
+    spec("sharp-ridged-607", Split::Train, sharp(&Kind::Ridged(607))),
+    spec(
+        "sharp-fragments-807",
+        Split::Train,
+        sharp(&Kind::Fragments(807)),
+    ),
+    spec("sharp-eroded-907", Split::Train, sharp(&Kind::Eroded(907))),
+    spec(
+        "sharp-dense-core-407",
+        Split::Train,
+        sharp(&Kind::DenseCore(407)),
+    ),
+    spec(
+        "sharp-stratus-207",
+        Split::Train,
+        sharp(&Kind::Stratus(207)),
+    ),
+    spec("sharp-deck-707", Split::Train, sharp(&Kind::Deck(707))),
+    spec("soft-cumulus-109", Split::Train, soft(&Kind::Cumulus(109))),
+    spec("soft-wispy-308", Split::Train, soft(&Kind::Wispy(308))),
+    spec("soft-ridged-608", Split::Train, soft(&Kind::Ridged(608))),
+    spec(
+        "soft-fragments-808",
+        Split::Train,
+        soft(&Kind::Fragments(808)),
+    ),
+    spec(
+        "sharp-cumulus-110",
+        Split::Validation,
+        sharp(&Kind::Cumulus(110)),
+    ),
 ];
 
-/// The first volume of the `more-seeds` set in [`ALL`]: it and every volume after it.
+/// `base` with a hard edge: its density raised to the power 0.35.
+const fn sharp(base: &'static Kind) -> Kind {
+    Kind::Remapped(base, 0.35)
+}
+
+/// `base` with a wide, faint fringe: its density raised to the power 2.5.
+const fn soft(base: &'static Kind) -> Kind {
+    Kind::Remapped(base, 2.5)
+}
+
+/// The first volume of the `more-seeds` set in [`ALL`].
 const MORE_SEEDS_FROM: &str = "cumulus-105";
+/// The first volume of the `remapped` set in [`ALL`]: it and every volume after it.
+const REMAPPED_FROM: &str = "sharp-cumulus-108";
 
 /// The `more-seeds` set: three more seeds of every cloud family trained on and two more
 /// augmented clouds (26 training volumes, data set v9 of the model card).
 pub fn more_seeds() -> Vec<&'static VolumeSpec> {
-    ALL[more_seeds_start()..].iter().collect()
+    ALL[position(MORE_SEEDS_FROM)..position(REMAPPED_FROM)]
+        .iter()
+        .collect()
 }
 
-/// Where the `more-seeds` set begins in [`ALL`].
-fn more_seeds_start() -> usize {
-    ALL.iter()
-        .position(|v| v.name == MORE_SEEDS_FROM)
-        .expect("listed")
+/// The `remapped` set: clouds of the training families with their density raised to a power,
+/// for edge profiles the generators do not make (12 training volumes and 1 validation volume,
+/// data set v10 of the model card).
+pub fn remapped() -> Vec<&'static VolumeSpec> {
+    ALL[position(REMAPPED_FROM)..].iter().collect()
 }
 
-/// The volumes of a named set (`first-data-sets`, `more-seeds`) by name; `None` for any other.
+/// Where the volume called `name` is in [`ALL`].
+fn position(name: &str) -> usize {
+    ALL.iter().position(|v| v.name == name).expect("listed")
+}
+
+/// The volumes of a named set (`first-data-sets`, `more-seeds`, `remapped`) by name; `None` for
+/// any other.
 pub fn named_set(name: &str) -> Option<Vec<&'static str>> {
     match name {
         "first-data-sets" => Some(FIRST_DATA_SETS.to_vec()),
         "more-seeds" => Some(more_seeds().iter().map(|v| v.name).collect()),
+        "remapped" => Some(remapped().iter().map(|v| v.name).collect()),
         _ => None,
     }
 }
@@ -175,10 +237,9 @@ pub const FIRST_DATA_SETS: &[&str] = &[
     "wispy-303",
 ];
 
-impl VolumeSpec {
-    /// Builds the grid at `res^3` voxels (deterministic).
-    pub fn build(&self, res: usize) -> DenseGrid {
-        match self.kind {
+impl Kind {
+    fn build(&self, res: usize) -> DenseGrid {
+        match *self {
             Kind::Cumulus(s) => procedural::cumulus(res, s),
             Kind::Stratus(s) => procedural::stratus(res, s),
             Kind::Wispy(s) => procedural::wispy(res, s),
@@ -192,8 +253,16 @@ impl VolumeSpec {
             Kind::Augmented(s, blur, noise) => {
                 procedural::augment(&procedural::cumulus(res, s), blur, noise, s)
             }
+            Kind::Remapped(base, exponent) => procedural::remap(&base.build(res), exponent),
             Kind::Shape(s) => procedural::shape(s, res),
         }
+    }
+}
+
+impl VolumeSpec {
+    /// Builds the grid at `res^3` voxels (deterministic).
+    pub fn build(&self, res: usize) -> DenseGrid {
+        self.kind.build(res)
     }
 
     /// Whether it is a cloud (the quality target differs for clouds and shapes).
@@ -220,6 +289,7 @@ impl VolumeSpec {
             Kind::Cellular(_) => "cellular",
             Kind::Plume(_) => "plume",
             Kind::Augmented(..) => "augmented",
+            Kind::Remapped(..) => "remapped",
             Kind::Shape(_) => "shapes",
         }
     }
@@ -231,9 +301,9 @@ pub fn by_name(name: &str) -> Option<&'static VolumeSpec> {
 }
 
 /// The volumes gen-data samples by default: training and validation, in a fixed order, less
-/// the `more-seeds` set (named to sample it).
+/// the `more-seeds` and `remapped` sets (named to sample them).
 pub fn sampled() -> Vec<&'static VolumeSpec> {
-    ALL[..more_seeds_start()]
+    ALL[..position(MORE_SEEDS_FROM)]
         .iter()
         .filter(|v| v.split != Split::Test)
         .collect()
@@ -309,6 +379,13 @@ mod tests {
                 "{name}"
             );
             assert!(!default.contains(name), "{name} is in the default list");
+        }
+        let remapped = named_set("remapped").expect("named");
+        assert_eq!(remapped.len(), 13);
+        for name in &remapped {
+            let v = by_name(name).expect("listed");
+            assert!(v.split != Split::Test && v.family() == "remapped", "{name}");
+            assert!(!default.contains(name) && !more.contains(name), "{name}");
         }
         assert_eq!(named_set("first-data-sets").map(|s| s.len()), Some(17));
         assert_eq!(named_set("cumulus-101"), None);

@@ -484,6 +484,18 @@ pub fn shape(shape: Shape, res: usize) -> DenseGrid {
     })
 }
 
+/// `grid` with every density (in [0, 1]) raised to `exponent`: below 1 the thin fringe fills
+/// in to a hard edge while the interior keeps its variation; above 1 the fringe widens and
+/// fades. The voxel size is kept.
+pub fn remap(grid: &DenseGrid, exponent: f32) -> DenseGrid {
+    let data = grid
+        .data()
+        .iter()
+        .map(|v| v.max(0.0).powf(exponent))
+        .collect();
+    DenseGrid::with_voxel_size(grid.dims(), grid.voxel_size(), data).expect("finite")
+}
+
 /// The paper's augmentations: `blur` passes of a 3^3 box filter, then the density multiplied by
 /// `1 - noise + noise * fbm` (noise in [0, 1]).
 pub fn augment(grid: &DenseGrid, blur: u32, noise: f32, seed: u64) -> DenseGrid {
@@ -569,5 +581,18 @@ mod tests {
         }
         assert_eq!(stratus(24, 3), grids[0]);
         assert_eq!(augment(&cumulus(24, 3), 2, 0.5, 9), grids[8]);
+    }
+
+    #[test]
+    fn remap_keeps_empty_voxels_and_the_order_of_densities() {
+        let base = cumulus(24, 3);
+        let (sharp, soft) = (remap(&base, 0.35), remap(&base, 2.5));
+        for ((b, h), f) in base.data().iter().zip(sharp.data()).zip(soft.data()) {
+            assert_eq!(*b == 0.0, *h == 0.0);
+            // A thin density rises toward 1 under an exponent below 1 and falls above it.
+            assert!(*h >= *b && *f <= *b && *h <= 1.0, "{b} -> {h}, {f}");
+        }
+        let thin = |g: &DenseGrid| g.data().iter().filter(|v| **v > 0.0 && **v < 0.2).count();
+        assert!(thin(&sharp) < thin(&base) && thin(&base) < thin(&soft));
     }
 }
