@@ -13,6 +13,11 @@ RMS error of the points over the mean label per view and albedo, averaged. Label
 floor under the point error, the same for every network, so only differences between
 networks count. Neither figure ranks networks as the quality tables do (model card, "View
 points of the validation volumes"): a screen, not a way to choose a checkpoint.
+
+--by-thickness splits each view's points into quintiles of their descriptor's summed density
+features (thin to thick) and prints r at albedo 1 per quintile, with each quintile's share of
+the view's label: a network that is right on average can still be too bright where the medium
+is thin and too dark where it is thick (model card, "Thin too bright, thick too dark").
 """
 
 import argparse
@@ -86,6 +91,27 @@ def ratios(params, views, batch=4096):
     return sums / views.label_sums, np.sqrt(sq / n) / (views.label_sums / n)
 
 
+def thickness_ratios(params, views, bins=5, batch=4096):
+    """Per view (rows) and quintile (columns, `bins` of them) of the points' summed density
+    features, thin to thick: mean prediction / mean label at albedo 1, and the quintile's share
+    of the view's label (the shares weight the ratios back to the view's own)."""
+    one = ALBEDOS.index(1.0)
+    pred = np.concatenate([np.asarray(_predict_albedos(params, jnp.asarray(
+        views.descriptor[i:i + batch])))[one] for i in range(0, views.points, batch)])
+    label = views.label[one]
+    thickness = views.descriptor[:, :model.POINTS].sum(axis=1)
+    r = np.zeros((len(views.names), bins))
+    share = np.zeros_like(r)
+    for v in range(len(views.names)):
+        m = views.view == v
+        edges = np.quantile(thickness[m], np.linspace(0, 1, bins + 1)[1:-1])
+        b = np.searchsorted(edges, thickness[m])
+        lab = np.bincount(b, weights=label[m], minlength=bins)
+        r[v] = np.bincount(b, weights=pred[m], minlength=bins) / np.maximum(lab, 1e-30)
+        share[v] = lab / lab.sum()
+    return r, share
+
+
 def score(r, e):
     """From `ratios`' two arrays: (RMS of ln(mean prediction / mean label) over views and
     ALBEDOS, the number of pairs outside [0.9, 1.1], the number of pairs, the mean relative
@@ -101,6 +127,8 @@ def main(argv=None):
     p.add_argument("--weights", nargs="+", required=True, help="safetensors weights")
     p.add_argument("--every", type=int, default=1, help="use every N-th point of each shard")
     p.add_argument("--worst", type=int, default=5, help="also list the N worst views")
+    p.add_argument("--by-thickness", action="store_true",
+                   help="also print each view's ratio at albedo 1 per quintile of thickness")
     a = p.parse_args(argv)
     try:
         views = ViewSet(a.data, a.every)
@@ -117,6 +145,12 @@ def main(argv=None):
         worst = np.argsort(-np.abs(np.log(r)).max(axis=0))[:a.worst]
         for v in worst:
             print(f"  {views.names[v]}: " + ", ".join(f"{x:.3f}" for x in r[:, v]))
+        if a.by_thickness:
+            tr, share = thickness_ratios(params, views)
+            for v, name in enumerate(views.names):
+                print(f"  {name} at albedo 1, thin to thick: "
+                      + " ".join(f"{x:.3f}" for x in tr[v]) + " (label share "
+                      + " ".join(f"{x:.3f}" for x in share[v]) + ")")
 
 
 if __name__ == "__main__":

@@ -258,6 +258,7 @@ fn gen_data_train_export_and_parity() {
             path(&weights),
             "--worst",
             "4",
+            "--by-thickness",
         ],
     );
     assert!(views.contains("4 views, 192 points"), "{views}");
@@ -286,6 +287,28 @@ fn gen_data_train_export_and_parity() {
             let theirs: f64 = theirs.parse().unwrap();
             assert!((ours - theirs).abs() <= 0.006, "{line} against {row}");
         }
+        // --by-thickness: the quintiles' ratios, weighted by their label shares, give the
+        // view's own ratio at albedo 1 back (the last of the three).
+        let thick = views
+            .lines()
+            .find(|l| l.contains("cumulus-104") && l.contains(&format!("(g {g}) at albedo 1")))
+            .unwrap_or_else(|| panic!("no thickness row at g {g}: {views}"));
+        let numbers: Vec<f64> = thick
+            .rsplit(':')
+            .next()
+            .unwrap()
+            .replace(['(', ')'], " ")
+            .split_whitespace()
+            .filter_map(|w| w.parse().ok())
+            .collect();
+        assert_eq!(numbers.len(), 10, "{thick}");
+        let (quintiles, shares) = numbers.split_at(5);
+        assert!((shares.iter().sum::<f64>() - 1.0).abs() <= 0.003, "{thick}");
+        let weighted: f64 = quintiles.iter().zip(shares).map(|(r, s)| r * s).sum();
+        assert!(
+            (weighted - ratios[2]).abs() <= 0.01,
+            "{thick} against {line}"
+        );
         matched += 1;
     }
     assert_eq!(matched, 2, "{log}\n{views}");
