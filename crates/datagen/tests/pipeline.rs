@@ -44,6 +44,23 @@ fn run_module(python: &Path, module: &str, args: &[&str]) -> String {
     log
 }
 
+/// The line of `mrpnn_train.views`' output for the cumulus-104 view that contains `marker`,
+/// and the numbers after its last colon.
+fn view_row<'a>(views: &'a str, marker: &str) -> (&'a str, Vec<f64>) {
+    let line = views
+        .lines()
+        .find(|l| l.contains("cumulus-104") && l.contains(marker))
+        .unwrap_or_else(|| panic!("no view row with {marker}: {views}"));
+    let numbers = line
+        .rsplit(':')
+        .next()
+        .unwrap()
+        .split(|c: char| c == ',' || c == '(' || c == ')' || c.is_whitespace())
+        .filter_map(|w| w.parse().ok())
+        .collect();
+    (line, numbers)
+}
+
 fn path(p: &Path) -> &str {
     p.to_str().expect("a UTF-8 temporary path")
 }
@@ -272,35 +289,15 @@ fn gen_data_train_export_and_parity() {
             .split_whitespace()
             .last()
             .unwrap();
-        let line = views
-            .lines()
-            .find(|l| l.contains("cumulus-104") && l.contains(&format!("(g {g}):")))
-            .unwrap_or_else(|| panic!("no view at g {g}: {views}"));
-        let ratios: Vec<f64> = line
-            .rsplit(':')
-            .next()
-            .unwrap()
-            .split(',')
-            .map(|r| r.trim().parse().unwrap())
-            .collect();
+        let (line, ratios) = view_row(&views, &format!("(g {g}):"));
+        assert_eq!(ratios.len(), 3, "{line}");
         for (ours, theirs) in ratios.iter().zip(&cells[cells.len() - 3..]) {
             let theirs: f64 = theirs.parse().unwrap();
             assert!((ours - theirs).abs() <= 0.006, "{line} against {row}");
         }
         // --by-thickness: the quintiles' ratios, weighted by their label shares, give the
         // view's own ratio at albedo 1 back (the last of the three).
-        let thick = views
-            .lines()
-            .find(|l| l.contains("cumulus-104") && l.contains(&format!("(g {g}) at albedo 1")))
-            .unwrap_or_else(|| panic!("no thickness row at g {g}: {views}"));
-        let numbers: Vec<f64> = thick
-            .rsplit(':')
-            .next()
-            .unwrap()
-            .replace(['(', ')'], " ")
-            .split_whitespace()
-            .filter_map(|w| w.parse().ok())
-            .collect();
+        let (thick, numbers) = view_row(&views, &format!("(g {g}) at albedo 1"));
         assert_eq!(numbers.len(), 10, "{thick}");
         let (quintiles, shares) = numbers.split_at(5);
         assert!((shares.iter().sum::<f64>() - 1.0).abs() <= 0.003, "{thick}");
