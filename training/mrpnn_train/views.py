@@ -77,12 +77,17 @@ def _predict_albedos(p, d):
                                    a) for a in ALBEDOS])
 
 
-def ratios(params, views, batch=4096):
-    """Per albedo (rows, ALBEDOS) and view (columns): mean prediction / mean label, and the
-    points' RMS error over the mean label (label noise adds a floor to it, the same for every
-    network)."""
-    pred = np.concatenate([np.asarray(_predict_albedos(params, jnp.asarray(
+def predict(params, views, batch=4096):
+    """The network's multiple scattering at every point of `views`, per albedo of ALBEDOS:
+    [len(ALBEDOS), points]."""
+    return np.concatenate([np.asarray(_predict_albedos(params, jnp.asarray(
         views.descriptor[i:i + batch]))) for i in range(0, views.points, batch)], axis=1)
+
+
+def ratios(pred, views):
+    """From `predict`'s array: per albedo (rows, ALBEDOS) and view (columns), mean prediction /
+    mean label, and the points' RMS error over the mean label (label noise adds a floor to it,
+    the same for every network)."""
     n = np.bincount(views.view, minlength=len(views.names))
     sums = np.stack([np.bincount(views.view, weights=p, minlength=len(views.names))
                      for p in pred])
@@ -91,14 +96,13 @@ def ratios(params, views, batch=4096):
     return sums / views.label_sums, np.sqrt(sq / n) / (views.label_sums / n)
 
 
-def thickness_ratios(params, views, bins=5, batch=4096):
-    """Per view (rows) and quintile (columns, `bins` of them) of the points' summed density
-    features, thin to thick: mean prediction / mean label at albedo 1, and the quintile's share
-    of the view's label (the shares weight the ratios back to the view's own)."""
+def thickness_ratios(pred, views, bins=5):
+    """From `predict`'s array: per view (rows) and quintile (columns, `bins` of them) of the
+    points' summed density features, thin to thick, mean prediction / mean label at albedo 1,
+    and the quintile's share of the view's label (the shares weight the ratios back to the
+    view's own)."""
     one = ALBEDOS.index(1.0)
-    pred = np.concatenate([np.asarray(_predict_albedos(params, jnp.asarray(
-        views.descriptor[i:i + batch])))[one] for i in range(0, views.points, batch)])
-    label = views.label[one]
+    pred, label = pred[one], views.label[one]
     thickness = views.descriptor[:, :model.POINTS].sum(axis=1)
     r = np.zeros((len(views.names), bins))
     share = np.zeros_like(r)
@@ -138,7 +142,8 @@ def main(argv=None):
           f"label) over views x albedos {ALBEDOS}")
     for w in a.weights:
         params = {n: jnp.asarray(v) for n, v in load_file(w).items()}
-        r, e = ratios(params, views)
+        pred = predict(params, views)
+        r, e = ratios(pred, views)
         r = np.maximum(r, 1e-6)
         rms, out, pairs, err = score(r, e)
         print(f"{w}: score {rms:.4f}; {out} of {pairs} outside [0.9, 1.1]; point error {err:.4f}")
@@ -146,7 +151,7 @@ def main(argv=None):
         for v in worst:
             print(f"  {views.names[v]}: " + ", ".join(f"{x:.3f}" for x in r[:, v]))
         if a.by_thickness:
-            tr, share = thickness_ratios(params, views)
+            tr, share = thickness_ratios(pred, views)
             for v, name in enumerate(views.names):
                 print(f"  {name} at albedo 1, thin to thick: "
                       + " ".join(f"{x:.3f}" for x in tr[v]) + " (label share "
