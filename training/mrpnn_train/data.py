@@ -88,50 +88,56 @@ def steepness(orders):
 
 def _draw_sets(shard, d_all, o_all, albedos_per_point, high_g_draws=0, high_order_draws=0,
                steepest_draws=0, dense_draws=0, steep_albedo_max=1.0):
-    """The (descriptor, orders, albedo_max) triples of one shard, one per albedo draw: all its
-    points `albedos_per_point` times (plus `dense_draws` times if the shard's density scale is
-    at least DENSE), then those with g >= HIGH_G `high_g_draws` times, all up to albedo 1; then
-    those whose `steepness` is below HIGH_ORDER `high_order_draws` times and those below
-    STEEPEST `steepest_draws` times more, with albedos up to `steep_albedo_max`."""
+    """The (rows, orders, albedo_max) triples of one shard, one per albedo draw, `rows` indexing
+    the shard's descriptors `d_all`: all its points `albedos_per_point` times (plus
+    `dense_draws` times if the shard's density scale is at least DENSE), then those with
+    g >= HIGH_G `high_g_draws` times, all up to albedo 1; then those whose `steepness` is below
+    HIGH_ORDER `high_order_draws` times and those below STEEPEST `steepest_draws` times more,
+    with albedos up to `steep_albedo_max`."""
     dense = dense_draws if shard["density_scale"] >= DENSE else 0
-    sets = [(d_all, o_all, 1.0)] * (albedos_per_point + dense)
+    sets = [(np.arange(d_all.shape[0]), o_all, 1.0)] * (albedos_per_point + dense)
     if high_g_draws:
         m = d_all[:, 576] >= HIGH_G
-        sets += [(d_all[m], o_all[m], 1.0)] * high_g_draws
+        sets += [(np.flatnonzero(m), o_all[m], 1.0)] * high_g_draws
     if high_order_draws or steepest_draws:
         st = steepness(o_all)
         for edge, draws in ((HIGH_ORDER, high_order_draws), (STEEPEST, steepest_draws)):
             m = st < edge
-            sets += [(d_all[m], o_all[m], steep_albedo_max)] * draws
+            sets += [(np.flatnonzero(m), o_all[m], steep_albedo_max)] * draws
     return sets
 
 
 def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.0,
            high_order_draws=0, steepest_draws=0, dense_draws=0, albedo_min=ALBEDO_MIN,
            steep_albedo_max=1.0):
-    """Yields (descriptor, albedo, S_ms) arrays of shuffled samples, `window` shards in memory
-    at a time; each point is used `albedos_per_point` times with independent albedos, points
-    of shards with density scale >= DENSE `dense_draws` times more, points with g >= HIGH_G
-    `high_g_draws` times more, points whose `steepness` is below HIGH_ORDER `high_order_draws`
-    times more and those below STEEPEST `steepest_draws` times more again, these two with
-    albedos at most `steep_albedo_max` (see `draw_albedo` for `at_one`)."""
+    """Yields (descriptors, rows, albedo, S_ms) of shuffled samples, `window` shards in memory
+    at a time: sample i is descriptor `descriptors[rows[i]]` at albedo `albedo[i]`. Each point
+    is used `albedos_per_point` times with independent albedos, points of shards with density
+    scale >= DENSE `dense_draws` times more, points with g >= HIGH_G `high_g_draws` times more,
+    points whose `steepness` is below HIGH_ORDER `high_order_draws` times more and those below
+    STEEPEST `steepest_draws` times more again, these two with albedos at most
+    `steep_albedo_max` (see `draw_albedo` for `at_one`). The rows stand in for copies of the
+    descriptors (2.3 KB each, ~20 draws per point): shuffling those copies took 3x as long as
+    the optimizer steps at batch 1024."""
     order = rng.permutation(len(shards))
     for w in range(0, len(order), window):
-        ds, ars, ss = [], [], []
+        descriptors, rows, ars, ss, base = [], [], [], [], 0
         for i in order[w : w + window]:
             d_all, o_all = read_shard(shards[i]["path"])
-            for d, o, top in _draw_sets(shards[i], d_all, o_all, albedos_per_point,
+            for r, o, top in _draw_sets(shards[i], d_all, o_all, albedos_per_point,
                                         high_g_draws, high_order_draws, steepest_draws,
                                         dense_draws, steep_albedo_max):
-                a = draw_albedo(rng, d.shape[0], at_one, albedo_min, top)
-                ds.append(d)
+                a = draw_albedo(rng, r.shape[0], at_one, albedo_min, top)
+                rows.append(r + base)
                 ars.append(a)
                 ss.append(s_ms_at(o, a))
-        d = np.concatenate(ds)
+            descriptors.append(d_all)
+            base += d_all.shape[0]
+        r = np.concatenate(rows)
         a = np.concatenate(ars)
         s = np.concatenate(ss)
-        perm = rng.permutation(d.shape[0])
-        yield d[perm], a[perm], s[perm]
+        perm = rng.permutation(r.shape[0])
+        yield np.concatenate(descriptors), r[perm], a[perm], s[perm]
 
 
 def fixed_set(shards, seed, limit=None, albedo=None, high_order_draws=0, steepest_draws=0,
@@ -140,22 +146,25 @@ def fixed_set(shards, seed, limit=None, albedo=None, high_order_draws=0, steepes
     Points whose `steepness` is below HIGH_ORDER come `high_order_draws` more times, those
     below STEEPEST `steepest_draws` more again, and those of shards with density scale >= DENSE
     `dense_draws` more, each with its own albedo (the steep ones up to `steep_albedo_max`), so
-    that the checkpoint chosen on this set weighs them as training does."""
+    that the checkpoint chosen on this set weighs them as training does. Only the chosen
+    samples' descriptors are copied (all of them, with the draws, took 12 GB for v8+v9+v10)."""
     rng = np.random.default_rng(seed)
-    ds, ars, ss = [], [], []
+    descriptors, rows, ars, ss, base = [], [], [], [], 0
     for s in shards:
         d_all, o_all = read_shard(s["path"])
-        for d, o, top in _draw_sets(s, d_all, o_all, 1, high_order_draws=high_order_draws,
+        for r, o, top in _draw_sets(s, d_all, o_all, 1, high_order_draws=high_order_draws,
                                     steepest_draws=steepest_draws, dense_draws=dense_draws,
                                     steep_albedo_max=steep_albedo_max):
-            n = d.shape[0]
+            n = r.shape[0]
             a = (draw_albedo(rng, n, albedo_min=albedo_min, albedo_max=top) if albedo is None
                  else np.full(n, albedo, np.float32))
-            ds.append(d)
+            rows.append(r + base)
             ars.append(a)
             ss.append(s_ms_at(o, a))
-    d, a, s = np.concatenate(ds), np.concatenate(ars), np.concatenate(ss)
-    if limit is not None and d.shape[0] > limit:
-        idx = rng.choice(d.shape[0], limit, replace=False)
-        d, a, s = d[idx], a[idx], s[idx]
-    return d, a, s
+        descriptors.append(d_all)
+        base += d_all.shape[0]
+    r, a, s = np.concatenate(rows), np.concatenate(ars), np.concatenate(ss)
+    if limit is not None and r.shape[0] > limit:
+        idx = rng.choice(r.shape[0], limit, replace=False)
+        r, a, s = r[idx], a[idx], s[idx]
+    return np.concatenate(descriptors)[r], a, s

@@ -222,15 +222,16 @@ def main(argv=None):
     done = False
     while not done:
         passes += 1
-        for d, alb, s in data.stream(train, rng, a.window, a.albedos_per_point, a.high_g_draws,
-                                      a.albedo_one, a.high_order_draws, a.steepest_draws,
-                                      a.dense_draws, a.albedo_min, a.steep_albedo_max):
-            for i in range(0, d.shape[0] - a.batch + 1, a.batch):
+        for d, rows, alb, s in data.stream(train, rng, a.window, a.albedos_per_point,
+                                            a.high_g_draws, a.albedo_one, a.high_order_draws,
+                                            a.steepest_draws, a.dense_draws, a.albedo_min,
+                                            a.steep_albedo_max):
+            for i in range(0, rows.shape[0] - a.batch + 1, a.batch):
                 progress = steps / a.steps
                 if deadline:
                     progress = max(progress, (time.time() - started) / (deadline - started))
                 scale = lr_scale(progress)
-                params, opt_state, loss = step(params, opt_state, d[i:i + a.batch],
+                params, opt_state, loss = step(params, opt_state, d[rows[i:i + a.batch]],
                                                alb[i:i + a.batch], s[i:i + a.batch],
                                                np.float32(scale))
                 running.append(loss)
