@@ -111,6 +111,30 @@ def export(params, path, meta):
     os.replace(tmp, path)
 
 
+def make_step(opt):
+    """The jitted optimizer step (params, state, descriptors, albedos, S_ms, lr scale) ->
+    (params, state, batch loss) of optax optimizer `opt`."""
+
+    # The loss sees the output layer before its ReLU (inference keeps it). Through the ReLU, a
+    # point whose pre-activation went negative gets no gradient and stays predicted at 0: the
+    # network shipped on 2026-12-14 output exactly 0 at 27% of its dense training points.
+    # Without it the loss pulls them back; since targets are >= 0, ReLU(y) is never farther
+    # from a target than y, so the inference error is at most the training error.
+    def loss_fn(p, d, alb, s):
+        y = model.predict(p, d, alb, output_relu=False)
+        return jnp.mean((y - model.target(s, alb)) ** 2)
+
+    @jax.jit
+    def step(p, st, d, alb, s, lr_scale):
+        loss, g = jax.value_and_grad(loss_fn)(p, d, alb, s)
+        upd, st = opt.update(g, st, p)
+        # Scaling AdaBound's update scales lr and final lr (and so its bounds) together.
+        upd = jax.tree_util.tree_map(lambda u: u * lr_scale, upd)
+        return optax.apply_updates(p, upd), st, loss
+
+    return step
+
+
 def main(argv=None):
     a = parse_args(argv)
     refuse_overwrite(a.out, a.force)
@@ -176,22 +200,7 @@ def main(argv=None):
     opt = adabound(lr=a.lr, final_lr=a.final_lr)
     opt_state = opt.init(params)
 
-    # The loss sees the output layer before its ReLU (inference keeps it). Through the ReLU, a
-    # point whose pre-activation went negative gets no gradient and stays predicted at 0: the
-    # network shipped on 2026-12-14 output exactly 0 at 27% of its dense training points.
-    # Without it the loss pulls them back; since targets are >= 0, ReLU(y) is never farther
-    # from a target than y, so the inference error is at most the training error.
-    def loss_fn(p, d, alb, s):
-        y = model.predict(p, d, alb, output_relu=False)
-        return jnp.mean((y - model.target(s, alb)) ** 2)
-
-    @jax.jit
-    def step(p, st, d, alb, s, lr_scale):
-        loss, g = jax.value_and_grad(loss_fn)(p, d, alb, s)
-        upd, st = opt.update(g, st, p)
-        # Scaling AdaBound's update scales lr and final lr (and so its bounds) together.
-        upd = jax.tree_util.tree_map(lambda u: u * lr_scale, upd)
-        return optax.apply_updates(p, upd), st, loss
+    step = make_step(opt)
 
     def lr_scale(progress):
         if progress <= a.decay_start:

@@ -310,6 +310,37 @@ fn gen_data_train_export_and_parity() {
     }
     assert_eq!(matched, 2, "{log}\n{views}");
 
+    // The throughput bench runs the trainer's loop on the same shards and prints one row per
+    // batch size, the first its own baseline.
+    let bench = run_module(
+        &python,
+        "mrpnn_train.bench",
+        &[
+            "--data",
+            path(&dir),
+            "--batches",
+            "4",
+            "8",
+            "--repeats",
+            "2",
+            "--seconds",
+            "0.2",
+        ],
+    );
+    let rows: Vec<Vec<&str>> = bench
+        .lines()
+        .skip_while(|l| !l.starts_with("batch |"))
+        .skip(1)
+        .map(|l| l.split(" | ").collect())
+        .collect();
+    assert_eq!(rows.len(), 2, "{bench}");
+    for (row, batch) in rows.iter().zip(["4", "8"]) {
+        assert_eq!(row[0], batch, "{bench}");
+        let rate: f64 = row[1].replace(',', "").parse().unwrap_or(0.0);
+        assert!(rate > 0.0, "{bench}");
+    }
+    assert_eq!(rows[0][2], "1.00", "{bench}");
+
     // The Rust loader accepts the export unchanged.
     let w = Weights::load(&weights).unwrap();
     let p = std::fs::read(&parity).unwrap();
