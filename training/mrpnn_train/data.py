@@ -107,6 +107,24 @@ def _draw_sets(shard, d_all, o_all, albedos_per_point, high_g_draws=0, high_orde
     return sets
 
 
+def _samples(shards, draw_sets, albedos):
+    """(descriptors, rows, albedo, S_ms) of `shards`: their descriptors once, concatenated, and
+    for every draw set `draw_sets(shard, d_all, o_all)` gives, its rows into them, albedos
+    `albedos(n, albedo_max)` and the labels at those albedos."""
+    descriptors, rows, ars, ss, base = [], [], [], [], 0
+    for shard in shards:
+        d_all, o_all = read_shard(shard["path"])
+        for r, o, top in draw_sets(shard, d_all, o_all):
+            a = albedos(r.shape[0], top)
+            rows.append(r + base)
+            ars.append(a)
+            ss.append(s_ms_at(o, a))
+        descriptors.append(d_all)
+        base += d_all.shape[0]
+    return (np.concatenate(descriptors), np.concatenate(rows), np.concatenate(ars),
+            np.concatenate(ss))
+
+
 def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.0,
            high_order_draws=0, steepest_draws=0, dense_draws=0, albedo_min=ALBEDO_MIN,
            steep_albedo_max=1.0):
@@ -117,27 +135,18 @@ def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.
     points whose `steepness` is below HIGH_ORDER `high_order_draws` times more and those below
     STEEPEST `steepest_draws` times more again, these two with albedos at most
     `steep_albedo_max` (see `draw_albedo` for `at_one`). The rows stand in for copies of the
-    descriptors (2.3 KB each, ~20 draws per point): shuffling those copies took 3x as long as
-    the optimizer steps at batch 1024."""
+    descriptors (2.3 KB each, ~20 draws per point): shuffling those copies took over twice as
+    long as the optimizer steps at batch 1024."""
     order = rng.permutation(len(shards))
     for w in range(0, len(order), window):
-        descriptors, rows, ars, ss, base = [], [], [], [], 0
-        for i in order[w : w + window]:
-            d_all, o_all = read_shard(shards[i]["path"])
-            for r, o, top in _draw_sets(shards[i], d_all, o_all, albedos_per_point,
-                                        high_g_draws, high_order_draws, steepest_draws,
-                                        dense_draws, steep_albedo_max):
-                a = draw_albedo(rng, r.shape[0], at_one, albedo_min, top)
-                rows.append(r + base)
-                ars.append(a)
-                ss.append(s_ms_at(o, a))
-            descriptors.append(d_all)
-            base += d_all.shape[0]
-        r = np.concatenate(rows)
-        a = np.concatenate(ars)
-        s = np.concatenate(ss)
+        d, r, a, s = _samples(
+            [shards[i] for i in order[w : w + window]],
+            lambda sh, d_all, o_all: _draw_sets(sh, d_all, o_all, albedos_per_point,
+                                                high_g_draws, high_order_draws, steepest_draws,
+                                                dense_draws, steep_albedo_max),
+            lambda n, top: draw_albedo(rng, n, at_one, albedo_min, top))
         perm = rng.permutation(r.shape[0])
-        yield np.concatenate(descriptors), r[perm], a[perm], s[perm]
+        yield d, r[perm], a[perm], s[perm]
 
 
 def fixed_set(shards, seed, limit=None, albedo=None, high_order_draws=0, steepest_draws=0,
@@ -149,22 +158,16 @@ def fixed_set(shards, seed, limit=None, albedo=None, high_order_draws=0, steepes
     that the checkpoint chosen on this set weighs them as training does. Only the chosen
     samples' descriptors are copied (all of them, with the draws, took 12 GB for v8+v9+v10)."""
     rng = np.random.default_rng(seed)
-    descriptors, rows, ars, ss, base = [], [], [], [], 0
-    for s in shards:
-        d_all, o_all = read_shard(s["path"])
-        for r, o, top in _draw_sets(s, d_all, o_all, 1, high_order_draws=high_order_draws,
-                                    steepest_draws=steepest_draws, dense_draws=dense_draws,
-                                    steep_albedo_max=steep_albedo_max):
-            n = r.shape[0]
-            a = (draw_albedo(rng, n, albedo_min=albedo_min, albedo_max=top) if albedo is None
-                 else np.full(n, albedo, np.float32))
-            rows.append(r + base)
-            ars.append(a)
-            ss.append(s_ms_at(o, a))
-        descriptors.append(d_all)
-        base += d_all.shape[0]
-    r, a, s = np.concatenate(rows), np.concatenate(ars), np.concatenate(ss)
+    d, r, a, s = _samples(
+        shards,
+        lambda sh, d_all, o_all: _draw_sets(sh, d_all, o_all, 1,
+                                            high_order_draws=high_order_draws,
+                                            steepest_draws=steepest_draws,
+                                            dense_draws=dense_draws,
+                                            steep_albedo_max=steep_albedo_max),
+        lambda n, top: (draw_albedo(rng, n, albedo_min=albedo_min, albedo_max=top)
+                        if albedo is None else np.full(n, albedo, np.float32)))
     if limit is not None and r.shape[0] > limit:
         idx = rng.choice(r.shape[0], limit, replace=False)
         r, a, s = r[idx], a[idx], s[idx]
-    return np.concatenate(descriptors)[r], a, s
+    return d[r], a, s
