@@ -43,6 +43,8 @@ def main(argv=None):
     a = parse_args(argv)
     if a.repeats < 1 or a.seconds <= 0 or any(b < 1 for b in a.batches):
         sys.exit("error: --repeats, --seconds and every --batches value must be positive")
+    if len(set(a.batches)) != len(a.batches):
+        sys.exit(f"error: --batches lists a size twice: {a.batches}")
     try:
         shards, _ = data.load_manifests(a.data)
     except ValueError as e:
@@ -61,7 +63,7 @@ def main(argv=None):
     rates = {}
     total = len(a.batches) * a.repeats * a.seconds
     started = time.time()
-    for b in a.batches:
+    for k, b in enumerate(a.batches):
         params = model.init_params(a.seed, output_bias=0.5)
         state = opt.init(params)
         it = samples(stream, b)
@@ -76,7 +78,7 @@ def main(argv=None):
                 n += b
             loss.block_until_ready()
             window.append(n / (time.time() - t0))
-            done = (a.batches.index(b) * a.repeats + r + 1) * a.seconds
+            done = (k * a.repeats + r + 1) * a.seconds
             eta = (time.time() - started) / done * (total - done)
             print(f"batch {b}, window {r + 1}/{a.repeats}: {window[-1]:,.0f} samples/s "
                   f"(ETA {eta / 60:.1f} min)", flush=True)
