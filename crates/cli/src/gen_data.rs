@@ -37,7 +37,8 @@ pub struct GenDataArgs {
     /// Comma-separated volume names (default: the 31 training and validation volumes of data
     /// sets v7 and v8); `first-data-sets`: the 17 volumes the model card's first data sets (v1,
     /// v2) sampled; `more-seeds`: 26 more training volumes of the same families (v9);
-    /// `remapped`: 13 clouds of those families with their density raised to a power (v10).
+    /// `remapped`: 13 clouds of those families with their density raised to a power (v10);
+    /// `new-families`: 20 volumes of four more generators (v11).
     #[arg(long, value_delimiter = ',')]
     pub volumes: Option<Vec<String>>,
     /// This run's part, K/N: units i with i % N == K (independent, mergeable pieces).

@@ -39,6 +39,10 @@ enum Kind {
     Deck(u64),
     Fragments(u64),
     Eroded(u64),
+    Towers(u64),
+    Anvil(u64),
+    Warped(u64),
+    LevelSet(u64),
     /// Held-out family.
     Cellular(u64),
     /// Held-out family.
@@ -167,6 +171,29 @@ pub const ALL: &[VolumeSpec] = &[
         Split::Validation,
         sharp(&Kind::Cumulus(110)),
     ),
+    // Four more generators made differently (the `new-families` set): towering cumulus,
+    // anvils, twice domain-warped fBm and level-set clouds, four training seeds and one
+    // validation volume each.
+    spec("towers-1001", Split::Train, Kind::Towers(1001)),
+    spec("towers-1002", Split::Train, Kind::Towers(1002)),
+    spec("towers-1003", Split::Train, Kind::Towers(1003)),
+    spec("towers-1004", Split::Train, Kind::Towers(1004)),
+    spec("towers-1005", Split::Validation, Kind::Towers(1005)),
+    spec("anvil-1101", Split::Train, Kind::Anvil(1101)),
+    spec("anvil-1102", Split::Train, Kind::Anvil(1102)),
+    spec("anvil-1103", Split::Train, Kind::Anvil(1103)),
+    spec("anvil-1104", Split::Train, Kind::Anvil(1104)),
+    spec("anvil-1105", Split::Validation, Kind::Anvil(1105)),
+    spec("warped-1201", Split::Train, Kind::Warped(1201)),
+    spec("warped-1202", Split::Train, Kind::Warped(1202)),
+    spec("warped-1203", Split::Train, Kind::Warped(1203)),
+    spec("warped-1204", Split::Train, Kind::Warped(1204)),
+    spec("warped-1205", Split::Validation, Kind::Warped(1205)),
+    spec("level-set-1301", Split::Train, Kind::LevelSet(1301)),
+    spec("level-set-1302", Split::Train, Kind::LevelSet(1302)),
+    spec("level-set-1303", Split::Train, Kind::LevelSet(1303)),
+    spec("level-set-1304", Split::Train, Kind::LevelSet(1304)),
+    spec("level-set-1305", Split::Validation, Kind::LevelSet(1305)),
 ];
 
 /// `base` with a hard edge: its density raised to the power 0.35.
@@ -181,8 +208,10 @@ const fn soft(base: &'static Kind) -> Kind {
 
 /// The first volume of the `more-seeds` set in [`ALL`].
 const MORE_SEEDS_FROM: &str = "cumulus-105";
-/// The first volume of the `remapped` set in [`ALL`]: it and every volume after it.
+/// The first volume of the `remapped` set in [`ALL`].
 const REMAPPED_FROM: &str = "sharp-cumulus-108";
+/// The first volume of the `new-families` set in [`ALL`]: it and every volume after it.
+const NEW_FAMILIES_FROM: &str = "towers-1001";
 
 /// The `more-seeds` set: three more seeds of every cloud family trained on and two more
 /// augmented clouds (26 training volumes, data set v9 of the model card).
@@ -196,7 +225,16 @@ pub fn more_seeds() -> Vec<&'static VolumeSpec> {
 /// for edge profiles the generators do not make (12 training volumes and 1 validation volume,
 /// data set v10 of the model card).
 pub fn remapped() -> Vec<&'static VolumeSpec> {
-    ALL[position(REMAPPED_FROM)..].iter().collect()
+    ALL[position(REMAPPED_FROM)..position(NEW_FAMILIES_FROM)]
+        .iter()
+        .collect()
+}
+
+/// The `new-families` set: four generator families no other set samples (towering cumulus,
+/// anvils, domain-warped fBm, level-set clouds), 16 training and 4 validation volumes (data
+/// set v11 of the model card).
+pub fn new_families() -> Vec<&'static VolumeSpec> {
+    ALL[position(NEW_FAMILIES_FROM)..].iter().collect()
 }
 
 /// Where the volume called `name` is in [`ALL`].
@@ -204,13 +242,14 @@ fn position(name: &str) -> usize {
     ALL.iter().position(|v| v.name == name).expect("listed")
 }
 
-/// The volumes of a named set (`first-data-sets`, `more-seeds`, `remapped`) by name; `None` for
-/// any other.
+/// The volumes of a named set (`first-data-sets`, `more-seeds`, `remapped`, `new-families`) by
+/// name; `None` for any other.
 pub fn named_set(name: &str) -> Option<Vec<&'static str>> {
     match name {
         "first-data-sets" => Some(FIRST_DATA_SETS.to_vec()),
         "more-seeds" => Some(more_seeds().iter().map(|v| v.name).collect()),
         "remapped" => Some(remapped().iter().map(|v| v.name).collect()),
+        "new-families" => Some(new_families().iter().map(|v| v.name).collect()),
         _ => None,
     }
 }
@@ -248,6 +287,10 @@ impl Kind {
             Kind::Deck(s) => procedural::deck(res, s),
             Kind::Fragments(s) => procedural::fragments(res, s),
             Kind::Eroded(s) => procedural::eroded(res, s),
+            Kind::Towers(s) => procedural::towers(res, s),
+            Kind::Anvil(s) => procedural::anvil(res, s),
+            Kind::Warped(s) => procedural::warped(res, s),
+            Kind::LevelSet(s) => procedural::level_set(res, s),
             Kind::Cellular(s) => procedural::cellular(res, s),
             Kind::Plume(s) => procedural::plume(res, s),
             Kind::Augmented(s, blur, noise) => {
@@ -286,6 +329,10 @@ impl VolumeSpec {
             Kind::Deck(_) => "deck",
             Kind::Fragments(_) => "fragments",
             Kind::Eroded(_) => "eroded",
+            Kind::Towers(_) => "towers",
+            Kind::Anvil(_) => "anvil",
+            Kind::Warped(_) => "warped",
+            Kind::LevelSet(_) => "level-set",
             Kind::Cellular(_) => "cellular",
             Kind::Plume(_) => "plume",
             Kind::Augmented(..) => "augmented",
@@ -386,6 +433,23 @@ mod tests {
             let v = by_name(name).expect("listed");
             assert!(v.split != Split::Test && v.family() == "remapped", "{name}");
             assert!(!default.contains(name) && !more.contains(name), "{name}");
+        }
+        let new = named_set("new-families").expect("named");
+        assert_eq!(new.len(), 20);
+        for name in &new {
+            let v = by_name(name).expect("listed");
+            assert!(v.split != Split::Test && v.is_cloud(), "{name}");
+            assert!(
+                !default.contains(name) && !more.contains(name) && !remapped.contains(name),
+                "{name}"
+            );
+            // A family of its own: no volume outside the set comes from its generator.
+            assert!(
+                ALL.iter()
+                    .filter(|w| w.family() == v.family())
+                    .all(|w| new.contains(&w.name)),
+                "{name}"
+            );
         }
         assert_eq!(named_set("first-data-sets").map(|s| s.len()), Some(17));
         assert_eq!(named_set("cumulus-101"), None);

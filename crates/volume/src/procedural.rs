@@ -1,6 +1,7 @@
 //! Seeded, deterministic procedural volumes: a cumulus-like cloud (the embedded default scene),
 //! stratus, wispy and dense-core clouds, generators made differently (cellular Worley cumulus,
-//! ridged fBm, layered decks, plumes, fragments, eroded cumulus), analytic shapes, and the
+//! ridged fBm, layered decks, plumes, fragments, eroded cumulus, towering cumulus, anvils,
+//! domain-warped fBm, level-set clouds), analytic shapes, and the
 //! paper's blur / noise-mixing augmentations.
 //!
 //! Only `+`, `*`, `floor` and comparisons are used on `f32`, so the same seed gives the same
@@ -433,6 +434,170 @@ pub fn eroded(res: usize, seed: u64) -> DenseGrid {
     DenseGrid::new([res; 3], data).expect("finite")
 }
 
+/// A towering cumulus (congestus): a stack of four to seven blobs rising from a flat base,
+/// narrowing and drifting sideways as they rise, their surface displaced by fBm and their
+/// density ramping up over a wide band inside: taller than wide, unlike the other clouds.
+pub fn towers(res: usize, seed: u64) -> DenseGrid {
+    let mut rng = SplitMix(seed ^ 0x544F_5752);
+    let n = 4 + (rng.next_u64() % 4) as usize;
+    let base = rng.range(0.08, 0.14);
+    let top = rng.range(0.78, 0.9);
+    let drift = [rng.range(-0.15, 0.15), rng.range(-0.15, 0.15)];
+    let blobs: Vec<([f32; 3], f32)> = (0..n)
+        .map(|i| {
+            let t = i as f32 / (n - 1) as f32;
+            let r = (0.2 - 0.09 * t) * rng.range(0.85, 1.15);
+            let y = base + r * 0.7 + t * (top - base - 0.2);
+            let c = [
+                0.5 + drift[0] * t + rng.range(-0.05, 0.05),
+                y,
+                0.5 + drift[1] * t + rng.range(-0.05, 0.05),
+            ];
+            (c, r)
+        })
+        .collect();
+    let noise_seed = rng.next_u64();
+    field(res, |p| {
+        let shape = blobs
+            .iter()
+            .map(|(c, r)| {
+                let d2 = (0..3).map(|a| (p[a] - c[a]) * (p[a] - c[a])).sum::<f32>();
+                1.0 - d2 / (r * r)
+            })
+            .fold(f32::NEG_INFINITY, f32::max);
+        if shape < -0.8 {
+            return 0.0;
+        }
+        let n = fbm(p.map(|v| v * 10.0), 4, noise_seed);
+        let d = shape + 0.8 * (n - 0.5);
+        smoothstep(0.0, 0.6, d) * smoothstep(base, base + 0.03, p[1]) * face_margin(p)
+    })
+}
+
+/// A cumulonimbus anvil: a narrow turbulent column under a wide flat sheet that thins toward
+/// its rim and is sheared downwind, its detail stretched horizontally (fibrous): a thin, wide
+/// and a thick, narrow part in one volume.
+pub fn anvil(res: usize, seed: u64) -> DenseGrid {
+    let mut rng = SplitMix(seed ^ 0x414E_5649);
+    let axis = [rng.range(0.4, 0.6), rng.range(0.4, 0.6)];
+    let column = rng.range(0.08, 0.13);
+    let sheet = rng.range(0.66, 0.78);
+    let (reach, half) = (rng.range(0.3, 0.42), rng.range(0.06, 0.1));
+    let shear = [rng.range(-0.12, 0.12), rng.range(-0.12, 0.12)];
+    let (column_seed, sheet_seed) = (rng.next_u64(), rng.next_u64());
+    field(res, |p| {
+        let (dx, dz) = (p[0] - axis[0], p[2] - axis[1]);
+        let widen = 1.0 + 0.8 * smoothstep(0.1, sheet, p[1]);
+        let rc = column * widen;
+        let col = if p[1] > 0.1 && p[1] < sheet {
+            1.0 - (dx * dx + dz * dz) / (rc * rc)
+        } else {
+            f32::NEG_INFINITY
+        };
+        let (sx, sz) = (
+            dx - shear[0] * (p[1] - sheet),
+            dz - shear[1] * (p[1] - sheet),
+        );
+        let rr = ((sx - shear[0]) * (sx - shear[0]) + (sz - shear[1]) * (sz - shear[1])).sqrt();
+        let thickness = half * (1.0 - rr / reach);
+        let lay = if thickness > 0.0 {
+            1.0 - (p[1] - sheet).abs() / thickness
+        } else {
+            f32::NEG_INFINITY
+        };
+        let shape = col.max(lay);
+        if shape < -1.0 {
+            return 0.0;
+        }
+        let fibres = fbm([p[0] * 4.0, p[1] * 18.0, p[2] * 4.0], 4, sheet_seed);
+        let turbulence = fbm(p.map(|v| v * 9.0), 4, column_seed);
+        let n = if lay > col { fibres } else { turbulence };
+        smoothstep(0.0, 0.35, shape + 1.4 * (n - 0.5)) * face_margin(p)
+    })
+}
+
+/// A vector of three fBm fields (seeds `seed`, `seed + 1`, `seed + 2`) minus one half.
+fn fbm3(p: [f32; 3], octaves: u32, seed: u64) -> [f32; 3] {
+    [0, 1, 2].map(|k| fbm(p, octaves, seed.wrapping_add(k * 0x9E37)) - 0.5)
+}
+
+/// Twice domain-warped fBm (the noise looked up at a point moved by noise that is itself
+/// moved by noise), thresholded inside an ellipsoid: swirled, advected-looking structure with a
+/// spectrum none of the other generators has.
+pub fn warped(res: usize, seed: u64) -> DenseGrid {
+    let mut rng = SplitMix(seed ^ 0x5741_5250);
+    let threshold = rng.range(0.44, 0.5);
+    let axes = [
+        rng.range(0.3, 0.4),
+        rng.range(0.2, 0.3),
+        rng.range(0.3, 0.4),
+    ];
+    let strength = rng.range(0.25, 0.45);
+    let (s1, s2, s3) = (rng.next_u64(), rng.next_u64(), rng.next_u64());
+    field(res, |p| {
+        let e = (0..3)
+            .map(|a| ((p[a] - 0.5) / axes[a]) * ((p[a] - 0.5) / axes[a]))
+            .sum::<f32>();
+        if e > 1.0 {
+            return 0.0;
+        }
+        let q = fbm3(p.map(|v| v * 2.5), 3, s1);
+        let r = fbm3([0, 1, 2].map(|a| p[a] * 2.5 + 4.0 * strength * q[a]), 3, s2);
+        let n = fbm([0, 1, 2].map(|a| p[a] * 6.0 + 3.0 * strength * r[a]), 4, s3);
+        smoothstep(threshold, threshold + 0.08, n) * smoothstep(1.0, 0.5, e) * face_margin(p)
+    })
+}
+
+/// A level-set cloud: 10 to 18 ellipsoids joined by a smooth minimum of their signed
+/// distances, the surface displaced by fBm, and the density rising linearly with depth below
+/// the surface over a band of 0.04 to 0.16 of the grid: a sharp edge over a smooth ramp, the
+/// way modelled production clouds are made.
+pub fn level_set(res: usize, seed: u64) -> DenseGrid {
+    let mut rng = SplitMix(seed ^ 0x4C45_5645);
+    let n = 10 + (rng.next_u64() % 9) as usize;
+    let ellipsoids: Vec<([f32; 3], [f32; 3])> = (0..n)
+        .map(|_| {
+            let c = [
+                rng.range(0.3, 0.7),
+                rng.range(0.35, 0.6),
+                rng.range(0.3, 0.7),
+            ];
+            let r = rng.range(0.07, 0.16);
+            (
+                c,
+                [
+                    r * rng.range(0.8, 1.5),
+                    r * rng.range(0.6, 1.0),
+                    r * rng.range(0.8, 1.5),
+                ],
+            )
+        })
+        .collect();
+    let depth = rng.range(0.04, 0.16);
+    let blend = rng.range(0.03, 0.08);
+    let noise_seed = rng.next_u64();
+    field(res, |p| {
+        let mut sd = f32::MAX;
+        for (c, r) in &ellipsoids {
+            let q = [0, 1, 2].map(|a| (p[a] - c[a]) / r[a]);
+            let e = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt();
+            let d = (e - 1.0) * r[0].min(r[1]).min(r[2]);
+            // Polynomial smooth minimum (blend width `blend`).
+            let h = (0.5 + 0.5 * (sd - d) / blend).clamp(0.0, 1.0);
+            sd = if sd == f32::MAX {
+                d
+            } else {
+                sd + (d - sd) * h - blend * h * (1.0 - h)
+            };
+        }
+        if sd > 0.1 {
+            return 0.0;
+        }
+        let displaced = sd + 0.06 * (fbm(p.map(|v| v * 12.0), 4, noise_seed) - 0.5);
+        (-displaced / depth).clamp(0.0, 1.0) * face_margin(p)
+    })
+}
+
 /// Analytic test and training shapes of uniform density 1 with a soft (one-voxel) edge.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Shape {
@@ -571,6 +736,10 @@ mod tests {
             shape(Shape::Shell, 24),
             shape(Shape::Model, 24),
             augment(&cumulus(24, 3), 2, 0.5, 9),
+            towers(24, 3),
+            anvil(24, 3),
+            warped(24, 3),
+            level_set(24, 3),
         ];
         for (i, g) in grids.iter().enumerate() {
             let s = g.stats();
@@ -581,6 +750,8 @@ mod tests {
         }
         assert_eq!(stratus(24, 3), grids[0]);
         assert_eq!(augment(&cumulus(24, 3), 2, 0.5, 9), grids[8]);
+        assert_eq!(level_set(24, 3), grids[12]);
+        assert_ne!(level_set(24, 4), grids[12]);
     }
 
     #[test]
