@@ -231,6 +231,18 @@ pub fn dense_core(res: usize, seed: u64) -> DenseGrid {
     DenseGrid::new([res; 3], data).expect("finite")
 }
 
+/// The union of balls (centre, radius): the largest `1 - |p - c|^2 / r^2` over them (1 at a
+/// centre, 0 on its sphere, negative outside every ball).
+fn ball_union(p: [f32; 3], balls: &[([f32; 3], f32)]) -> f32 {
+    balls
+        .iter()
+        .map(|(c, r)| {
+            let d2 = (0..3).map(|a| (p[a] - c[a]) * (p[a] - c[a])).sum::<f32>();
+            1.0 - d2 / (r * r)
+        })
+        .fold(f32::NEG_INFINITY, f32::max)
+}
+
 /// Squared distance to the nearest feature point (one jittered point per unit cell), Worley's
 /// F1 squared, for p in cell units: 0 at a cell's point, about 0.3 and more between points.
 fn worley2(p: [f32; 3], seed: u64) -> f32 {
@@ -275,13 +287,7 @@ pub fn cellular(res: usize, seed: u64) -> DenseGrid {
     let base = rng.range(0.22, 0.32);
     let (coarse, fine) = (rng.next_u64(), rng.next_u64());
     field(res, |p| {
-        let shape = lobes
-            .iter()
-            .map(|(c, r)| {
-                let d2 = (0..3).map(|a| (p[a] - c[a]) * (p[a] - c[a])).sum::<f32>();
-                1.0 - d2 / (r * r)
-            })
-            .fold(f32::NEG_INFINITY, f32::max);
+        let shape = ball_union(p, &lobes);
         if shape < -0.8 {
             return 0.0;
         }
@@ -396,13 +402,7 @@ pub fn fragments(res: usize, seed: u64) -> DenseGrid {
         .collect();
     let noise_seed = rng.next_u64();
     field(res, |p| {
-        let shape = puffs
-            .iter()
-            .map(|(c, r)| {
-                let d2 = (0..3).map(|a| (p[a] - c[a]) * (p[a] - c[a])).sum::<f32>();
-                1.0 - d2 / (r * r)
-            })
-            .fold(f32::NEG_INFINITY, f32::max);
+        let shape = ball_union(p, &puffs);
         if shape < -1.0 {
             return 0.0;
         }
@@ -458,13 +458,7 @@ pub fn towers(res: usize, seed: u64) -> DenseGrid {
         .collect();
     let noise_seed = rng.next_u64();
     field(res, |p| {
-        let shape = blobs
-            .iter()
-            .map(|(c, r)| {
-                let d2 = (0..3).map(|a| (p[a] - c[a]) * (p[a] - c[a])).sum::<f32>();
-                1.0 - d2 / (r * r)
-            })
-            .fold(f32::NEG_INFINITY, f32::max);
+        let shape = ball_union(p, &blobs);
         if shape < -0.8 {
             return 0.0;
         }
