@@ -298,6 +298,14 @@ pub fn cellular(res: usize, seed: u64) -> DenseGrid {
     })
 }
 
+/// `sum ((p - 0.5) / axes)^2`: below 1 inside the ellipsoid of semi-axes `axes` centred in
+/// the unit cube, 1 on its surface.
+fn ellipsoid_radius2(p: [f32; 3], axes: [f32; 3]) -> f32 {
+    (0..3)
+        .map(|a| ((p[a] - 0.5) / axes[a]) * ((p[a] - 0.5) / axes[a]))
+        .sum::<f32>()
+}
+
 /// Ridged multifractal fBm (sharp crests where a noise octave crosses its middle) inside a
 /// flattened ellipsoid, thresholded: a spectrum and a threshold unlike [`cumulus`]'s.
 pub fn ridged(res: usize, seed: u64) -> DenseGrid {
@@ -310,9 +318,7 @@ pub fn ridged(res: usize, seed: u64) -> DenseGrid {
     ];
     let noise_seed = rng.next_u64();
     field(res, |p| {
-        let e = (0..3)
-            .map(|a| ((p[a] - 0.5) / axes[a]) * ((p[a] - 0.5) / axes[a]))
-            .sum::<f32>();
+        let e = ellipsoid_radius2(p, axes);
         if e > 1.0 {
             return 0.0;
         }
@@ -488,6 +494,8 @@ pub fn anvil(res: usize, seed: u64) -> DenseGrid {
         } else {
             f32::NEG_INFINITY
         };
+        // The sheet tilts with height by `shear` and its centre sits `shear` downwind of the
+        // column's axis.
         let (sx, sz) = (
             dx - shear[0] * (p[1] - sheet),
             dz - shear[1] * (p[1] - sheet),
@@ -510,7 +518,7 @@ pub fn anvil(res: usize, seed: u64) -> DenseGrid {
     })
 }
 
-/// A vector of three fBm fields (seeds `seed`, `seed + 1`, `seed + 2`) minus one half.
+/// A vector of three fBm fields (seeds `seed + k * 0x9E37`, k = 0, 1, 2) minus one half.
 fn fbm3(p: [f32; 3], octaves: u32, seed: u64) -> [f32; 3] {
     [0, 1, 2].map(|k| fbm(p, octaves, seed.wrapping_add(k * 0x9E37)) - 0.5)
 }
@@ -529,9 +537,7 @@ pub fn warped(res: usize, seed: u64) -> DenseGrid {
     let strength = rng.range(0.25, 0.45);
     let (s1, s2, s3) = (rng.next_u64(), rng.next_u64(), rng.next_u64());
     field(res, |p| {
-        let e = (0..3)
-            .map(|a| ((p[a] - 0.5) / axes[a]) * ((p[a] - 0.5) / axes[a]))
-            .sum::<f32>();
+        let e = ellipsoid_radius2(p, axes);
         if e > 1.0 {
             return 0.0;
         }
@@ -571,19 +577,19 @@ pub fn level_set(res: usize, seed: u64) -> DenseGrid {
     let blend = rng.range(0.03, 0.08);
     let noise_seed = rng.next_u64();
     field(res, |p| {
-        let mut sd = f32::MAX;
-        for (c, r) in &ellipsoids {
-            let q = [0, 1, 2].map(|a| (p[a] - c[a]) / r[a]);
-            let e = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt();
-            let d = (e - 1.0) * r[0].min(r[1]).min(r[2]);
+        let sd = ellipsoids
+            .iter()
+            .map(|(c, r)| {
+                let q = [0, 1, 2].map(|a| (p[a] - c[a]) / r[a]);
+                let e = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt();
+                (e - 1.0) * r[0].min(r[1]).min(r[2])
+            })
             // Polynomial smooth minimum (blend width `blend`).
-            let h = (0.5 + 0.5 * (sd - d) / blend).clamp(0.0, 1.0);
-            sd = if sd == f32::MAX {
-                d
-            } else {
+            .reduce(|sd, d| {
+                let h = (0.5 + 0.5 * (sd - d) / blend).clamp(0.0, 1.0);
                 sd + (d - sd) * h - blend * h * (1.0 - h)
-            };
-        }
+            })
+            .expect("at least ten ellipsoids");
         if sd > 0.1 {
             return 0.0;
         }
