@@ -52,6 +52,11 @@ pub struct GenDataArgs {
     /// slider range; MIN = MAX fixes it, e.g. to label the density a quality table renders at).
     #[arg(long, value_parser = parse_range)]
     pub density_range: Option<(f32, f32)>,
+    /// Round each drawn g to a multiple of this step (0: continuous g), so that each g's phase
+    /// LUT is built once and reused for every later group and volume: makes many groups and g
+    /// values per volume cheap where the LUT pass is slow (seconds on lavapipe).
+    #[arg(long, default_value_t = 0.0)]
+    pub g_step: f32,
     /// Label queries per GPU dispatch.
     #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=65536))]
     pub batch: u32,
@@ -95,6 +100,7 @@ pub fn run(a: &GenDataArgs) -> Result<(), Box<dyn std::error::Error>> {
         seed: a.seed,
         ..DatasetConfig::default()
     };
+    config.ranges.g_step = a.g_step;
     if let Some((lo, hi)) = a.density_range {
         config.ranges.density_scale = [lo, hi];
     }

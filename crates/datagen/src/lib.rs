@@ -51,6 +51,18 @@ pub struct Ranges {
     pub g: [f32; 2],
     /// Probability of a non-negative g.
     pub g_positive: f32,
+    /// If positive, each drawn g is rounded to a multiple of this step (then clamped into
+    /// `g`), so a run meets the same few g values again and again and builds each one's phase
+    /// LUT once (seconds on lavapipe), reusing it for every volume and group after that; this
+    /// is what makes many light groups and g values per volume affordable. 0: g is continuous
+    /// (data sets v1-v11). Left out of the fingerprint when 0, so those data sets' manifests
+    /// stay valid.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub g_step: f32,
+}
+
+fn is_zero(v: &f32) -> bool {
+    *v == 0.0
 }
 
 impl Default for Ranges {
@@ -59,6 +71,7 @@ impl Default for Ranges {
             density_scale: [0.5, 512.0],
             g: [-0.95, 0.95],
             g_positive: 0.8,
+            g_step: 0.0,
         }
     }
 }
@@ -140,6 +153,12 @@ impl DatasetConfig {
         if !density_ok || !g_ok || !(0.0..=1.0).contains(&r.g_positive) {
             return bad(format!(
                 "ranges {r:?}: need 0 < density min <= max < inf, -1 < g min <= 0 <= g max < 1, g_positive in [0, 1]"
+            ));
+        }
+        if !(0.0..=0.5).contains(&r.g_step) {
+            return bad(format!(
+                "g step {}: must be 0 (continuous) or in (0, 0.5]",
+                r.g_step
             ));
         }
         self.volumes
@@ -245,10 +264,15 @@ pub fn group_parameters(config: &DatasetConfig, unit: Unit) -> ([f32; 3], f32) {
 }
 
 fn draw_g(rng: &mut Rng, r: &Ranges) -> f32 {
-    if rng.uniform() < r.g_positive {
+    let g = if rng.uniform() < r.g_positive {
         r.g[1] * rng.uniform()
     } else {
         r.g[0] * rng.uniform()
+    };
+    if r.g_step > 0.0 {
+        ((g / r.g_step).round() * r.g_step).clamp(r.g[0], r.g[1])
+    } else {
+        g
     }
 }
 
@@ -431,6 +455,8 @@ pub struct Generator {
     walker: LabelWalker,
     descriptors: DescriptorPass,
     current: Option<(String, GpuScene)>,
+    /// Phase LUTs built so far, by g's bits (only when the ranges' `g_step` bounds how many).
+    phase_luts: HashMap<u32, Vec<f32>>,
     /// Label queries per dispatch (bounds a dispatch's run time and memory).
     pub batch: usize,
 }
@@ -453,8 +479,15 @@ impl Generator {
             walker: LabelWalker::new(ctx)?,
             descriptors: DescriptorPass::new(ctx)?,
             current: None,
+            phase_luts: HashMap::new(),
             batch: 64,
         })
+    }
+
+    /// How many phase LUTs the generator holds for reuse (distinct g values met so far when the
+    /// ranges' `g_step` is positive; 0 otherwise).
+    pub fn phase_luts_held(&self) -> usize {
+        self.phase_luts.len()
     }
 
     /// Builds `name` at the config's resolution into `self.current` unless it is there.
@@ -607,7 +640,19 @@ impl Generator {
                 density_scale,
                 g,
             };
+            let reuse_lut = config.ranges.g_step > 0.0;
+            let cached = match self.phase_luts.get(&g.to_bits()) {
+                Some(texels) if reuse_lut => {
+                    scene.load_phase_lut(ctx, g, texels)?;
+                    true
+                }
+                _ => false,
+            };
             scene.update(ctx, &inputs)?;
+            if reuse_lut && !cached {
+                self.phase_luts
+                    .insert(g.to_bits(), scene.read_phase_lut(ctx)?);
+            }
             let id_base =
                 ((unit.volume * config.groups_per_volume + unit.group) * config.g_per_group + gi)
                     .wrapping_mul(config.points_per_g);

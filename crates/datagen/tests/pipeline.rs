@@ -7,7 +7,8 @@
 //! MRPNN_REQUIRE_GPU=1 / MRPNN_REQUIRE_TRAINER=1 (set by `.ci/run`) make that a failure.
 
 use mrpnn_datagen::{
-    DatasetConfig, Generator, Unit, unit_done, units, write_manifest, write_shard,
+    DatasetConfig, Generator, Unit, config_fingerprint, unit_done, units, write_manifest,
+    write_shard,
 };
 use mrpnn_nn::{DESCRIPTOR_WIDTH, Descriptor, FEATURES, Network, POINTS, Weights, decode};
 use mrpnn_render::{GpuContext, NetworkPass, NetworkWeights};
@@ -99,6 +100,72 @@ fn shards_are_disjoint_and_cover_every_unit() {
     joined.sort_by_key(|u| (u.volume, u.group));
     assert_eq!(joined, all);
     assert_eq!(all.len(), 10);
+}
+
+#[test]
+fn g_step_is_validated_and_absent_from_old_fingerprints() {
+    let mut c = tiny_config();
+    assert!(
+        !config_fingerprint(&c).contains("g_step"),
+        "v1-v11 manifests stay valid"
+    );
+    c.ranges.g_step = 0.25;
+    c.validate().unwrap();
+    assert!(config_fingerprint(&c).contains("\"g_step\":0.25"));
+    for bad in [-0.1, 0.6, f32::NAN] {
+        c.ranges.g_step = bad;
+        let e = c.validate().unwrap_err().to_string();
+        assert!(e.contains("g step"), "{bad}: {e}");
+    }
+}
+
+/// With a g step the generator builds each g's phase LUT once and reuses it across groups and
+/// volumes; the shards are bit-identical to those of generators that build every LUT.
+#[test]
+fn reused_phase_luts_leave_shards_unchanged() {
+    let test = "reused_phase_luts_leave_shards_unchanged";
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(test, GpuContext::new()) else {
+        return;
+    };
+    let mut config = tiny_config();
+    config.volumes.truncate(1);
+    config.groups_per_volume = 2;
+    config.g_per_group = 2;
+    config.points_per_g = 16;
+    config.walks = 8;
+    // g in [0, 0.95] on a 0.5 grid: 0, 0.5 or (clamped) 0.95.
+    config.ranges.g = [0.0, 0.95];
+    config.ranges.g_positive = 1.0;
+    config.ranges.g_step = 0.5;
+    config.validate().unwrap();
+    let all = units(&config, (0, 1));
+    let mut reusing = Generator::new(&ctx).unwrap();
+    let mut gs = Vec::new();
+    for u in &all {
+        let (bytes, _) = reusing.run_unit(&ctx, &config, *u, |_| {}).unwrap();
+        let (fresh, _) = Generator::new(&ctx)
+            .unwrap()
+            .run_unit(&ctx, &config, *u, |_| {})
+            .unwrap();
+        for name in ["descriptor", "orders", "label_mean", "query"] {
+            assert!(
+                tensor(&bytes, name) == tensor(&fresh, name),
+                "unit {u:?}: {name} differs with reused LUTs"
+            );
+        }
+        let (_, query) = tensor(&bytes, "query");
+        gs.extend(query.chunks(7).map(|q| q[6]));
+    }
+    assert!(
+        gs.iter().all(|g| [0.0, 0.5, 0.95].contains(g)),
+        "g on the 0.5 grid: {gs:?}"
+    );
+    let mut distinct: Vec<u32> = gs.iter().map(|g| g.to_bits()).collect();
+    distinct.sort_unstable();
+    distinct.dedup();
+    // 4 draws onto at most 3 values: some LUT was reused, and one is held per value.
+    assert_eq!(reusing.phase_luts_held(), distinct.len());
+    assert!(distinct.len() < all.len() * config.g_per_group as usize);
 }
 
 #[test]

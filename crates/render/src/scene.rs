@@ -161,7 +161,8 @@ fn feature_texture(
         format: wgpu::TextureFormat::R32Float,
         usage: wgpu::TextureUsages::STORAGE_BINDING
             | wgpu::TextureUsages::TEXTURE_BINDING
-            | wgpu::TextureUsages::COPY_SRC,
+            | wgpu::TextureUsages::COPY_SRC
+            | wgpu::TextureUsages::COPY_DST,
         view_formats: &[],
     })
 }
@@ -600,6 +601,60 @@ impl GpuScene {
     /// Reads the phase LUT back (index `i + 512 * j`), for tests and tools.
     pub fn read_phase_lut(&self, ctx: &GpuContext) -> Result<Vec<f32>, RenderError> {
         readback::read_r32f_level(ctx, &self.features()?.phase_lut, 0)
+    }
+
+    /// Installs `texels` (index `i + 512 * j`, as [`Self::read_phase_lut`] returns them from a
+    /// scene that built the LUT at the same `g`) as the phase LUT for `g`, so the next update
+    /// at `g` skips the phase LUT pass. Data generation builds each g's LUT once this way and
+    /// reuses it across volumes (the pass takes seconds on lavapipe). The texels are not
+    /// checked against `g`: they are the caller's to match.
+    pub fn load_phase_lut(
+        &mut self,
+        ctx: &GpuContext,
+        g: f32,
+        texels: &[f32],
+    ) -> Result<(), RenderError> {
+        let n = sizes::PHASE_LUT_RESOLUTION;
+        if !(g.is_finite() && g.abs() < 1.0) {
+            return Err(RenderError::InvalidParameter(format!(
+                "phase LUT g {g}: must be in (-1, 1)"
+            )));
+        }
+        if texels.len() != (n * n) as usize {
+            return Err(RenderError::InvalidParameter(format!(
+                "a phase LUT is {n} x {n} texels; got {} values",
+                texels.len()
+            )));
+        }
+        if let Some(i) = texels.iter().position(|t| !t.is_finite()) {
+            return Err(RenderError::InvalidParameter(format!(
+                "phase LUT texel {i} is {}: texels must be finite",
+                texels[i]
+            )));
+        }
+        self.ensure_features(ctx)?;
+        let f = self.features.as_mut().expect("made above");
+        ctx.queue.write_texture(
+            wgpu::TexelCopyTextureInfo {
+                texture: &f.phase_lut,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            bytemuck::cast_slice(texels),
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(n * 4),
+                rows_per_image: Some(n),
+            },
+            wgpu::Extent3d {
+                width: n,
+                height: n,
+                depth_or_array_layers: 1,
+            },
+        );
+        f.lut_key = Some(g.to_bits());
+        Ok(())
     }
 
     /// Reads every feature back (for the CPU descriptor twin in tests and tools).

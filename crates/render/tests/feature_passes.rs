@@ -422,3 +422,50 @@ fn caches_rebuild_only_what_changed() {
         assert!(features.update(&ctx, &bad).is_err(), "{bad:?}");
     }
 }
+
+#[test]
+fn a_loaded_phase_lut_replaces_the_pass_exactly() {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(
+        "a_loaded_phase_lut_replaces_the_pass_exactly",
+        GpuContext::new(),
+    ) else {
+        return;
+    };
+    let at = |g| FeatureInputs {
+        light: [0.0, 1.0, 0.0],
+        density_scale: 10.0,
+        g,
+    };
+    // Built by the pass on one scene, installed into another volume's scene.
+    let built_lut = built(&ctx, &procedural::constant([8, 8, 8], 0.5), &at(0.6))
+        .read_phase_lut(&ctx)
+        .unwrap();
+    let mut scene = built(&ctx, &procedural::cumulus(16, 3), &at(-0.3));
+    let other_lut = scene.read_phase_lut(&ctx).unwrap();
+    assert!(max_abs_diff(&built_lut, &other_lut) > 0.01, "g 0.6 vs -0.3");
+    scene.load_phase_lut(&ctx, 0.6, &built_lut).unwrap();
+    let rebuilt = scene.update(&ctx, &at(0.6)).unwrap();
+    assert!(!rebuilt.phase_lut, "the loaded LUT is used as it is");
+    assert_eq!(scene.counts().phase_lut, 1);
+    assert_eq!(scene.read_phase_lut(&ctx).unwrap(), built_lut);
+    // Another g rebuilds as before.
+    assert!(scene.update(&ctx, &at(-0.3)).unwrap().phase_lut);
+    assert_eq!(scene.read_phase_lut(&ctx).unwrap(), other_lut);
+
+    let n = sizes::PHASE_LUT_RESOLUTION as usize;
+    let short = scene
+        .load_phase_lut(&ctx, 0.6, &built_lut[1..])
+        .unwrap_err();
+    assert!(short.to_string().contains("512 x 512"), "{short}");
+    let mut nan = built_lut.clone();
+    nan[n + 3] = f32::NAN;
+    let bad = scene.load_phase_lut(&ctx, 0.6, &nan).unwrap_err();
+    assert!(
+        bad.to_string().contains(&format!("texel {}", n + 3)),
+        "{bad}"
+    );
+    let bad_g = scene.load_phase_lut(&ctx, 1.0, &built_lut).unwrap_err();
+    assert!(bad_g.to_string().contains("(-1, 1)"), "{bad_g}");
+    // A refused load leaves the scene's LUT and key alone.
+    assert!(!scene.update(&ctx, &at(-0.3)).unwrap().phase_lut);
+}
