@@ -634,25 +634,7 @@ impl GpuScene {
         }
         self.ensure_features(ctx)?;
         let f = self.features.as_mut().expect("made above");
-        ctx.queue.write_texture(
-            wgpu::TexelCopyTextureInfo {
-                texture: &f.phase_lut,
-                mip_level: 0,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
-            },
-            bytemuck::cast_slice(texels),
-            wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(n * 4),
-                rows_per_image: Some(n),
-            },
-            wgpu::Extent3d {
-                width: n,
-                height: n,
-                depth_or_array_layers: 1,
-            },
-        );
+        crate::volume::write_r32f(ctx, &f.phase_lut, [n, n, 1], texels);
         f.lut_key = Some(g.to_bits());
         Ok(())
     }

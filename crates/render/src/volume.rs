@@ -104,9 +104,16 @@ fn r32f_3d(ctx: &GpuContext, label: &str, dims: [u32; 3], data: &[f32]) -> wgpu:
         usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
         view_formats: &[],
     });
+    write_r32f(ctx, &t, dims, data);
+    t
+}
+
+/// Writes `data` (x fastest, then y, then z) into level 0 of the R32Float `texture` of `dims`
+/// texels (depth 1 for a 2D texture); the texture needs `COPY_DST`.
+pub(crate) fn write_r32f(ctx: &GpuContext, texture: &wgpu::Texture, dims: [u32; 3], data: &[f32]) {
     ctx.queue.write_texture(
         wgpu::TexelCopyTextureInfo {
-            texture: &t,
+            texture,
             mip_level: 0,
             origin: wgpu::Origin3d::ZERO,
             aspect: wgpu::TextureAspect::All,
@@ -117,9 +124,12 @@ fn r32f_3d(ctx: &GpuContext, label: &str, dims: [u32; 3], data: &[f32]) -> wgpu:
             bytes_per_row: Some(dims[0] * 4),
             rows_per_image: Some(dims[1]),
         },
-        size,
+        wgpu::Extent3d {
+            width: dims[0],
+            height: dims[1],
+            depth_or_array_layers: dims[2],
+        },
     );
-    t
 }
 
 /// A hash of a grid's dimensions, voxel size and values: equal grids, equal keys.
