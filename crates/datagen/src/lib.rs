@@ -455,7 +455,8 @@ pub struct Generator {
     walker: LabelWalker,
     descriptors: DescriptorPass,
     current: Option<(String, GpuScene)>,
-    /// Phase LUTs built so far, by g's bits (only when the ranges' `g_step` bounds how many).
+    /// Phase LUTs built so far, by g's bits (kept only when the ranges' `g_step` bounds how
+    /// many; used for any config, since a LUT depends on g alone).
     phase_luts: HashMap<u32, Vec<f32>>,
     /// Label queries per dispatch (bounds a dispatch's run time and memory).
     pub batch: usize,
@@ -640,16 +641,14 @@ impl Generator {
                 density_scale,
                 g,
             };
-            let reuse_lut = config.ranges.g_step > 0.0;
-            let cached = match self.phase_luts.get(&g.to_bits()) {
-                Some(texels) if reuse_lut => {
-                    scene.load_phase_lut(ctx, g, texels)?;
-                    true
-                }
-                _ => false,
-            };
+            // A held LUT is right for its g whatever the config; LUTs are kept only with a step.
+            let held = self.phase_luts.get(&g.to_bits());
+            if let Some(texels) = held {
+                scene.load_phase_lut(ctx, g, texels)?;
+            }
+            let built_here = held.is_none();
             scene.update(ctx, &inputs)?;
-            if reuse_lut && !cached {
+            if config.ranges.g_step > 0.0 && built_here {
                 self.phase_luts
                     .insert(g.to_bits(), scene.read_phase_lut(ctx)?);
             }
