@@ -38,7 +38,8 @@ pub struct GenDataArgs {
     /// sets v7 and v8); `first-data-sets`: the 17 volumes the model card's first data sets (v1,
     /// v2) sampled; `more-seeds`: 26 more training volumes of the same families (v9);
     /// `remapped`: 13 clouds of those families with their density raised to a power (v10);
-    /// `new-families`: 20 volumes of four more generators (v11).
+    /// `new-families`: 20 volumes of four more generators (v11). Names and set names mix, in
+    /// order: `more-seeds,new-families` samples both sets.
     #[arg(long, value_delimiter = ',')]
     pub volumes: Option<Vec<String>>,
     /// This run's part, K/N: units i with i % N == K (independent, mergeable pieces).
@@ -105,12 +106,7 @@ pub fn run(a: &GenDataArgs) -> Result<(), Box<dyn std::error::Error>> {
         config.ranges.density_scale = [lo, hi];
     }
     if let Some(v) = &a.volumes {
-        config.volumes = match v.as_slice() {
-            [one] => mrpnn_datagen::volumes::named_set(one)
-                .map(|set| set.iter().map(|s| s.to_string()).collect()),
-            _ => None,
-        }
-        .unwrap_or_else(|| v.clone());
+        config.volumes = expand_volume_sets(v);
     }
     config.validate()?;
     crate::output::check_dir(&a.out)?;
@@ -180,4 +176,50 @@ pub fn run(a: &GenDataArgs) -> Result<(), Box<dyn std::error::Error>> {
         manifest.points
     );
     Ok(())
+}
+
+/// The volume names of `--volumes`, with each set name (`more-seeds`, ...) replaced in place by
+/// its volumes; a volume listed twice is kept once, at its first place.
+fn expand_volume_sets(names: &[String]) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for name in names {
+        let expanded = match mrpnn_datagen::volumes::named_set(name) {
+            Some(set) => set.iter().map(|s| s.to_string()).collect(),
+            None => vec![name.clone()],
+        };
+        for v in expanded {
+            if !out.contains(&v) {
+                out.push(v);
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::expand_volume_sets;
+    use mrpnn_datagen::volumes::named_set;
+
+    fn strings(v: &[&str]) -> Vec<String> {
+        v.iter().map(|s| s.to_string()).collect()
+    }
+
+    #[test]
+    fn set_names_expand_in_place_and_mix_with_volume_names() {
+        let more = strings(&named_set("more-seeds").expect("named"));
+        let new = strings(&named_set("new-families").expect("named"));
+        // One set alone: exactly that set, as v9-v11 were made.
+        assert_eq!(expand_volume_sets(&strings(&["more-seeds"])), more);
+        // Two sets and a plain name, in the order given.
+        let got = expand_volume_sets(&strings(&["sphere", "more-seeds", "new-families"]));
+        let mut want = strings(&["sphere"]);
+        want.extend(more.iter().cloned());
+        want.extend(new.iter().cloned());
+        assert_eq!(got, want);
+        // A repeat is kept once; an unknown name is passed on for the config to refuse.
+        let got = expand_volume_sets(&strings(&["more-seeds", "more-seeds", "no-such"]));
+        assert_eq!(got.len(), more.len() + 1);
+        assert_eq!(got.last().map(String::as_str), Some("no-such"));
+    }
 }
