@@ -112,6 +112,29 @@ struct Row {
     ours_brightness: f64,
 }
 
+/// How far ours may trail the baseline in a cell before the summary counts it: not at all in
+/// the paper's setting (`AUTHORS_G`, albedo 1), by up to this factor elsewhere (the held-out
+/// families' bound in the model card).
+const BASELINE_BOUND: f64 = 1.1;
+
+/// Of `rows`, how many have ours above the baseline's bound (see `BASELINE_BOUND`), and how many
+/// of those are in the paper's setting; `None` without a baseline.
+fn over_baseline_bound(rows: &[&Row]) -> Option<(usize, usize)> {
+    let mut over = (0, 0);
+    for r in rows {
+        let bound = if r.authors_setting {
+            1.0
+        } else {
+            BASELINE_BOUND
+        };
+        if r.ours > r.base? * bound {
+            over.0 += 1;
+            over.1 += usize::from(r.authors_setting);
+        }
+    }
+    Some(over)
+}
+
 /// Every (light name, light direction, g, albedo) cell of a volume, in the table's order.
 fn cells() -> impl Iterator<Item = (&'static str, [f32; 3], f32, [f32; 3])> {
     LIGHTS.into_iter().flat_map(|(name, l)| {
@@ -415,18 +438,23 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
         let ours = r.iter().map(|x| x.ours).sum::<f64>() / n;
         let base = r.iter().map(|x| x.base).sum::<Option<f64>>().map(|b| b / n);
         let wide = r.iter().filter(|x| x.ours < x.single * 0.5).count();
-        Some((single, base, ours, wide, r.len()))
+        Some((single, base, ours, wide, over_baseline_bound(&r), r.len()))
     };
     writeln!(md)?;
     for (group, what) in GROUPS.iter().enumerate() {
-        if let Some((s, b, o, wide, n)) = summary(group) {
+        if let Some((s, b, o, wide, over, n)) = summary(group) {
             writeln!(
                 md,
                 "Mean over {what}: single {s:.2}, baseline {}, ours {o:.2}{}; ours below half of \
-                 single scattering in {wide} of {n}.",
+                 single scattering in {wide} of {n}{}.",
                 b.map(|b| format!("{b:.2}")).unwrap_or("-".into()),
                 b.map(|b| format!(" ({:+.0}% vs baseline)", 100.0 * (o / b - 1.0)))
-                    .unwrap_or_default()
+                    .unwrap_or_default(),
+                over.map(|(all, authors)| format!(
+                    "; above the baseline (at g {AUTHORS_G}, albedo 1) or {BASELINE_BOUND}x it \
+                     (elsewhere) in {all} of {n}, {authors} of them at g {AUTHORS_G}, albedo 1"
+                ))
+                .unwrap_or_default()
             )?;
         }
     }
@@ -463,4 +491,38 @@ pub fn run(a: &QualityArgs) -> Result<(), Box<dyn std::error::Error>> {
     }
     crate::output::write_report(a.out.as_deref(), &md)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(authors_setting: bool, base: Option<f64>, ours: f64) -> Row {
+        Row {
+            group: 1,
+            light: "side",
+            authors_setting,
+            single: 10.0,
+            base,
+            ours,
+            base_brightness: None,
+            ours_brightness: 1.0,
+        }
+    }
+
+    #[test]
+    fn the_baseline_bound_is_strict_at_the_papers_setting_and_10_percent_elsewhere() {
+        let rows = [
+            row(true, Some(1.0), 1.01), // over: the paper's setting allows no excess
+            row(true, Some(1.0), 1.0),  // equal: not over
+            row(false, Some(1.0), 1.09),
+            row(false, Some(1.0), 1.11), // over
+            row(false, Some(2.0), 1.0),
+        ];
+        let refs: Vec<&Row> = rows.iter().collect();
+        assert_eq!(over_baseline_bound(&refs), Some((2, 1)));
+        // Without a baseline there is nothing to count against.
+        let none = [row(false, None, 1.0)];
+        assert_eq!(over_baseline_bound(&none.iter().collect::<Vec<_>>()), None);
+    }
 }
