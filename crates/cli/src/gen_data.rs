@@ -58,6 +58,11 @@ pub struct GenDataArgs {
     /// values per volume cheap where the LUT pass is slow (seconds on lavapipe).
     #[arg(long, default_value_t = 0.0)]
     pub g_step: f32,
+    /// Half-width of the central box the point-sampling rays aim at, in unit-cube units:
+    /// 0.35 (data sets v1-v21) or up to 0.5, the whole cube, which samples the clouds' rims
+    /// as a camera sees them (v22).
+    #[arg(long, default_value_t = mrpnn_datagen::CENTRAL_TARGET)]
+    pub target_half_width: f32,
     /// Label queries per GPU dispatch.
     #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=65536))]
     pub batch: u32,
@@ -102,6 +107,7 @@ pub fn run(a: &GenDataArgs) -> Result<(), Box<dyn std::error::Error>> {
         ..DatasetConfig::default()
     };
     config.ranges.g_step = a.g_step;
+    config.ranges.target_half_width = a.target_half_width;
     if let Some((lo, hi)) = a.density_range {
         config.ranges.density_scale = [lo, hi];
     }

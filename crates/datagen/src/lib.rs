@@ -59,6 +59,24 @@ pub struct Ranges {
     /// stay valid.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub g_step: f32,
+    /// Half-width, in unit-cube units, of the central box `[-w, w]^3` that the point-sampling
+    /// rays aim at. [`CENTRAL_TARGET`] (data sets v1-v21) seldom sends a ray past the
+    /// volume's rim; 0.5 aims them over the whole cube, nearer to how a camera's rays cover a
+    /// cloud's silhouette (model card, "The front-lit error is in the sampling of points").
+    /// Left out of the fingerprint at [`CENTRAL_TARGET`], so earlier manifests stay valid.
+    #[serde(default = "central_target", skip_serializing_if = "is_central_target")]
+    pub target_half_width: f32,
+}
+
+/// The ray targets' half-width of data sets v1-v21 (unit-cube units).
+pub const CENTRAL_TARGET: f32 = 0.35;
+
+fn central_target() -> f32 {
+    CENTRAL_TARGET
+}
+
+fn is_central_target(v: &f32) -> bool {
+    *v == CENTRAL_TARGET
 }
 
 fn is_zero(v: &f32) -> bool {
@@ -72,6 +90,7 @@ impl Default for Ranges {
             g: [-0.95, 0.95],
             g_positive: 0.8,
             g_step: 0.0,
+            target_half_width: CENTRAL_TARGET,
         }
     }
 }
@@ -159,6 +178,12 @@ impl DatasetConfig {
             return bad(format!(
                 "g step {}: must be 0 (continuous) or in (0, 0.5]",
                 r.g_step
+            ));
+        }
+        if !(r.target_half_width > 0.0 && r.target_half_width <= 0.5) {
+            return bad(format!(
+                "ray target half-width {}: must be in (0, 0.5] (the unit cube's half-width)",
+                r.target_half_width
             ));
         }
         self.volumes
@@ -308,12 +333,15 @@ pub struct ViewCell {
 }
 
 /// Points drawn at the first collisions of camera rays from random viewpoints outside the
-/// volume, aimed at random points of its central region; each with a random stencil roll.
+/// volume, aimed at random points of the box `[-target_half_width, target_half_width]^3`;
+/// each with a random stencil roll.
+#[allow(clippy::too_many_arguments)]
 fn sample_points(
     ctx: &GpuContext,
     walker: &LabelWalker,
     scene: &GpuScene,
     density_scale: f32,
+    target_half_width: f32,
     rng: &mut Rng,
     count: usize,
     seed: u32,
@@ -328,7 +356,8 @@ fn sample_points(
         let rays: Vec<CollisionRay> = (0..need * 4)
             .map(|i| {
                 let eye = rng.unit_vector().map(|v| 1.6 * v);
-                let target = [0, 1, 2].map(|_| 0.7 * rng.uniform() - 0.35);
+                let w = target_half_width;
+                let target = [0, 1, 2].map(|_| 2.0 * w * rng.uniform() - w);
                 CollisionRay {
                     origin: eye,
                     id: round * 1_000_003 + i as u32,
@@ -660,6 +689,7 @@ impl Generator {
                 &self.walker,
                 scene,
                 density_scale,
+                config.ranges.target_half_width,
                 &mut rng,
                 config.points_per_g as usize,
                 id_base ^ (config.seed as u32),

@@ -119,6 +119,24 @@ fn g_step_is_validated_and_absent_from_old_fingerprints() {
     }
 }
 
+#[test]
+fn target_half_width_is_validated_and_absent_from_old_fingerprints() {
+    let mut c = tiny_config();
+    assert_eq!(c.ranges.target_half_width, mrpnn_datagen::CENTRAL_TARGET);
+    assert!(
+        !config_fingerprint(&c).contains("target_half_width"),
+        "v1-v21 manifests stay valid"
+    );
+    c.ranges.target_half_width = 0.5;
+    c.validate().unwrap();
+    assert!(config_fingerprint(&c).contains("\"target_half_width\":0.5"));
+    for bad in [0.0, -0.1, 0.6, f32::NAN] {
+        c.ranges.target_half_width = bad;
+        let e = c.validate().unwrap_err().to_string();
+        assert!(e.contains("ray target half-width"), "{bad}: {e}");
+    }
+}
+
 /// With a g step the generator builds each g's phase LUT once and reuses it across groups and
 /// volumes; the shards are bit-identical to those of generators that build every LUT.
 #[test]
