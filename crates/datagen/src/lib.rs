@@ -332,20 +332,20 @@ pub struct ViewCell {
     pub size: u32,
 }
 
-/// Points drawn at the first collisions of camera rays from random viewpoints outside the
-/// volume, aimed at random points of the box `[-target_half_width, target_half_width]^3`;
-/// each with a random stencil roll.
-#[allow(clippy::too_many_arguments)]
+/// `config.points_per_g` points drawn at the first collisions of camera rays from random
+/// viewpoints outside the volume, aimed at random points of the box `[-w, w]^3` (w: the
+/// ranges' `target_half_width`); each with a random stencil roll.
 fn sample_points(
     ctx: &GpuContext,
     walker: &LabelWalker,
     scene: &GpuScene,
     density_scale: f32,
-    target_half_width: f32,
+    config: &DatasetConfig,
     rng: &mut Rng,
-    count: usize,
     seed: u32,
 ) -> Result<Vec<PointQuery>, DatagenError> {
+    let count = config.points_per_g as usize;
+    let w = config.ranges.target_half_width;
     let mut points = Vec::with_capacity(count);
     // Thin media let most rays through: try up to 32 rounds of 4x the points still needed.
     for round in 0..32u32 {
@@ -356,7 +356,6 @@ fn sample_points(
         let rays: Vec<CollisionRay> = (0..need * 4)
             .map(|i| {
                 let eye = rng.unit_vector().map(|v| 1.6 * v);
-                let w = target_half_width;
                 let target = [0, 1, 2].map(|_| 2.0 * w * rng.uniform() - w);
                 CollisionRay {
                     origin: eye,
@@ -689,9 +688,8 @@ impl Generator {
                 &self.walker,
                 scene,
                 density_scale,
-                config.ranges.target_half_width,
+                config,
                 &mut rng,
-                config.points_per_g as usize,
                 id_base ^ (config.seed as u32),
             )?;
             let labeller = Labeller {
