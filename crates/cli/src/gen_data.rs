@@ -63,6 +63,15 @@ pub struct GenDataArgs {
     /// as a camera sees them (v22).
     #[arg(long, default_value_t = mrpnn_datagen::CENTRAL_TARGET)]
     pub target_half_width: f32,
+    /// Draw each sampling ray's eye at an angle to the sun uniform in [0, 180] degrees instead
+    /// of uniformly on the sphere, so front- and back-lit views come about twice as often (v23).
+    #[arg(long)]
+    pub uniform_eye_sun_angle: bool,
+    /// Aim each sampling ray at a uniform point of the default camera's image plane (through
+    /// the volume's centre, facing the eye) instead of the box of --target-half-width, so
+    /// points fall where a render's pixels put them (v24).
+    #[arg(long, conflicts_with = "target_half_width")]
+    pub image_plane_targets: bool,
     /// Label queries per GPU dispatch.
     #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=65536))]
     pub batch: u32,
@@ -108,6 +117,8 @@ pub fn run(a: &GenDataArgs) -> Result<(), Box<dyn std::error::Error>> {
     };
     config.ranges.g_step = a.g_step;
     config.ranges.target_half_width = a.target_half_width;
+    config.ranges.uniform_eye_sun_angle = a.uniform_eye_sun_angle;
+    config.ranges.image_plane_targets = a.image_plane_targets;
     if let Some((lo, hi)) = a.density_range {
         config.ranges.density_scale = [lo, hi];
     }

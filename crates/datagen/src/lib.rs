@@ -66,7 +66,24 @@ pub struct Ranges {
     /// Left out of the fingerprint at [`CENTRAL_TARGET`], so earlier manifests stay valid.
     #[serde(default = "central_target", skip_serializing_if = "is_central_target")]
     pub target_half_width: f32,
+    /// If true, each point-sampling ray's eye is drawn so that its angle to the group's sun is
+    /// uniform in [0, 180] degrees (azimuth uniform): front- and back-lit views, narrow cones
+    /// that eyes uniform on the sphere (false: data sets v1-v22) seldom draw, come about twice
+    /// as often. Left out of the fingerprint when false, so earlier manifests stay valid.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub uniform_eye_sun_angle: bool,
+    /// If true, each point-sampling ray aims at a uniform point of the square, facing its eye
+    /// through the volume's centre, that the default camera's image covers (half-width
+    /// [`DEFAULT_IMAGE_HALF_WIDTH`], randomly rolled), as a render's pixels do; the box of
+    /// `target_half_width` is then unused. False: data sets v1-v23. Left out of the
+    /// fingerprint when false, so earlier manifests stay valid.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub image_plane_targets: bool,
 }
+
+/// Half-width, in unit-cube units, of the default camera's image (45-degree field of view from
+/// 1.6 away) on the plane through the volume's centre: 1.6 tan(22.5 degrees).
+pub const DEFAULT_IMAGE_HALF_WIDTH: f32 = 0.662_742_4;
 
 /// The ray targets' half-width of data sets v1-v21 (unit-cube units).
 pub const CENTRAL_TARGET: f32 = 0.35;
@@ -83,6 +100,10 @@ fn is_zero(v: &f32) -> bool {
     *v == 0.0
 }
 
+fn is_false(v: &bool) -> bool {
+    !*v
+}
+
 impl Default for Ranges {
     fn default() -> Ranges {
         Ranges {
@@ -91,6 +112,8 @@ impl Default for Ranges {
             g_positive: 0.8,
             g_step: 0.0,
             target_half_width: CENTRAL_TARGET,
+            uniform_eye_sun_angle: false,
+            image_plane_targets: false,
         }
     }
 }
@@ -332,20 +355,52 @@ pub struct ViewCell {
     pub size: u32,
 }
 
-/// `config.points_per_g` points drawn at the first collisions of camera rays from random
-/// viewpoints outside the volume, aimed at random points of the box `[-w, w]^3` (w: the
-/// ranges' `target_half_width`); each with a random stencil roll.
+/// A viewpoint's direction from the volume's centre: uniform on the sphere, or (with the
+/// ranges' `uniform_eye_sun_angle`) at an angle to `light` drawn uniformly in [0, pi].
+fn draw_eye_direction(rng: &mut Rng, ranges: &Ranges, light: [f32; 3]) -> [f32; 3] {
+    if !ranges.uniform_eye_sun_angle {
+        return rng.unit_vector();
+    }
+    let theta = std::f32::consts::PI * rng.uniform();
+    let across = roll(rng, light);
+    let (s, c) = theta.sin_cos();
+    normalize([0, 1, 2].map(|a| c * light[a] + s * across[a]))
+}
+
+/// One point-sampling ray: an eye 1.6 from the centre (see [`draw_eye_direction`]) and the
+/// point it aims at, uniform in the box `[-w, w]^3` (w: the ranges' `target_half_width`) or,
+/// with the ranges' `image_plane_targets`, on the default camera's image plane.
+fn draw_ray(rng: &mut Rng, ranges: &Ranges, light: [f32; 3]) -> ([f32; 3], [f32; 3]) {
+    let eye_direction = draw_eye_direction(rng, ranges, light);
+    let target = if ranges.image_plane_targets {
+        let right = roll(rng, eye_direction);
+        let up = cross(eye_direction, right);
+        let h = DEFAULT_IMAGE_HALF_WIDTH;
+        let (x, y) = (
+            h * (2.0 * rng.uniform() - 1.0),
+            h * (2.0 * rng.uniform() - 1.0),
+        );
+        [0, 1, 2].map(|a| x * right[a] + y * up[a])
+    } else {
+        let w = ranges.target_half_width;
+        [0, 1, 2].map(|_| 2.0 * w * rng.uniform() - w)
+    };
+    (eye_direction.map(|v| 1.6 * v), target)
+}
+
+/// `config.points_per_g` points drawn at the first collisions of the rays of [`draw_ray`],
+/// each with a random stencil roll.
 fn sample_points(
     ctx: &GpuContext,
     walker: &LabelWalker,
     scene: &GpuScene,
-    density_scale: f32,
+    inputs: &FeatureInputs,
     config: &DatasetConfig,
     rng: &mut Rng,
     seed: u32,
 ) -> Result<Vec<PointQuery>, DatagenError> {
     let count = config.points_per_g as usize;
-    let w = config.ranges.target_half_width;
+    let density_scale = inputs.density_scale;
     let mut points = Vec::with_capacity(count);
     // Thin media let most rays through: try up to 32 rounds of 4x the points still needed.
     for round in 0..32u32 {
@@ -355,8 +410,7 @@ fn sample_points(
         }
         let rays: Vec<CollisionRay> = (0..need * 4)
             .map(|i| {
-                let eye = rng.unit_vector().map(|v| 1.6 * v);
-                let target = [0, 1, 2].map(|_| 2.0 * w * rng.uniform() - w);
+                let (eye, target) = draw_ray(rng, &config.ranges, inputs.light);
                 CollisionRay {
                     origin: eye,
                     id: round * 1_000_003 + i as u32,
@@ -687,7 +741,7 @@ impl Generator {
                 ctx,
                 &self.walker,
                 scene,
-                density_scale,
+                &inputs,
                 config,
                 &mut rng,
                 id_base ^ (config.seed as u32),
@@ -861,4 +915,72 @@ pub fn write_shard(dir: &Path, name: &str, bytes: &[u8]) -> Result<(), DatagenEr
         source,
     })?;
     std::fs::rename(&tmp, &path).map_err(|source| DatagenError::Io { path, source })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Fraction of 100,000 drawn eyes within `degrees` of the sun.
+    fn fraction_within(ranges: &Ranges, light: [f32; 3], degrees: f32) -> f64 {
+        let mut rng = Rng::new(5, 0, 0, 0);
+        let cos_max = degrees.to_radians().cos();
+        let n = 100_000;
+        let near = (0..n)
+            .filter(|_| {
+                let e = draw_eye_direction(&mut rng, ranges, light);
+                let len = (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt();
+                assert!((len - 1.0).abs() < 1e-5, "eye direction {e:?} is not unit");
+                e[0] * light[0] + e[1] * light[1] + e[2] * light[2] >= cos_max
+            })
+            .count();
+        near as f64 / n as f64
+    }
+
+    /// Within 30 degrees of the sun: (1 - cos 30) / 2 = 6.70% of eyes on the sphere, 30/180 =
+    /// 16.67% with the uniform angle. Binomial standard errors at n = 1e5 are under 0.12%, so
+    /// 0.5% tolerances cannot fail by chance and separate the two by 20 of them.
+    #[test]
+    fn uniform_eye_sun_angle_draws_front_lit_eyes_as_often_as_its_angle_says() {
+        let light = normalize([0.3, -0.4, 0.8]);
+        let mut ranges = Ranges::default();
+        let sphere = fraction_within(&ranges, light, 30.0);
+        assert!((sphere - 0.0670).abs() < 0.005, "sphere: {sphere}");
+        ranges.uniform_eye_sun_angle = true;
+        for (degrees, expected) in [(30.0, 30.0 / 180.0), (90.0, 0.5), (150.0, 150.0 / 180.0)] {
+            let got = fraction_within(&ranges, light, degrees);
+            assert!(
+                (got - expected).abs() < 0.005,
+                "{degrees} deg: {got}, want {expected}"
+            );
+        }
+    }
+
+    /// Image-plane targets lie on the plane through the centre facing the eye, inside the
+    /// default camera's square, and fill it: their extreme coordinates come within 1% of it.
+    #[test]
+    fn image_plane_targets_fill_the_default_cameras_square() {
+        let ranges = Ranges {
+            image_plane_targets: true,
+            ..Ranges::default()
+        };
+        let mut rng = Rng::new(7, 0, 0, 0);
+        let h = DEFAULT_IMAGE_HALF_WIDTH;
+        let mut widest = 0f32;
+        for _ in 0..10_000 {
+            let (eye, target) = draw_ray(&mut rng, &ranges, [0.0, 0.0, 1.0]);
+            let along = (0..3).map(|a| eye[a] * target[a]).sum::<f32>() / 1.6;
+            assert!(
+                along.abs() < 1e-5,
+                "target {target:?} is off the image plane of {eye:?}"
+            );
+            let r = (0..3).map(|a| target[a] * target[a]).sum::<f32>().sqrt();
+            assert!(
+                r <= h * 2f32.sqrt() + 1e-5,
+                "target {target:?} is outside the image"
+            );
+            widest = widest.max(r);
+        }
+        assert!(widest > 0.99 * h * 2f32.sqrt(), "widest target {widest}");
+    }
 }
