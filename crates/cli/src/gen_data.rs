@@ -53,6 +53,11 @@ pub struct GenDataArgs {
     /// slider range; MIN = MAX fixes it, e.g. to label the density a quality table renders at).
     #[arg(long, value_parser = parse_range)]
     pub density_range: Option<(f32, f32)>,
+    /// g range MIN,MAX (MIN <= 0 <= MAX), drawn uniformly over it (default: [-0.95, 0.95],
+    /// non-negative with probability 0.8, as the viewer's slider), e.g. 0,0.9 to label only the
+    /// forward-scattering media of clouds.
+    #[arg(long, value_parser = parse_range)]
+    pub g_range: Option<(f32, f32)>,
     /// Round each drawn g to a multiple of this step (0: continuous g), so that each g's phase
     /// LUT is built once and reused for every later group and volume: makes many groups and g
     /// values per volume cheap where the LUT pass is slow (seconds on lavapipe).
@@ -119,6 +124,10 @@ pub fn run(a: &GenDataArgs) -> Result<(), Box<dyn std::error::Error>> {
     config.ranges.target_half_width = a.target_half_width;
     config.ranges.uniform_eye_sun_angle = a.uniform_eye_sun_angle;
     config.ranges.image_plane_targets = a.image_plane_targets;
+    if let Some((lo, hi)) = a.g_range {
+        config.ranges.g = [lo, hi];
+        config.ranges.g_positive = if hi > lo { hi / (hi - lo) } else { 1.0 };
+    }
     if let Some((lo, hi)) = a.density_range {
         config.ranges.density_scale = [lo, hi];
     }
