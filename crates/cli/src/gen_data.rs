@@ -56,7 +56,7 @@ pub struct GenDataArgs {
     /// g range MIN,MAX (MIN <= 0 <= MAX), drawn uniformly over it (default: [-0.95, 0.95],
     /// non-negative with probability 0.8, as the viewer's slider), e.g. 0,0.9 to label only the
     /// forward-scattering media of clouds.
-    #[arg(long, value_parser = parse_range)]
+    #[arg(long, value_parser = parse_range, allow_hyphen_values = true)]
     pub g_range: Option<(f32, f32)>,
     /// Round each drawn g to a multiple of this step (0: continuous g), so that each g's phase
     /// LUT is built once and reused for every later group and volume: makes many groups and g
@@ -72,11 +72,6 @@ pub struct GenDataArgs {
     /// of uniformly on the sphere, so front- and back-lit views come about twice as often (v23).
     #[arg(long)]
     pub uniform_eye_sun_angle: bool,
-    /// Aim each sampling ray at a uniform point of the default camera's image plane (through
-    /// the volume's centre, facing the eye) instead of the box of --target-half-width, so
-    /// points fall where a render's pixels put them (v24).
-    #[arg(long, conflicts_with = "target_half_width")]
-    pub image_plane_targets: bool,
     /// Label queries per GPU dispatch.
     #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=65536))]
     pub batch: u32,
@@ -123,7 +118,6 @@ pub fn run(a: &GenDataArgs) -> Result<(), Box<dyn std::error::Error>> {
     config.ranges.g_step = a.g_step;
     config.ranges.target_half_width = a.target_half_width;
     config.ranges.uniform_eye_sun_angle = a.uniform_eye_sun_angle;
-    config.ranges.image_plane_targets = a.image_plane_targets;
     if let Some((lo, hi)) = a.g_range {
         config.ranges.g = [lo, hi];
         config.ranges.g_positive = if hi > lo { hi / (hi - lo) } else { 1.0 };

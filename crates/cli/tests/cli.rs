@@ -116,7 +116,7 @@ fn reference_renders_a_scene_file_and_compare_reads_it() {
 fn gen_data_and_quality_reject_bad_settings_before_any_work() {
     let dir = temp_dir("gen-data-bad");
     let out = dir.to_string_lossy().into_owned();
-    let cases: [(&[&str], &str); 7] = [
+    let cases: [(&[&str], &str); 9] = [
         (&["gen-data", "--out", &out, "--shard", "3/2"], "0 <= K < N"),
         (&["gen-data", "--out", &out, "--walks", "0"], "walks is 0"),
         (
@@ -134,6 +134,14 @@ fn gen_data_and_quality_reject_bad_settings_before_any_work() {
         (
             &["gen-data", "--out", &out, "--density-range", "0,inf"],
             "density min <= max",
+        ),
+        (
+            &["gen-data", "--out", &out, "--g-range", "0.2,0.9"],
+            "g min <= 0 <= g max",
+        ),
+        (
+            &["gen-data", "--out", &out, "--g-range", "-0.5,1"],
+            "g min <= 0 <= g max < 1",
         ),
         (&["quality", "--volumes", "nope"], "unknown volume \"nope\""),
     ];

@@ -72,18 +72,7 @@ pub struct Ranges {
     /// as often. Left out of the fingerprint when false, so earlier manifests stay valid.
     #[serde(default, skip_serializing_if = "is_false")]
     pub uniform_eye_sun_angle: bool,
-    /// If true, each point-sampling ray aims at a uniform point of the square, facing its eye
-    /// through the volume's centre, that the default camera's image covers (half-width
-    /// [`DEFAULT_IMAGE_HALF_WIDTH`], randomly rolled), as a render's pixels do; the box of
-    /// `target_half_width` is then unused. False: data sets v1-v23. Left out of the
-    /// fingerprint when false, so earlier manifests stay valid.
-    #[serde(default, skip_serializing_if = "is_false")]
-    pub image_plane_targets: bool,
 }
-
-/// Half-width, in unit-cube units, of the default camera's image (45-degree field of view from
-/// 1.6 away) on the plane through the volume's centre: 1.6 tan(22.5 degrees).
-pub const DEFAULT_IMAGE_HALF_WIDTH: f32 = 0.662_742_4;
 
 /// The ray targets' half-width of data sets v1-v21 (unit-cube units).
 pub const CENTRAL_TARGET: f32 = 0.35;
@@ -113,7 +102,6 @@ impl Default for Ranges {
             g_step: 0.0,
             target_half_width: CENTRAL_TARGET,
             uniform_eye_sun_angle: false,
-            image_plane_targets: false,
         }
     }
 }
@@ -368,24 +356,11 @@ fn draw_eye_direction(rng: &mut Rng, ranges: &Ranges, light: [f32; 3]) -> [f32; 
 }
 
 /// One point-sampling ray: an eye 1.6 from the centre (see [`draw_eye_direction`]) and the
-/// point it aims at, uniform in the box `[-w, w]^3` (w: the ranges' `target_half_width`) or,
-/// with the ranges' `image_plane_targets`, on the default camera's image plane.
+/// point it aims at, uniform in the box `[-w, w]^3` (w: the ranges' `target_half_width`).
 fn draw_ray(rng: &mut Rng, ranges: &Ranges, light: [f32; 3]) -> ([f32; 3], [f32; 3]) {
-    let eye_direction = draw_eye_direction(rng, ranges, light);
-    let target = if ranges.image_plane_targets {
-        let right = roll(rng, eye_direction);
-        let up = cross(eye_direction, right);
-        let h = DEFAULT_IMAGE_HALF_WIDTH;
-        let (x, y) = (
-            h * (2.0 * rng.uniform() - 1.0),
-            h * (2.0 * rng.uniform() - 1.0),
-        );
-        [0, 1, 2].map(|a| x * right[a] + y * up[a])
-    } else {
-        let w = ranges.target_half_width;
-        [0, 1, 2].map(|_| 2.0 * w * rng.uniform() - w)
-    };
-    (eye_direction.map(|v| 1.6 * v), target)
+    let eye = draw_eye_direction(rng, ranges, light).map(|v| 1.6 * v);
+    let w = ranges.target_half_width;
+    (eye, [0, 1, 2].map(|_| 2.0 * w * rng.uniform() - w))
 }
 
 /// `config.points_per_g` points drawn at the first collisions of the rays of [`draw_ray`],
@@ -954,33 +929,5 @@ mod tests {
                 "{degrees} deg: {got}, want {expected}"
             );
         }
-    }
-
-    /// Image-plane targets lie on the plane through the centre facing the eye, inside the
-    /// default camera's square, and fill it: their extreme coordinates come within 1% of it.
-    #[test]
-    fn image_plane_targets_fill_the_default_cameras_square() {
-        let ranges = Ranges {
-            image_plane_targets: true,
-            ..Ranges::default()
-        };
-        let mut rng = Rng::new(7, 0, 0, 0);
-        let h = DEFAULT_IMAGE_HALF_WIDTH;
-        let mut widest = 0f32;
-        for _ in 0..10_000 {
-            let (eye, target) = draw_ray(&mut rng, &ranges, [0.0, 0.0, 1.0]);
-            let along = (0..3).map(|a| eye[a] * target[a]).sum::<f32>() / 1.6;
-            assert!(
-                along.abs() < 1e-5,
-                "target {target:?} is off the image plane of {eye:?}"
-            );
-            let r = (0..3).map(|a| target[a] * target[a]).sum::<f32>().sqrt();
-            assert!(
-                r <= h * 2f32.sqrt() + 1e-5,
-                "target {target:?} is outside the image"
-            );
-            widest = widest.max(r);
-        }
-        assert!(widest > 0.99 * h * 2f32.sqrt(), "widest target {widest}");
     }
 }

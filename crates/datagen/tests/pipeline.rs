@@ -138,26 +138,15 @@ fn target_half_width_is_validated_and_absent_from_old_fingerprints() {
 }
 
 #[test]
-fn camera_like_sampling_switches_are_absent_from_old_fingerprints() {
-    let c = tiny_config();
-    for (name, set) in [
-        (
-            "uniform_eye_sun_angle",
-            (|c: &mut DatasetConfig| c.ranges.uniform_eye_sun_angle = true) as fn(&mut _),
-        ),
-        ("image_plane_targets", |c| {
-            c.ranges.image_plane_targets = true
-        }),
-    ] {
-        assert!(
-            !config_fingerprint(&c).contains(name),
-            "{name}: v1-v22 manifests stay valid"
-        );
-        let mut on = c.clone();
-        set(&mut on);
-        on.validate().unwrap();
-        assert!(config_fingerprint(&on).contains(&format!("\"{name}\":true")));
-    }
+fn uniform_eye_sun_angle_is_absent_from_old_fingerprints() {
+    let mut c = tiny_config();
+    assert!(
+        !config_fingerprint(&c).contains("uniform_eye_sun_angle"),
+        "v1-v22 manifests stay valid"
+    );
+    c.ranges.uniform_eye_sun_angle = true;
+    c.validate().unwrap();
+    assert!(config_fingerprint(&c).contains("\"uniform_eye_sun_angle\":true"));
 }
 
 /// With a g step the generator builds each g's phase LUT once and reuses it across groups and
