@@ -119,8 +119,7 @@ pub fn run(a: &GenDataArgs) -> Result<(), Box<dyn std::error::Error>> {
     config.ranges.target_half_width = a.target_half_width;
     config.ranges.uniform_eye_sun_angle = a.uniform_eye_sun_angle;
     if let Some((lo, hi)) = a.g_range {
-        config.ranges.g = [lo, hi];
-        config.ranges.g_positive = if hi > lo { hi / (hi - lo) } else { 1.0 };
+        config.ranges.set_uniform_g(lo, hi);
     }
     if let Some((lo, hi)) = a.density_range {
         config.ranges.density_scale = [lo, hi];

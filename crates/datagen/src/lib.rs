@@ -93,6 +93,16 @@ fn is_false(v: &bool) -> bool {
     !*v
 }
 
+impl Ranges {
+    /// Sets g to be drawn uniformly over [lo, hi] (lo <= 0 <= hi): `g_positive` is then the
+    /// share of the range at or above 0. Setting `g` alone keeps the old `g_positive`, so a
+    /// range starting at 0 would put that share of the draws at exactly 0.
+    pub fn set_uniform_g(&mut self, lo: f32, hi: f32) {
+        self.g = [lo, hi];
+        self.g_positive = if hi > lo { hi / (hi - lo) } else { 1.0 };
+    }
+}
+
 impl Default for Ranges {
     fn default() -> Ranges {
         Ranges {
