@@ -72,6 +72,11 @@ pub struct GenDataArgs {
     /// of uniformly on the sphere, so front- and back-lit views come about twice as often (v23).
     #[arg(long)]
     pub uniform_eye_sun_angle: bool,
+    /// Points kept per sampling ray, at most: its first collision, then later vertices of a
+    /// walk scattering on from it (HG g 0.857), as the authors' generator samples its points;
+    /// 1 (v1-v26): first collisions only.
+    #[arg(long, default_value_t = 1)]
+    pub path_vertices: u32,
     /// Label queries per GPU dispatch.
     #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=65536))]
     pub batch: u32,
@@ -118,6 +123,7 @@ pub fn run(a: &GenDataArgs) -> Result<(), Box<dyn std::error::Error>> {
     config.ranges.g_step = a.g_step;
     config.ranges.target_half_width = a.target_half_width;
     config.ranges.uniform_eye_sun_angle = a.uniform_eye_sun_angle;
+    config.ranges.path_vertices = a.path_vertices;
     if let Some((lo, hi)) = a.g_range {
         config.ranges.set_uniform_g(lo, hi);
     }

@@ -72,6 +72,34 @@ pub struct Ranges {
     /// as often. Left out of the fingerprint when false, so earlier manifests stay valid.
     #[serde(default, skip_serializing_if = "is_false")]
     pub uniform_eye_sun_angle: bool,
+    /// Collisions kept per point-sampling ray, at most: the first, then those of a walk that
+    /// scatters on from it by HG([`PATH_VERTEX_G`]), as the authors' generator (`dataGen.cu`)
+    /// samples points: a later vertex is kept when it lies at least [`PATH_VERTEX_SPACING`]
+    /// from the one before, else one time in ten, and it is seen along the camera ray three
+    /// times in four, else along the walk. This puts points inside the medium, not only on
+    /// the skin a camera's rays first meet. 1 (data sets v1-v26): first collisions only. Left
+    /// out of the fingerprint at 1, so earlier manifests stay valid.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub path_vertices: u32,
+}
+
+/// The asymmetry of the walk that carries a point-sampling ray on from its first collision
+/// ([`Ranges::path_vertices`]): the authors' fixed g, forward, so the walk goes deeper.
+pub const PATH_VERTEX_G: f32 = 0.857;
+
+/// The distance (unit-cube units) a later vertex of a point-sampling walk must lie from the
+/// one before to be kept always (closer ones: one time in ten): the authors' 1/8.
+pub const PATH_VERTEX_SPACING: f32 = 0.125;
+
+/// The most collisions per point-sampling ray that [`Ranges::path_vertices`] may ask for.
+pub const MAX_PATH_VERTICES: u32 = 8;
+
+fn one() -> u32 {
+    1
+}
+
+fn is_one(v: &u32) -> bool {
+    *v == 1
 }
 
 /// The ray targets' half-width of data sets v1-v21 (unit-cube units).
@@ -112,6 +140,7 @@ impl Default for Ranges {
             g_step: 0.0,
             target_half_width: CENTRAL_TARGET,
             uniform_eye_sun_angle: false,
+            path_vertices: 1,
         }
     }
 }
@@ -205,6 +234,12 @@ impl DatasetConfig {
             return bad(format!(
                 "ray target half-width {}: must be in (0, 0.5] (the unit cube's half-width)",
                 r.target_half_width
+            ));
+        }
+        if !(1..=MAX_PATH_VERTICES).contains(&r.path_vertices) {
+            return bad(format!(
+                "path vertices {}: must be in [1, {MAX_PATH_VERTICES}]",
+                r.path_vertices
             ));
         }
         self.volumes
@@ -373,7 +408,29 @@ fn draw_ray(rng: &mut Rng, ranges: &Ranges, light: [f32; 3]) -> ([f32; 3], [f32;
     (eye, [0, 1, 2].map(|_| 2.0 * w * rng.uniform() - w))
 }
 
-/// `config.points_per_g` points drawn at the first collisions of the rays of [`draw_ray`],
+/// A direction drawn from the normalized Henyey-Greenstein lobe about `w` (asymmetry `g`).
+fn sample_hg_direction(rng: &mut Rng, w: [f32; 3], g: f32) -> [f32; 3] {
+    let u = rng.uniform();
+    let cos_t = if g.abs() > 1e-3 {
+        let q = (1.0 - g * g) / (1.0 - g + 2.0 * g * u);
+        ((1.0 + g * g - q * q) / (2.0 * g)).clamp(-1.0, 1.0)
+    } else {
+        1.0 - 2.0 * u
+    };
+    let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+    let across = roll(rng, w);
+    normalize([0, 1, 2].map(|a| cos_t * w[a] + sin_t * across[a]))
+}
+
+/// One point of a sampling walk: where it is, and the direction it is seen along.
+#[derive(Clone, Copy)]
+struct WalkVertex {
+    position: [f32; 3],
+    view: [f32; 3],
+}
+
+/// `config.points_per_g` points drawn at the first collisions of the rays of [`draw_ray`]
+/// (and, with the ranges' `path_vertices` above 1, at later vertices of a walk from each),
 /// each with a random stencil roll.
 fn sample_points(
     ctx: &GpuContext,
@@ -405,16 +462,86 @@ fn sample_points(
             })
             .collect();
         let hits = walker.first_collisions(ctx, scene, density_scale, &rays, seed)?;
-        for (ray, t) in rays.iter().zip(hits) {
-            let Some(t) = t else { continue };
-            if points.len() == count {
-                break;
+        let walks = walk_on(ctx, walker, scene, inputs, config, rng, seed, &rays, &hits)?;
+        for walk in walks {
+            for v in walk {
+                if points.len() == count {
+                    break;
+                }
+                points.push(PointQuery::new(v.position, v.view, roll(rng, v.view)));
             }
-            let u = [0, 1, 2].map(|a| ray.origin[a] + t * ray.direction[a]);
-            points.push(PointQuery::new(u, ray.direction, roll(rng, ray.direction)));
         }
     }
     Ok(points)
+}
+
+/// The kept vertices of each ray's sampling walk, in ray order: its first collision (none if
+/// it missed the medium), then up to `path_vertices - 1` more ([`Ranges::path_vertices`]).
+#[allow(clippy::too_many_arguments)]
+fn walk_on(
+    ctx: &GpuContext,
+    walker: &LabelWalker,
+    scene: &GpuScene,
+    inputs: &FeatureInputs,
+    config: &DatasetConfig,
+    rng: &mut Rng,
+    seed: u32,
+    rays: &[CollisionRay],
+    hits: &[Option<f32>],
+) -> Result<Vec<Vec<WalkVertex>>, DatagenError> {
+    let at = |o: [f32; 3], d: [f32; 3], t: f32| [0, 1, 2].map(|a| o[a] + t * d[a]);
+    let mut walks: Vec<Vec<WalkVertex>> = rays
+        .iter()
+        .zip(hits)
+        .map(|(ray, t)| {
+            t.map(|t| WalkVertex {
+                position: at(ray.origin, ray.direction, t),
+                view: ray.direction,
+            })
+            .into_iter()
+            .collect()
+        })
+        .collect();
+    // (ray index, where the walk is, the direction it arrived along) of the walks still inside.
+    let mut live: Vec<(usize, [f32; 3], [f32; 3])> = walks
+        .iter()
+        .enumerate()
+        .filter_map(|(i, w)| w.first().map(|v| (i, v.position, v.view)))
+        .collect();
+    for vertex in 1..config.ranges.path_vertices {
+        if live.is_empty() {
+            break;
+        }
+        let onward: Vec<CollisionRay> = live
+            .iter()
+            .map(|&(i, position, arrived)| CollisionRay {
+                origin: position,
+                // A random stream of its own: vertex k's ids are the ray's plus k * 2^28,
+                // apart from every first collision's while a round's ids stay below 2^28.
+                id: rays[i].id.wrapping_add(vertex << 28),
+                direction: sample_hg_direction(rng, arrived, PATH_VERTEX_G),
+                _pad: 0,
+            })
+            .collect();
+        let next = walker.first_collisions(ctx, scene, inputs.density_scale, &onward, seed)?;
+        let mut still = Vec::with_capacity(live.len());
+        for ((&(i, from, _), ray), t) in live.iter().zip(&onward).zip(next) {
+            let Some(t) = t else { continue };
+            let position = at(from, ray.direction, t);
+            let spaced = t >= PATH_VERTEX_SPACING || rng.uniform() < 0.1;
+            let view = if rng.uniform() < 0.75 {
+                rays[i].direction
+            } else {
+                ray.direction
+            };
+            if spaced {
+                walks[i].push(WalkVertex { position, view });
+            }
+            still.push((i, position, ray.direction));
+        }
+        live = still;
+    }
+    Ok(walks)
 }
 
 /// Descriptors, queries and labels of labelled points, in the shard's layout.

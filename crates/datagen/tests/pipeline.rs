@@ -149,6 +149,71 @@ fn uniform_eye_sun_angle_is_absent_from_old_fingerprints() {
     assert!(config_fingerprint(&c).contains("\"uniform_eye_sun_angle\":true"));
 }
 
+#[test]
+fn path_vertices_are_validated_and_absent_from_old_fingerprints() {
+    let mut c = tiny_config();
+    assert_eq!(c.ranges.path_vertices, 1);
+    assert!(
+        !config_fingerprint(&c).contains("path_vertices"),
+        "v1-v26 manifests stay valid"
+    );
+    c.ranges.path_vertices = 4;
+    c.validate().unwrap();
+    assert!(config_fingerprint(&c).contains("\"path_vertices\":4"));
+    for bad in [0, mrpnn_datagen::MAX_PATH_VERTICES + 1] {
+        c.ranges.path_vertices = bad;
+        let e = c.validate().unwrap_err().to_string();
+        assert!(e.contains("path vertices"), "{bad}: {e}");
+    }
+}
+
+/// Walks on from the first collisions put points deeper inside the medium: on the sphere
+/// (radius 0.35) at density scale 16 (a mean free path of 1/16 where the density is 1), the
+/// first collisions lie near its skin, and walks of four vertices take a share of the points
+/// a free path or more further in.
+#[test]
+fn path_vertices_put_points_deeper_inside_the_medium() {
+    let test = "path_vertices_put_points_deeper_inside_the_medium";
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(test, GpuContext::new()) else {
+        return;
+    };
+    let mut config = tiny_config();
+    config.volumes = vec!["sphere".into()];
+    config.groups_per_volume = 2;
+    config.points_per_g = 64;
+    config.walks = 4;
+    config.max_orders = 8;
+    config.ranges.density_scale = [16.0, 16.0];
+    // Mean depth below the sphere's skin (0.35 - |u|) of every unit's points.
+    let depth = |config: &DatasetConfig| {
+        let mut generator = Generator::new(&ctx).unwrap();
+        let mut depths = Vec::new();
+        for u in units(config, (0, 1)) {
+            let (bytes, report) = generator.run_unit(&ctx, config, u, |_| {}).unwrap();
+            assert_eq!(report.points, 2 * 64, "every g's points are found");
+            let (_, query) = tensor(&bytes, "query");
+            depths.extend(
+                query
+                    .chunks(7)
+                    .map(|q| 0.35 - (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt()),
+            );
+        }
+        assert!(
+            depths.iter().all(|d| *d > -0.06),
+            "every point lies in the sphere or its soft edge (0.04 wide): {depths:?}"
+        );
+        depths.iter().sum::<f32>() / depths.len() as f32
+    };
+    let first = depth(&config);
+    config.ranges.path_vertices = 4;
+    let walked = depth(&config);
+    // Measured (lavapipe): 0.033 for first collisions, 0.056 with four vertices.
+    assert!(
+        walked > 1.3 * first,
+        "mean depth: first collisions {first:.4}, four vertices {walked:.4}"
+    );
+}
+
 /// With a g step the generator builds each g's phase LUT once and reuses it across groups and
 /// volumes; the shards are bit-identical to those of generators that build every LUT.
 #[test]
