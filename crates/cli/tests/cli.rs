@@ -116,7 +116,7 @@ fn reference_renders_a_scene_file_and_compare_reads_it() {
 fn gen_data_and_quality_reject_bad_settings_before_any_work() {
     let dir = temp_dir("gen-data-bad");
     let out = dir.to_string_lossy().into_owned();
-    let cases: [(&[&str], &str); 9] = [
+    let cases: [(&[&str], &str); 10] = [
         (&["gen-data", "--out", &out, "--shard", "3/2"], "0 <= K < N"),
         (&["gen-data", "--out", &out, "--walks", "0"], "walks is 0"),
         (
@@ -142,6 +142,10 @@ fn gen_data_and_quality_reject_bad_settings_before_any_work() {
         (
             &["gen-data", "--out", &out, "--g-range", "-0.5,1"],
             "g min <= 0 <= g max < 1",
+        ),
+        (
+            &["gen-data", "--out", &out, "--path-vertices", "0"],
+            "path vertices 0: must be in [1, 8]",
         ),
         (&["quality", "--volumes", "nope"], "unknown volume \"nope\""),
     ];
