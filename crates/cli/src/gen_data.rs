@@ -169,6 +169,7 @@ pub fn run(a: &GenDataArgs) -> Result<(), Box<dyn std::error::Error>> {
     let bar = progress::bar(remaining.len() as u64 * per_unit, "labels");
     let started = Instant::now();
     let (mut points, mut walks, mut collisions, mut capped, mut step_capped) = (0u64, 0, 0, 0, 0);
+    let mut later = 0;
     for unit in remaining {
         let before = bar.position();
         let (bytes, report) = generator.run_unit(&ctx, &config, unit, |done| {
@@ -177,6 +178,7 @@ pub fn run(a: &GenDataArgs) -> Result<(), Box<dyn std::error::Error>> {
         write_shard(&a.out, &unit.file_name(&config), &bytes)?;
         bar.set_position(before + per_unit);
         points += report.points as u64;
+        later += report.later_vertices;
         walks += report.stats.walks;
         collisions += report.stats.collisions;
         capped += report.stats.bounce_capped;
@@ -187,10 +189,15 @@ pub fn run(a: &GenDataArgs) -> Result<(), Box<dyn std::error::Error>> {
     if points > 0 {
         println!(
             "labelled {points} points in {secs:.1} s: {:.1} labels/s, {:.0} walks/s, {:.1} \
-             collisions/walk, {capped} walks at the bounce cap, {step_capped} step-capped rays",
+             collisions/walk, {capped} walks at the bounce cap, {step_capped} step-capped rays{}",
             points as f64 / secs,
             walks as f64 / secs,
-            collisions as f64 / walks.max(1) as f64
+            collisions as f64 / walks.max(1) as f64,
+            if later > 0 {
+                format!("; {later} points at later path vertices")
+            } else {
+                String::new()
+            }
         );
     }
     let manifest = write_manifest(&a.out, &config)?;

@@ -431,7 +431,7 @@ struct WalkVertex {
 
 /// `config.points_per_g` points drawn at the first collisions of the rays of [`draw_ray`]
 /// (and, with the ranges' `path_vertices` above 1, at later vertices of a walk from each),
-/// each with a random stencil roll.
+/// each with a random stencil roll; also how many of them lie at a later vertex.
 fn sample_points(
     ctx: &GpuContext,
     walker: &LabelWalker,
@@ -440,10 +440,11 @@ fn sample_points(
     config: &DatasetConfig,
     rng: &mut Rng,
     seed: u32,
-) -> Result<Vec<PointQuery>, DatagenError> {
+) -> Result<(Vec<PointQuery>, usize), DatagenError> {
     let count = config.points_per_g as usize;
     let density_scale = inputs.density_scale;
     let mut points = Vec::with_capacity(count);
+    let mut later = 0;
     // Thin media let most rays through: try up to 32 rounds of 4x the points still needed.
     for round in 0..32u32 {
         let need = count - points.len();
@@ -464,15 +465,16 @@ fn sample_points(
         let hits = walker.first_collisions(ctx, scene, density_scale, &rays, seed)?;
         let walks = walk_on(ctx, walker, scene, inputs, config, rng, seed, &rays, &hits)?;
         for walk in walks {
-            for v in walk {
+            for (vertex, v) in walk.into_iter().enumerate() {
                 if points.len() == count {
                     break;
                 }
                 points.push(PointQuery::new(v.position, v.view, roll(rng, v.view)));
+                later += usize::from(vertex > 0);
             }
         }
     }
-    Ok(points)
+    Ok((points, later))
 }
 
 /// The kept vertices of each ray's sampling walk, in ray order: its first collision (none if
@@ -661,6 +663,9 @@ pub struct Generator {
 pub struct UnitReport {
     /// Points labelled.
     pub points: usize,
+    /// Of those, how many lie at a later vertex of their sampling walk
+    /// ([`Ranges::path_vertices`]), not at a first collision.
+    pub later_vertices: usize,
     /// Walk counters.
     pub stats: WalkStats,
     /// Wall time, seconds.
@@ -849,7 +854,7 @@ impl Generator {
             let id_base =
                 ((unit.volume * config.groups_per_volume + unit.group) * config.g_per_group + gi)
                     .wrapping_mul(config.points_per_g);
-            let points = sample_points(
+            let (points, later) = sample_points(
                 ctx,
                 &self.walker,
                 scene,
@@ -858,6 +863,7 @@ impl Generator {
                 &mut rng,
                 id_base ^ (config.seed as u32),
             )?;
+            report.later_vertices += later;
             let labeller = Labeller {
                 walker: &self.walker,
                 descriptors: &self.descriptors,

@@ -184,13 +184,15 @@ fn path_vertices_put_points_deeper_inside_the_medium() {
     config.walks = 4;
     config.max_orders = 8;
     config.ranges.density_scale = [16.0, 16.0];
-    // Mean depth below the sphere's skin (0.35 - |u|) of every unit's points.
+    // Mean depth below the sphere's skin (0.35 - |u|) of every unit's points, and how many
+    // lie at later vertices.
     let depth = |config: &DatasetConfig| {
         let mut generator = Generator::new(&ctx).unwrap();
-        let mut depths = Vec::new();
+        let (mut depths, mut later) = (Vec::new(), 0);
         for u in units(config, (0, 1)) {
             let (bytes, report) = generator.run_unit(&ctx, config, u, |_| {}).unwrap();
             assert_eq!(report.points, 2 * 64, "every g's points are found");
+            later += report.later_vertices;
             let (_, query) = tensor(&bytes, "query");
             depths.extend(
                 query
@@ -202,11 +204,20 @@ fn path_vertices_put_points_deeper_inside_the_medium() {
             depths.iter().all(|d| *d > -0.06),
             "every point lies in the sphere or its soft edge (0.04 wide): {depths:?}"
         );
-        depths.iter().sum::<f32>() / depths.len() as f32
+        (depths.iter().sum::<f32>() / depths.len() as f32, later)
     };
-    let first = depth(&config);
+    let (first, none) = depth(&config);
+    assert_eq!(
+        none, 0,
+        "without path vertices every point is a first collision"
+    );
     config.ranges.path_vertices = 4;
-    let walked = depth(&config);
+    let (walked, later) = depth(&config);
+    // Measured (lavapipe): 97 of the 256 points.
+    assert!(
+        (32..256).contains(&later),
+        "{later} of 256 points at later vertices"
+    );
     // Measured (lavapipe): 0.033 for first collisions, 0.056 with four vertices.
     assert!(
         walked > 1.3 * first,
