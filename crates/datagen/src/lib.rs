@@ -445,6 +445,9 @@ fn sample_points(
     let density_scale = inputs.density_scale;
     let mut points = Vec::with_capacity(count);
     let mut later = 0;
+    let mut collide = |rays: &[CollisionRay]| -> Result<Vec<Option<f32>>, DatagenError> {
+        Ok(walker.first_collisions(ctx, scene, density_scale, rays, seed)?)
+    };
     // Thin media let most rays through: try up to 32 rounds of 4x the points still needed.
     for round in 0..32u32 {
         let need = count - points.len();
@@ -462,8 +465,8 @@ fn sample_points(
                 }
             })
             .collect();
-        let hits = walker.first_collisions(ctx, scene, density_scale, &rays, seed)?;
-        let walks = walk_on(ctx, walker, scene, inputs, config, rng, seed, &rays, &hits)?;
+        let hits = collide(&rays)?;
+        let walks = walk_on(&config.ranges, rng, &rays, &hits, &mut collide)?;
         for walk in walks {
             for (vertex, v) in walk.into_iter().enumerate() {
                 if points.len() == count {
@@ -478,18 +481,14 @@ fn sample_points(
 }
 
 /// The kept vertices of each ray's sampling walk, in ray order: its first collision (none if
-/// it missed the medium), then up to `path_vertices - 1` more ([`Ranges::path_vertices`]).
-#[allow(clippy::too_many_arguments)]
+/// it missed the medium), then up to `path_vertices - 1` more ([`Ranges::path_vertices`]);
+/// `collide` tracks rays to their first collisions (`hits` are those of `rays`).
 fn walk_on(
-    ctx: &GpuContext,
-    walker: &LabelWalker,
-    scene: &GpuScene,
-    inputs: &FeatureInputs,
-    config: &DatasetConfig,
+    ranges: &Ranges,
     rng: &mut Rng,
-    seed: u32,
     rays: &[CollisionRay],
     hits: &[Option<f32>],
+    mut collide: impl FnMut(&[CollisionRay]) -> Result<Vec<Option<f32>>, DatagenError>,
 ) -> Result<Vec<Vec<WalkVertex>>, DatagenError> {
     let at = |o: [f32; 3], d: [f32; 3], t: f32| [0, 1, 2].map(|a| o[a] + t * d[a]);
     let mut walks: Vec<Vec<WalkVertex>> = rays
@@ -510,7 +509,7 @@ fn walk_on(
         .enumerate()
         .filter_map(|(i, w)| w.first().map(|v| (i, v.position, v.view)))
         .collect();
-    for vertex in 1..config.ranges.path_vertices {
+    for vertex in 1..ranges.path_vertices {
         if live.is_empty() {
             break;
         }
@@ -525,7 +524,7 @@ fn walk_on(
                 _pad: 0,
             })
             .collect();
-        let next = walker.first_collisions(ctx, scene, inputs.density_scale, &onward, seed)?;
+        let next = collide(&onward)?;
         let mut still = Vec::with_capacity(live.len());
         for ((&(i, from, _), ray), t) in live.iter().zip(&onward).zip(next) {
             let Some(t) = t else { continue };
