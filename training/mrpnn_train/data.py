@@ -70,9 +70,6 @@ def read_shard(path):
 HIGH_G = 0.6
 HIGH_ORDER = 0.3
 STEEPEST = 0.05
-# gamma (radians between the view direction and the light) from which a point counts as front-lit
-# (--front-lit-draws): the quality table's front views lie at 2.53-2.87.
-FRONT_LIT = 2.35
 # Density scale from which a shard counts as dense (--dense-draws): the quality table renders at
 # 128, and from 64 up every network measured is 2-11% dark at albedo 1 on v7's training split
 # (model card, "Dense media"; three times the draws did not remove it).
@@ -90,7 +87,7 @@ def steepness(orders):
 
 
 def _draw_sets(shard, d_all, o_all, albedos_per_point, high_g_draws=0, high_order_draws=0,
-               steepest_draws=0, dense_draws=0, steep_albedo_max=1.0, front_lit_draws=0):
+               steepest_draws=0, dense_draws=0, steep_albedo_max=1.0):
     """The (rows, orders, albedo_max) triples of one shard, one per albedo draw, `rows` indexing
     the shard's descriptors `d_all`: all its points `albedos_per_point` times (plus
     `dense_draws` times if the shard's density scale is at least DENSE), then those with
@@ -102,9 +99,6 @@ def _draw_sets(shard, d_all, o_all, albedos_per_point, high_g_draws=0, high_orde
     if high_g_draws:
         m = d_all[:, 576] >= HIGH_G
         sets += [(np.flatnonzero(m), o_all[m], 1.0)] * high_g_draws
-    if front_lit_draws:
-        m = d_all[:, 577] >= FRONT_LIT
-        sets += [(np.flatnonzero(m), o_all[m], 1.0)] * front_lit_draws
     if high_order_draws or steepest_draws:
         st = steepness(o_all)
         for edge, draws in ((HIGH_ORDER, high_order_draws), (STEEPEST, steepest_draws)):
@@ -133,7 +127,7 @@ def _samples(shards, draw_sets, albedos):
 
 def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.0,
            high_order_draws=0, steepest_draws=0, dense_draws=0, albedo_min=ALBEDO_MIN,
-           steep_albedo_max=1.0, front_lit_draws=0):
+           steep_albedo_max=1.0):
     """Yields (descriptors, rows, albedo, S_ms) of shuffled samples, `window` shards in memory
     at a time: sample i is descriptor `descriptors[rows[i]]` at albedo `albedo[i]`. Each point
     is used `albedos_per_point` times with independent albedos, points of shards with density
@@ -149,8 +143,7 @@ def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.
             [shards[i] for i in order[w : w + window]],
             lambda sh, d_all, o_all: _draw_sets(sh, d_all, o_all, albedos_per_point,
                                                 high_g_draws, high_order_draws, steepest_draws,
-                                                dense_draws, steep_albedo_max,
-                                                front_lit_draws),
+                                                dense_draws, steep_albedo_max),
             lambda n, top: draw_albedo(rng, n, at_one, albedo_min, top))
         perm = rng.permutation(r.shape[0])
         yield d, r[perm], a[perm], s[perm]

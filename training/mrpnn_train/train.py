@@ -62,10 +62,6 @@ def parse_args(argv):
                         f"scale is at least {data.DENSE:g} (dense media, where quality tables and "
                         "the viewer render and networks fit 2-11%% dark at albedo 1); the "
                         "validation set draws them as often")
-    p.add_argument("--front-lit-draws", type=int, default=0,
-                   help="extra albedo draws per pass for points whose gamma (angle between the "
-                        f"view direction and the light) is at least {data.FRONT_LIT} rad: the lit "
-                        "face seen directly, where networks are too bright where it is thin")
     p.add_argument("--steep-albedo-max", type=float, default=1.0,
                    help="highest albedo of the --high-order-draws and --steepest-draws (law "
                         "a = max - (max - min) u^2, none at exactly 1 when below 1): they then "
@@ -154,8 +150,7 @@ def main(argv=None):
         if old and not a.force:
             sys.exit(f"error: {sorted(old)[0]} exists (a checkpoint of an earlier run); pass "
                      "--force to overwrite such files")
-    for flag in ("high_g_draws", "high_order_draws", "steepest_draws", "dense_draws",
-                 "front_lit_draws"):
+    for flag in ("high_g_draws", "high_order_draws", "steepest_draws", "dense_draws"):
         if getattr(a, flag) < 0:
             sys.exit(f"error: --{flag.replace('_', '-')} must be >= 0, got {getattr(a, flag)}")
     if a.albedos_per_point < 1:
@@ -239,7 +234,7 @@ def main(argv=None):
         for d, rows, alb, s in data.stream(train, rng, a.window, a.albedos_per_point,
                                             a.high_g_draws, a.albedo_one, a.high_order_draws,
                                             a.steepest_draws, a.dense_draws, a.albedo_min,
-                                            a.steep_albedo_max, a.front_lit_draws):
+                                            a.steep_albedo_max):
             for i in range(0, rows.shape[0] - a.batch + 1, a.batch):
                 progress = steps / a.steps
                 if deadline:
