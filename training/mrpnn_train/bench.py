@@ -5,7 +5,8 @@ first batch size.
     training/.venv/bin/python -m mrpnn_train.bench --data DATA_DIR [--batches 64 1024]
 
 Pin it to one core (`taskset -c 0`) to compare with the model card's per-core figures. The
-weights are a random init and nothing is written.
+weights are a random init and nothing is written. `--stream-only` times the stream and gather
+alone: the most the loop can reach on any accelerator, since one core makes every batch.
 """
 
 import argparse
@@ -28,15 +29,22 @@ def parse_args(argv):
     p.add_argument("--repeats", type=int, default=5, help="timed windows per batch size")
     p.add_argument("--seconds", type=float, default=10.0, help="length of one timed window")
     p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--stream-only", action="store_true",
+                   help="time the batches' making alone, without the optimizer step")
     return p.parse_args(argv)
 
 
 def samples(stream, batch):
-    """(descriptors, albedos, S_ms) batches of the trainer's stream, endlessly."""
+    """The trainer's step arguments (window descriptors, window orders, rows, albedos) batch
+    by batch, endlessly; `stream()` gives the windows, on the device."""
     while True:
-        for d, rows, alb, s in stream():
+        made = 0
+        for d, o, rows, alb in stream():
             for i in range(0, rows.shape[0] - batch + 1, batch):
-                yield d[rows[i:i + batch]], alb[i:i + batch], s[i:i + batch]
+                made += 1
+                yield d, o, rows[i:i + batch], alb[i:i + batch]
+        if not made:
+            sys.exit(f"error: batch {batch} is larger than every window's samples")
 
 
 def main(argv=None):
@@ -46,7 +54,7 @@ def main(argv=None):
     if len(set(a.batches)) != len(a.batches):
         sys.exit(f"error: --batches lists a size twice: {a.batches}")
     try:
-        shards, _ = data.load_manifests(a.data)
+        shards, configs = data.load_manifests(a.data)
     except ValueError as e:
         sys.exit(f"error: {e}")
     shards = [s for s in shards if s["split"] == "train"]
@@ -56,7 +64,9 @@ def main(argv=None):
 
     def stream():
         # The draws of the model card's H1/I recipes: ~20 samples per labelled point.
-        return data.stream(shards, rng, 16, 4, 0, 0.25, 48, 96, 4, data.ALBEDO_MIN, 0.9)
+        return train.device_windows(
+            data.stream(shards, rng, 16, 4, 0, 0.25, 48, 96, 4, data.ALBEDO_MIN, 0.9), 16,
+            shards, configs)
 
     opt = adabound(lr=1e-3, final_lr=0.1)
     step = train.make_step(opt)
@@ -74,7 +84,10 @@ def main(argv=None):
         for r in range(a.repeats):
             n, t0 = 0, time.time()
             while time.time() - t0 < a.seconds:
-                params, state, loss = step(params, state, *next(it), np.float32(1.0))
+                if a.stream_only:
+                    next(it)
+                else:
+                    params, state, loss = step(params, state, *next(it), np.float32(1.0))
                 n += b
             loss.block_until_ready()
             window.append(n / (time.time() - t0))

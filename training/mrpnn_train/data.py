@@ -108,28 +108,33 @@ def _draw_sets(shard, d_all, o_all, albedos_per_point, high_g_draws=0, high_orde
 
 
 def _samples(shards, draw_sets, albedos):
-    """(descriptors, rows, albedo, S_ms) of `shards`: their descriptors once, concatenated, and
-    for every draw set `draw_sets(shard, d_all, o_all)` gives, its rows into them, albedos
-    `albedos(n, albedo_max)` and the labels at those albedos."""
-    descriptors, rows, ars, ss, base = [], [], [], [], 0
+    """(descriptors, orders, rows, albedo) of `shards`: their descriptors and per-order sums
+    once, concatenated (the sums zero-padded to the widest shard's orders), and for every draw
+    set `draw_sets(shard, d_all, o_all)` gives, its rows into them and albedos
+    `albedos(n, albedo_max)`. Sample i's label is `s_ms_at(orders[rows[i]], albedo[i])`."""
+    descriptors, orders, rows, ars, base = [], [], [], [], 0
     for shard in shards:
         d_all, o_all = read_shard(shard["path"])
-        for r, o, top in draw_sets(shard, d_all, o_all):
-            a = albedos(r.shape[0], top)
+        for r, _, top in draw_sets(shard, d_all, o_all):
             rows.append(r + base)
-            ars.append(a)
-            ss.append(s_ms_at(o, a))
+            ars.append(albedos(r.shape[0], top))
         descriptors.append(d_all)
+        orders.append(o_all)
         base += d_all.shape[0]
-    return (np.concatenate(descriptors), np.concatenate(rows), np.concatenate(ars),
-            np.concatenate(ss))
+    width = max(o.shape[1] for o in orders)
+    orders = [np.pad(o, ((0, 0), (0, width - o.shape[1]))) for o in orders]
+    return (np.concatenate(descriptors), np.concatenate(orders),
+            np.concatenate(rows).astype(np.int32), np.concatenate(ars))
 
 
 def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.0,
            high_order_draws=0, steepest_draws=0, dense_draws=0, albedo_min=ALBEDO_MIN,
            steep_albedo_max=1.0):
-    """Yields (descriptors, rows, albedo, S_ms) of shuffled samples, `window` shards in memory
-    at a time: sample i is descriptor `descriptors[rows[i]]` at albedo `albedo[i]`. Each point
+    """Yields (descriptors, orders, rows, albedo) of shuffled samples, `window` shards in
+    memory at a time: sample i is descriptor `descriptors[rows[i]]` at albedo `albedo[i]`, its
+    label `s_ms_at(orders[rows[i]], albedo[i])`, which the trainer's step computes on its
+    device (`model.s_ms`): on the host that sum over 512 orders took 6 us a sample, four
+    fifths of the stream's time, and bounded a GPU's training to ~140k samples/s. Each point
     is used `albedos_per_point` times with independent albedos, points of shards with density
     scale >= DENSE `dense_draws` times more, points with g >= HIGH_G `high_g_draws` times more,
     points whose `steepness` is below HIGH_ORDER `high_order_draws` times more and those below
@@ -139,14 +144,14 @@ def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.
     long as the optimizer steps at batch 1024."""
     order = rng.permutation(len(shards))
     for w in range(0, len(order), window):
-        d, r, a, s = _samples(
+        d, o, r, a = _samples(
             [shards[i] for i in order[w : w + window]],
             lambda sh, d_all, o_all: _draw_sets(sh, d_all, o_all, albedos_per_point,
                                                 high_g_draws, high_order_draws, steepest_draws,
                                                 dense_draws, steep_albedo_max),
             lambda n, top: draw_albedo(rng, n, at_one, albedo_min, top))
         perm = rng.permutation(r.shape[0])
-        yield d, r[perm], a[perm], s[perm]
+        yield d, o, r[perm], a[perm]
 
 
 def fixed_set(shards, seed, limit=None, albedo=None, high_order_draws=0, steepest_draws=0,
@@ -158,7 +163,7 @@ def fixed_set(shards, seed, limit=None, albedo=None, high_order_draws=0, steepes
     that the checkpoint chosen on this set weighs them as training does. Only the chosen
     samples' descriptors are copied (all of them, with the draws, took 12 GB for v8+v9+v10)."""
     rng = np.random.default_rng(seed)
-    d, r, a, s = _samples(
+    d, o, r, a = _samples(
         shards,
         lambda sh, d_all, o_all: _draw_sets(sh, d_all, o_all, 1,
                                             high_order_draws=high_order_draws,
@@ -169,5 +174,5 @@ def fixed_set(shards, seed, limit=None, albedo=None, high_order_draws=0, steepes
                         if albedo is None else np.full(n, albedo, np.float32)))
     if limit is not None and r.shape[0] > limit:
         idx = rng.choice(r.shape[0], limit, replace=False)
-        r, a, s = r[idx], a[idx], s[idx]
-    return d[r], a, s
+        r, a = r[idx], a[idx]
+    return d[r], a, s_ms_at(o[r], a)

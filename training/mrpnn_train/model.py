@@ -164,6 +164,14 @@ def decode(yhat, albedo):
     return jnp.maximum(jnp.exp(yhat) - 1.0, 0.0) * albedo**ALPHA
 
 
+def s_ms(orders, albedo):
+    """S_ms = sum_k a^k c_k (algorithm.md section 7) for per-order sums orders [B, K] (order 1
+    first) and grey albedos [B], in float32: the labels the trainer's step computes on its
+    device. `data.s_ms_at` is its float64 twin on the host."""
+    k = jnp.arange(1, orders.shape[1] + 1, dtype=jnp.float32)
+    return jnp.sum(orders * albedo[:, None] ** k[None, :], axis=1)
+
+
 def target(s_ms, albedo):
     """The loss target ln(S / albedo^4 + 1) (algorithm.md section 7)."""
     return jnp.log(s_ms / albedo**ALPHA + 1.0)

@@ -112,8 +112,10 @@ def export(params, path, meta):
 
 
 def make_step(opt):
-    """The jitted optimizer step (params, state, descriptors, albedos, S_ms, lr scale) ->
-    (params, state, batch loss) of optax optimizer `opt`."""
+    """The jitted optimizer step (params, state, window descriptors, window orders, rows,
+    albedos, lr scale) -> (params, state, batch loss) of optax optimizer `opt`: the batch is
+    rows `rows` of the window (`device_windows`) at albedos `albedos`, its labels computed in
+    the step (`model.s_ms`), so that each step moves only 8 bytes a sample to the device."""
 
     # The loss sees the output layer before its ReLU (inference keeps it). Through the ReLU, a
     # point whose pre-activation went negative gets no gradient and stays predicted at 0: the
@@ -125,7 +127,9 @@ def make_step(opt):
         return jnp.mean((y - model.target(s, alb)) ** 2)
 
     @jax.jit
-    def step(p, st, d, alb, s, lr_scale):
+    def step(p, st, d_window, o_window, rows, alb, lr_scale):
+        d = d_window[rows]
+        s = model.s_ms(o_window[rows], alb)
         loss, g = jax.value_and_grad(loss_fn)(p, d, alb, s)
         upd, st = opt.update(g, st, p)
         # Scaling AdaBound's update scales lr and final lr (and so its bounds) together.
@@ -133,6 +137,24 @@ def make_step(opt):
         return optax.apply_updates(p, upd), st, loss
 
     return step
+
+
+def device_windows(windows, window, shards, configs):
+    """The `data.stream` windows `windows` (of `window` shards of `shards` each) with their
+    descriptors and orders on the device, zero-padded to one shape for all of them (so the
+    step compiles once): yields (descriptors, orders, rows, albedo), the last two on the
+    host. `configs` are the manifests' settings (their `max_orders`)."""
+    capacity = window * max(s["points"] for s in shards)
+    width = max(int(c["max_orders"]) for c in configs)
+    for d, o, rows, alb in windows:
+        if d.shape[0] > capacity or o.shape[1] > width:
+            raise ValueError(f"a window of {d.shape[0]} points and {o.shape[1]} orders exceeds "
+                             f"the manifests' {capacity} and {width}")
+        d_pad = np.zeros((capacity, d.shape[1]), np.float32)
+        d_pad[: d.shape[0]] = d
+        o_pad = np.zeros((capacity, width), np.float32)
+        o_pad[: o.shape[0], : o.shape[1]] = o
+        yield jax.device_put(d_pad), jax.device_put(o_pad), rows, alb
 
 
 def main(argv=None):
@@ -163,7 +185,7 @@ def main(argv=None):
     if not 0.0 <= a.decay_start <= 1.0:
         sys.exit(f"error: --decay-start must be in [0, 1], got {a.decay_start}")
     try:
-        shards, _ = data.load_manifests(a.data)
+        shards, configs = data.load_manifests(a.data)
     except ValueError as e:
         sys.exit(f"error: {e}")
     train = [s for s in shards if s["split"] == "train"]
@@ -231,18 +253,18 @@ def main(argv=None):
     done = False
     while not done:
         passes += 1
-        for d, rows, alb, s in data.stream(train, rng, a.window, a.albedos_per_point,
-                                            a.high_g_draws, a.albedo_one, a.high_order_draws,
-                                            a.steepest_draws, a.dense_draws, a.albedo_min,
-                                            a.steep_albedo_max):
+        steps_before = steps
+        windows = data.stream(train, rng, a.window, a.albedos_per_point, a.high_g_draws,
+                              a.albedo_one, a.high_order_draws, a.steepest_draws, a.dense_draws,
+                              a.albedo_min, a.steep_albedo_max)
+        for d, o, rows, alb in device_windows(windows, a.window, train, configs):
             for i in range(0, rows.shape[0] - a.batch + 1, a.batch):
                 progress = steps / a.steps
                 if deadline:
                     progress = max(progress, (time.time() - started) / (deadline - started))
                 scale = lr_scale(progress)
-                params, opt_state, loss = step(params, opt_state, d[rows[i:i + a.batch]],
-                                               alb[i:i + a.batch], s[i:i + a.batch],
-                                               np.float32(scale))
+                params, opt_state, loss = step(params, opt_state, d, o, rows[i:i + a.batch],
+                                               alb[i:i + a.batch], np.float32(scale))
                 running.append(loss)
                 steps += 1
                 if a.checkpoint_every and steps % a.checkpoint_every == 0:
@@ -273,6 +295,9 @@ def main(argv=None):
                     break
             if done:
                 break
+        if steps == steps_before:
+            sys.exit(f"error: --batch {a.batch} is larger than every window's samples (fewer "
+                     "shards in --data, or a smaller --batch)")
     if not history or history[-1]["step"] != steps:
         v = validate(params)
         if v < best[0]:
