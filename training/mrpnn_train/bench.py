@@ -1,12 +1,13 @@
-"""Training throughput: samples per second of the trainer's own loop (shard stream, batch
-gather, optimizer step) per batch size, the median of several timed windows, as ratios to the
+"""Training throughput: samples per second of the trainer's own loop (shard stream, window
+upload, optimizer step with its gather and labels) per batch size, the median of several timed windows, as ratios to the
 first batch size.
 
     training/.venv/bin/python -m mrpnn_train.bench --data DATA_DIR [--batches 64 1024]
 
 Pin it to one core (`taskset -c 0`) to compare with the model card's per-core figures. The
-weights are a random init and nothing is written. `--stream-only` times the stream and gather
-alone: the most the loop can reach on any accelerator, since one core makes every batch.
+weights are a random init and nothing is written. `--stream-only` times the batches' making
+alone (stream and upload): the most the loop can reach on any accelerator, since one core
+makes every batch.
 """
 
 import argparse
