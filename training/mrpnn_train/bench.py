@@ -1,6 +1,6 @@
 """Training throughput: samples per second of the trainer's own loop (shard stream, window
-upload, optimizer step with its gather and labels) per batch size, the median of several timed windows, as ratios to the
-first batch size.
+upload, optimizer step with its gather and labels) per batch size, the median of several timed
+windows, as ratios to the first batch size.
 
     training/.venv/bin/python -m mrpnn_train.bench --data DATA_DIR [--batches 64 1024]
 
