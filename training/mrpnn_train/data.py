@@ -133,8 +133,8 @@ def stream(shards, rng, window=8, albedos_per_point=1, high_g_draws=0, at_one=0.
     """Yields (descriptors, orders, rows, albedo) of shuffled samples, `window` shards in
     memory at a time: sample i is descriptor `descriptors[rows[i]]` at albedo `albedo[i]`, its
     label `s_ms_at(orders[rows[i]], albedo[i])`, which the trainer's step computes on its
-    device (`model.s_ms`): on the host that sum over up to 512 orders took 6 us a sample, four
-    fifths of the stream's time, and bounded a GPU's training to ~190k samples/s. Each point
+    device (`model.s_ms`): on the host that sum over up to 512 orders held the stream, and so
+    a GPU's training, to ~290k samples/s on v23's shards, a fifth of its rate now. Each point
     is used `albedos_per_point` times with independent albedos, points of shards with density
     scale >= DENSE `dense_draws` times more, points with g >= HIGH_G `high_g_draws` times more,
     points whose `steepness` is below HIGH_ORDER `high_order_draws` times more and those below
