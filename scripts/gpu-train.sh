@@ -42,6 +42,9 @@ jobs="${JOBS:-8}"
 [ -f "$baseline" ] || die "no authors' weights at $baseline (set BASELINE)"
 "$py" -c "import jax, optax, numpy, safetensors" ||
     die "$py cannot import jax, optax, numpy and safetensors (set MRPNN_PYTHON)"
+export PYTHONPATH="$repo/training${PYTHONPATH:+:$PYTHONPATH}" PYTHONUNBUFFERED=1
+# Two trainers and the bench share one GPU: each takes memory as it needs it.
+export XLA_PYTHON_CLIENT_PREALLOCATE=false
 bin="$(cd "$(dirname "$bin")" && pwd)/$(basename "$bin")"
 baseline="$(cd "$(dirname "$baseline")" && pwd)/$(basename "$baseline")"
 
@@ -136,8 +139,7 @@ stamp "gen-data done"
 
 # The trainer's samples/s on this machine at K1's batch and a larger one: no GPU has run it.
 stamp "trainer throughput (mrpnn_train.bench)"
-PYTHONPATH="$repo/training${PYTHONPATH:+:$PYTHONPATH}" XLA_PYTHON_CLIENT_PREALLOCATE=false \
-    "$py" -m mrpnn_train.bench --data "$data" --batches "${bench_batches[@]}" --repeats 2 \
+"$py" -m mrpnn_train.bench --data "$data" --batches "${bench_batches[@]}" --repeats 2 \
     --seconds "$bench_s" >"$out/bench.txt" 2>&1 || {
     tail -n 5 "$out/bench.txt"
     die "the trainer's bench failed (its log's end is above)"
@@ -153,9 +155,7 @@ recipe=(--steps 3000000 --decay-start 0.4 --high-order-draws 48 --steepest-draws
     --checkpoint-every 250000 --lr 3e-3 --final-lr 0.09 --minutes "$minutes")
 pids=()
 for s in $seeds; do
-    XLA_PYTHON_CLIENT_PREALLOCATE=false PYTHONUNBUFFERED=1 \
-        PYTHONPATH="$repo/training${PYTHONPATH:+:$PYTHONPATH}" "$py" -m mrpnn_train.train \
-        --data "$data" "$data/d32-train.json" "$data/d32-train.json" "${recipe[@]}" \
+    "$py" -m mrpnn_train.train --data "$data" "$data/d32-train.json" "$data/d32-train.json" "${recipe[@]}" \
         --seed "$s" --out "$out/R$s.safetensors" --report "$out/R$s.json" \
         >"$out/train-R$s.log" 2>&1 &
     pids+=($!)
