@@ -88,22 +88,22 @@ def steepness(orders):
 
 def _draw_sets(shard, d_all, o_all, albedos_per_point, high_g_draws=0, high_order_draws=0,
                steepest_draws=0, dense_draws=0, steep_albedo_max=1.0):
-    """The (rows, orders, albedo_max) triples of one shard, one per albedo draw, `rows` indexing
-    the shard's descriptors `d_all`: all its points `albedos_per_point` times (plus
+    """The (rows, albedo_max) pairs of one shard, one per albedo draw, `rows` indexing the
+    shard's descriptors `d_all` and per-order sums `o_all`: all its points `albedos_per_point` times (plus
     `dense_draws` times if the shard's density scale is at least DENSE), then those with
     g >= HIGH_G `high_g_draws` times, all up to albedo 1; then those whose `steepness` is below
     HIGH_ORDER `high_order_draws` times and those below STEEPEST `steepest_draws` times more,
     with albedos up to `steep_albedo_max`."""
     dense = dense_draws if shard["density_scale"] >= DENSE else 0
-    sets = [(np.arange(d_all.shape[0]), o_all, 1.0)] * (albedos_per_point + dense)
+    sets = [(np.arange(d_all.shape[0]), 1.0)] * (albedos_per_point + dense)
     if high_g_draws:
         m = d_all[:, 576] >= HIGH_G
-        sets += [(np.flatnonzero(m), o_all[m], 1.0)] * high_g_draws
+        sets += [(np.flatnonzero(m), 1.0)] * high_g_draws
     if high_order_draws or steepest_draws:
         st = steepness(o_all)
         for edge, draws in ((HIGH_ORDER, high_order_draws), (STEEPEST, steepest_draws)):
             m = st < edge
-            sets += [(np.flatnonzero(m), o_all[m], steep_albedo_max)] * draws
+            sets += [(np.flatnonzero(m), steep_albedo_max)] * draws
     return sets
 
 
@@ -115,7 +115,7 @@ def _samples(shards, draw_sets, albedos):
     descriptors, orders, rows, ars, base = [], [], [], [], 0
     for shard in shards:
         d_all, o_all = read_shard(shard["path"])
-        for r, _, top in draw_sets(shard, d_all, o_all):
+        for r, top in draw_sets(shard, d_all, o_all):
             rows.append(r + base)
             ars.append(albedos(r.shape[0], top))
         descriptors.append(d_all)

@@ -579,9 +579,9 @@ fn steep_draws_keep_below_their_albedo_cap() {
         sets = data._draw_sets({'density_scale': 1.0}, d, o, 2, high_order_draws=2, \
         steepest_draws=3, steep_albedo_max=0.9)\n\
         rng = np.random.default_rng(5)\nout = []\n\
-        for dd, oo, top in sets:\n\
-        \x20   a = data.draw_albedo(rng, dd.shape[0], 0.25, 0.05, top)\n\
-        \x20   out.append([dd.shape[0], top, float(a.min()), float(a.max()), int((a == 1).sum())])\n\
+        for rows, top in sets:\n\
+        \x20   a = data.draw_albedo(rng, rows.shape[0], 0.25, 0.05, top)\n\
+        \x20   out.append([rows.shape[0], top, float(a.min()), float(a.max()), int((a == 1).sum())])\n\
         print(json.dumps(out))";
     let out = mrpnn_testkit::output_of(
         std::process::Command::new(&python)
@@ -601,6 +601,40 @@ fn steep_draws_keep_below_their_albedo_cap() {
             "{sets:?}"
         );
     }
+}
+
+/// The trainer's step computes its labels on its device in float32 (`model.s_ms`); the host's
+/// float64 sum (`data.s_ms_at`) is its twin, used for the validation sets. On per-order sums
+/// that fall off at many rates over 512 orders, at albedos of the training law, they must agree
+/// to 1e-5 relative: float32 rounding of a^k (|k ln a| ulps) and of a 512-term positive sum stays
+/// below that, while a wrong order offset or exponent is off by a factor of a.
+#[test]
+fn device_labels_match_the_host_sums() {
+    let test = "device_labels_match_the_host_sums";
+    let Some(python) = python_or_skip(test) else {
+        return;
+    };
+    let script = "import json\nimport numpy as np\nimport jax.numpy as jnp\n\
+        from mrpnn_train import data, model\n\
+        rng = np.random.default_rng(3)\n\
+        n = 4096\n\
+        decay = rng.uniform(1.0, 300.0, (n, 1))\n\
+        o = (rng.random((n, 512)) * np.exp(-np.arange(512) / decay)).astype(np.float32)\n\
+        a = data.draw_albedo(rng, n, 0.25)\n\
+        host = data.s_ms_at(o, a).astype(np.float64)\n\
+        dev = np.asarray(model.s_ms(jnp.asarray(o), jnp.asarray(a))).astype(np.float64)\n\
+        print(json.dumps([float(np.max(np.abs(dev - host) / host)), float(host.min())]))";
+    let out = mrpnn_testkit::output_of(
+        std::process::Command::new(&python)
+            .current_dir(repo_root().join("training"))
+            .args(["-c", script]),
+    );
+    let (worst, smallest): (f64, f64) = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(smallest > 0.0, "every label is positive: {smallest}");
+    assert!(
+        worst < 1e-5,
+        "device labels differ from the host's by {worst} relative"
+    );
 }
 
 /// The trainer keeps its own copy of the network's tables (`training/mrpnn_train/model.py`): the
