@@ -30,12 +30,12 @@ pub fn run(a: &ReferenceArgs) -> Result<(), Box<dyn std::error::Error>> {
     eprintln!("adapter: {}", ctx.describe());
     let mut settings = RenderSettings::from_scene(&scene);
     settings.max_bounces = a.bounces;
-    let scene_gpu = GpuScene::new(&ctx, &grid)?;
+    let mut scene_gpu = GpuScene::new(&ctx, &grid)?;
     let tracer = PathTracer::new(&ctx)?;
     let bar = progress::bar(a.spp as u64, "samples per pixel");
     let est = tracer.render(
         &ctx,
-        &scene_gpu,
+        &mut scene_gpu,
         &settings,
         Sampling {
             spp: a.spp,

@@ -13,10 +13,14 @@ pub const FEATURES: usize = 3 * POINTS;
 /// A descriptor as the trainer stores it: the features, then g and gamma.
 pub const DESCRIPTOR_WIDTH: usize = FEATURES + 2;
 
+/// The density feature's normaliser: a point's feature is `ln(1 + eps * rho / 64)`
+/// (algorithm.md section 4), `eps` the density scale and `rho` the mip's density there.
+pub const DENSITY_NORMALISER: f32 = 64.0;
+
 /// The per-point features of one sample (algorithm.md section 4), stencil order, plus its scalars.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Descriptor {
-    /// `ln(1 + eps * rho_m / 64)` per point.
+    /// `ln(1 + eps * rho_m / DENSITY_NORMALISER)` per point.
     pub density: Vec<f32>,
     /// `T_t` per point.
     pub transmittance: Vec<f32>,

@@ -8,7 +8,9 @@ mod stencil;
 mod vectors;
 mod weights;
 
-pub use forward::{DESCRIPTOR_WIDTH, Descriptor, FEATURE_WIDTH, FEATURES, Network, decode};
+pub use forward::{
+    DENSITY_NORMALISER, DESCRIPTOR_WIDTH, Descriptor, FEATURE_WIDTH, FEATURES, Network, decode,
+};
 pub use layout::{PARAMETER_COUNT, STREAMS, TensorSpec, layout};
 pub use stencil::{HIGH_LAYERS, LAYERS, LOW_LAYERS, Layer, POINTS, Stencil};
 pub use vectors::{ReferenceVector, reference_vectors};

@@ -1,42 +1,60 @@
-//! The GPU side of MRPNN: a wgpu context on a Vulkan adapter (a real GPU, or lavapipe); the
-//! WGSL passes of `shaders/` (composed with their imports, [`shader`]) with their bind-group and
-//! struct contracts ([`bind`], [`gpu_struct`]); [`GpuScene`], one volume with the precomputed
-//! features of algorithm.md section 2 cached by their inputs; the kernels that take it
-//! ([`passes`]: the MRPNN renderer, the reference path tracer, the descriptor pass, the label
-//! walks); and a plain-Rust twin of every deterministic pass, which the tests compare against.
-//! [`Renderer`] is the simple entry point.
+//! The GPU side of MRPNN: a wgpu context on a Vulkan adapter (a real GPU, or lavapipe), the
+//! WGSL passes of `shaders/`, and a plain-Rust twin of every deterministic pass, which the tests
+//! compare against. [`Renderer`] is the simple entry point.
+//!
+//! Where things are (the folders mirror `shaders/`):
+//! - [`gpu`]: the bottom, knowing no pass: the device, bind groups declared once by name
+//!   ([`gpu::bind`]), kernels, the pass recorder and timer, the WGSL composer;
+//! - [`wgsl`]: the crate's WGSL, the `shaders/` files and the generated modules;
+//! - [`shared`]: what several kernels bind: the camera, the medium, the lights;
+//! - [`features`]: the precomputed features of algorithm.md section 2;
+//! - [`mrpnn`]: the renderer of algorithm.md section 6; a frame is
+//!   [`mrpnn::frame`]'s `NeuralKernel::record_band`, the place to start reading;
+//! - [`reference`]: the path tracer; [`labels`]: the training labels' walks;
+//!   [`display`]: the tone map; [`bench`]: the FMA peak;
+//! - [`GpuScene`] ties a volume to its lights and features, brought up to date by
+//!   [`GpuScene::prepare`].
 
-pub mod bind;
-pub mod camera;
-pub mod environment;
+#[macro_use]
+mod names;
+
+pub mod bench;
+pub mod display;
 mod error;
+pub mod features;
 pub mod gpu;
-pub mod gpu_struct;
-pub mod network_code;
-pub mod passes;
-mod readback;
+pub mod labels;
+pub mod mrpnn;
+pub mod reference;
 mod renderer;
 mod scene;
 pub mod settings;
-pub mod shader;
+pub mod shared;
 pub mod sizes;
 pub mod twin;
-pub mod volume;
+pub mod wgsl;
+
+#[cfg(test)]
+mod contracts;
 
 pub use error::RenderError;
+pub use features::{FeatureInputs, RebuildCounts, Rebuilt};
+pub use gpu::recorder::PassTimes;
 pub use gpu::{AdapterChoice, GpuContext};
-pub use mrpnn_sky::{EnvMap, Sky, SkySource};
-pub use passes::descriptor::{DescriptorPass, Lookups};
-pub use passes::label_walks::{
+pub use labels::label_walks::{
     CollisionRay, LabelWalker, PointLabel, WalkQuery, WalkSettings, WalkStats,
 };
-pub use passes::mrpnn::{KernelOptions, MrpnnProgress, NetworkMode, NeuralKernel, PointResult};
-pub use passes::network::{NetworkPass, NetworkWeights, Precision};
-pub use passes::path_trace::{
+pub use mrpnn::descriptor::{DescriptorPass, Lookups};
+pub use mrpnn::frame::{FrameBreakdown, MrpnnProgress};
+pub use mrpnn::network::{NetworkPass, NetworkWeights, Precision};
+pub use mrpnn::points::PointResult;
+pub use mrpnn::queue::PointQuery;
+pub use mrpnn::{KernelOptions, NetworkMode, NeuralKernel};
+pub use mrpnn_sky::{EnvMap, Sky, SkySource};
+pub use reference::path_trace::{
     EnvironmentSampling, PathTraceProgress, PathTraceStats, PathTracer, ReferenceEstimate, Sampling,
 };
-pub use passes::queue::PointQuery;
 pub use renderer::Renderer;
-pub use scene::{FeatureInputs, GpuScene, PassTimes, RebuildCounts, Rebuilt};
+pub use scene::{GpuScene, Products, SceneInputs};
 pub use settings::RenderSettings;
-pub use volume::{Majorant, VolumeGpu};
+pub use shared::medium::{Majorant, VolumeGpu};

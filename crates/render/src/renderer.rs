@@ -14,13 +14,16 @@
 //! ```
 //!
 //! For more control (several weights on one scene, the descriptor pass, the label walks),
-//! compose a [`GpuScene`] with the kernels in [`crate::passes`] directly, as `Renderer` does.
+//! compose a [`GpuScene`] with the kernels ([`crate::mrpnn`], [`crate::reference`],
+//! [`crate::labels`]) directly, as `Renderer` does.
 
-use crate::passes::mrpnn::{KernelOptions, MrpnnProgress, NetworkMode, NeuralKernel, PointResult};
-use crate::passes::network::NetworkWeights;
-use crate::passes::path_trace::{PathTraceProgress, PathTracer, ReferenceEstimate, Sampling};
+use crate::mrpnn::frame::{FrameBreakdown, MrpnnProgress};
+use crate::mrpnn::network::NetworkWeights;
+use crate::mrpnn::points::PointResult;
+use crate::mrpnn::{KernelOptions, NetworkMode, NeuralKernel};
+use crate::reference::path_trace::{PathTraceProgress, PathTracer, ReferenceEstimate, Sampling};
 use crate::{
-    GpuContext, GpuScene, PointQuery, RebuildCounts, Rebuilt, RenderError, RenderSettings,
+    GpuContext, GpuScene, PointQuery, Products, RebuildCounts, Rebuilt, RenderError, RenderSettings,
 };
 use mrpnn_imaging::Image;
 use mrpnn_nn::Weights;
@@ -81,16 +84,13 @@ impl Renderer {
 
     /// The scene (an error before [`Self::set_volume`]).
     pub fn scene(&self) -> Result<&GpuScene, RenderError> {
-        self.scene.as_ref().ok_or_else(|| {
-            RenderError::InvalidParameter("no volume loaded (call set_volume first)".into())
-        })
+        self.scene.as_ref().ok_or_else(no_volume)
     }
 
+    /// Brings the scene up to date for an MRPNN render with `s`.
     fn prepare(&mut self, ctx: &GpuContext, s: &RenderSettings) -> Result<(), RenderError> {
-        let scene = self.scene.as_mut().ok_or_else(|| {
-            RenderError::InvalidParameter("no volume loaded (call set_volume first)".into())
-        })?;
-        self.last_rebuild = scene.prepare(ctx, s)?;
+        let scene = self.scene.as_mut().ok_or_else(no_volume)?;
+        self.last_rebuild = scene.prepare(ctx, s, Products::Mrpnn)?;
         Ok(())
     }
 
@@ -179,7 +179,7 @@ impl Renderer {
         &self,
         ctx: &GpuContext,
         p: &mut MrpnnProgress,
-    ) -> Result<crate::passes::mrpnn::FrameBreakdown, RenderError> {
+    ) -> Result<FrameBreakdown, RenderError> {
         self.neural.profile_frame(ctx, p)
     }
 
@@ -190,7 +190,8 @@ impl Renderer {
         settings: &RenderSettings,
         seed: u32,
     ) -> Result<PathTraceProgress, RenderError> {
-        self.tracer.start(ctx, self.scene()?, settings, seed, true)
+        let scene = self.scene.as_mut().ok_or_else(no_volume)?;
+        self.tracer.start(ctx, scene, settings, seed, true)
     }
 
     /// Adds samples per pixel to a progressive reference render.
@@ -219,8 +220,8 @@ impl Renderer {
         sampling: Sampling,
         progress: impl FnMut(u32, u32),
     ) -> Result<ReferenceEstimate, RenderError> {
-        self.tracer
-            .render(ctx, self.scene()?, settings, sampling, progress)
+        let scene = self.scene.as_mut().ok_or_else(no_volume)?;
+        self.tracer.render(ctx, scene, settings, sampling, progress)
     }
 
     /// Descriptors and network outputs at given points (the kernel's point mode), with the
@@ -235,4 +236,8 @@ impl Renderer {
         self.neural
             .evaluate_points(ctx, self.scene()?, &self.weights, settings, queries)
     }
+}
+
+fn no_volume() -> RenderError {
+    RenderError::InvalidParameter("no volume loaded (call set_volume first)".into())
 }

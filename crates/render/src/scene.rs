@@ -1,289 +1,72 @@
-//! [`GpuScene`]: one volume on the GPU with the precomputed features of algorithm.md section 2
-//! (density mips, transmittance fields, phase LUT), each a cache keyed by its inputs. Every
-//! kernel (the MRPNN renderer, the path tracer, the descriptor pass, the label walks) takes a
-//! `GpuScene`; every command and the viewer compose one.
+//! [`GpuScene`]: one volume on the GPU with its lights and the precomputed features of
+//! algorithm.md section 2 (density mips, transmittance fields, phase LUT), each a cache keyed by
+//! its inputs and brought up to date by one call, [`GpuScene::prepare`]. Every kernel (the
+//! MRPNN renderer, the path tracer, the descriptor pass, the label walks) takes a `GpuScene`;
+//! every command and the viewer compose one.
 
-use crate::environment::EnvironmentGpu;
-use crate::passes::density_mips::DensityMips;
-use crate::passes::descriptor::{DESCRIPTOR_GROUP, stencil_points};
-use crate::passes::phase_lut::PhaseLut;
-use crate::passes::sky_light::{LightSlots, MAX_LIGHT_SLOTS, sky_slots};
-use crate::passes::transmittance_fields::TransmittanceFields;
-use crate::volume::grid_key;
-use crate::{GpuContext, Majorant, RenderError, RenderSettings, VolumeGpu, readback, sizes};
+use crate::features::{FeatureInputs, Features, RebuildCounts, Rebuilt};
+#[cfg(doc)]
+use crate::features::{density_mips, phase_lut, transmittance_fields};
+use crate::gpu::bind::Group;
+use crate::gpu::readback;
+use crate::gpu::recorder::{PassTimes, Recorder};
+use crate::shared::lights::{LightSlots, LightsGpu};
+use crate::shared::medium::grid_key;
+use crate::shared::sky_directions::{sky_directions, sky_shift, sky_slots};
+use crate::{GpuContext, Majorant, RenderError, RenderSettings, VolumeGpu, sizes};
+use mrpnn_sky::Sky;
 use mrpnn_volume::DenseGrid;
-use std::time::{Duration, Instant};
 
-/// The scene parameters the features depend on.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FeatureInputs {
-    /// Direction toward the light (must be finite and non-zero; the fields use it normalised).
-    pub light: [f32; 3],
-    /// Extinction per unit density and unit-cube length (`eps`); finite, >= 0.
-    pub density_scale: f32,
-    /// Henyey-Greenstein asymmetry, -1 < g < 1.
-    pub g: f32,
+/// Everything the scene's GPU products depend on besides the volume.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneInputs {
+    /// The sun and the medium's inputs of the features.
+    pub features: FeatureInputs,
+    /// The sky (the environment, and the directions the network predicts for).
+    pub sky: Sky,
+    /// Sky directions the network predicts for (see [`RenderSettings::sky_directions`]).
+    pub sky_directions: u32,
+    /// Which stratified set of sky directions.
+    pub sky_seed: u32,
 }
 
-impl FeatureInputs {
-    /// The inputs of a render's settings.
-    pub fn of(settings: &RenderSettings) -> FeatureInputs {
-        FeatureInputs {
-            light: settings.sun_direction,
-            density_scale: settings.density_scale,
-            g: settings.g,
-        }
-    }
-
-    /// Checks the ranges and returns the unit light direction.
-    pub fn validate(&self) -> Result<[f32; 3], RenderError> {
-        let [x, y, z] = self.light;
-        let len = (x * x + y * y + z * z).sqrt();
-        if !len.is_finite() || len < 1e-20 {
-            return Err(RenderError::InvalidParameter(format!(
-                "light direction {:?} must be finite and non-zero",
-                self.light
-            )));
-        }
-        if !self.density_scale.is_finite() || self.density_scale < 0.0 {
-            return Err(RenderError::InvalidParameter(format!(
-                "density_scale {} must be finite and >= 0",
-                self.density_scale
-            )));
-        }
-        if !(self.g > -1.0 && self.g < 1.0) {
-            return Err(RenderError::InvalidParameter(format!(
-                "g {} must lie strictly between -1 and 1",
-                self.g
-            )));
-        }
-        Ok([x / len, y / len, z / len])
-    }
-}
-
-/// How many times each feature has been built since the scene was made.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct RebuildCounts {
-    /// Density mip chain builds.
-    pub density_mips: u32,
-    /// Transmittance field builds.
-    pub transmittance_fields: u32,
-    /// Phase LUT builds.
-    pub phase_lut: u32,
-}
-
-/// Which features one update rebuilt.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct Rebuilt {
-    /// The density mips.
-    pub density_mips: bool,
-    /// The transmittance fields.
-    pub transmittance_fields: bool,
-    /// The phase LUT.
-    pub phase_lut: bool,
-}
-
-impl Rebuilt {
-    /// One line for a status bar, e.g. `rebuilt phase LUT` or `nothing rebuilt`.
-    pub fn describe(&self) -> String {
-        let names: Vec<&str> = [
-            ("density mips", self.density_mips),
-            ("transmittance fields", self.transmittance_fields),
-            ("phase LUT", self.phase_lut),
-        ]
-        .iter()
-        .filter(|(_, r)| *r)
-        .map(|(n, _)| *n)
-        .collect();
-        if names.is_empty() {
-            "nothing rebuilt".into()
-        } else {
-            format!("rebuilt {}", names.join(", "))
+impl From<&RenderSettings> for SceneInputs {
+    fn from(settings: &RenderSettings) -> SceneInputs {
+        SceneInputs {
+            features: FeatureInputs::of(settings),
+            sky: settings.sky.clone(),
+            sky_directions: sky_directions(settings),
+            sky_seed: settings.sky_seed,
         }
     }
 }
 
-/// Wall time of each pass one timed update ran (`None`: not rebuilt).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct PassTimes {
-    /// The density mips pass.
-    pub density_mips: Option<Duration>,
-    /// The transmittance fields pass.
-    pub transmittance_fields: Option<Duration>,
-    /// The phase LUT pass.
-    pub phase_lut: Option<Duration>,
-}
-
-#[derive(Clone, Copy, PartialEq)]
-struct TransmittanceKey {
-    light: [u32; 3],
-    density_scale: u32,
-}
-
-/// The feature textures, the passes that fill them and the descriptor bind group over them;
-/// made on the first update (a scene only the path tracer uses never allocates them).
-struct Features {
-    /// The lights the transmittance texture holds fields for (slot 0 the sun, 1.. the sky),
-    /// and the key of the sky directions built.
-    light_slots: wgpu::Buffer,
-    slots: u32,
-    sky_key: Option<u64>,
-    mips_pass: DensityMips,
-    transmittance_pass: TransmittanceFields,
-    lut_pass: PhaseLut,
-    mips: wgpu::Texture,
-    transmittance: wgpu::Texture,
-    phase_lut: wgpu::Texture,
-    descriptor_group: wgpu::BindGroup,
-    /// Key of the volume the mips were built from.
-    mips_key: Option<u64>,
-    transmittance_key: Option<TransmittanceKey>,
-    lut_key: Option<u32>,
-}
-
-fn feature_texture(
-    ctx: &GpuContext,
-    label: &str,
-    dimension: wgpu::TextureDimension,
-    size: [u32; 3],
-    levels: u32,
-) -> wgpu::Texture {
-    ctx.device.create_texture(&wgpu::TextureDescriptor {
-        label: Some(label),
-        size: wgpu::Extent3d {
-            width: size[0],
-            height: size[1],
-            depth_or_array_layers: size[2],
-        },
-        mip_level_count: levels,
-        sample_count: 1,
-        dimension,
-        format: wgpu::TextureFormat::R32Float,
-        usage: wgpu::TextureUsages::STORAGE_BINDING
-            | wgpu::TextureUsages::TEXTURE_BINDING
-            | wgpu::TextureUsages::COPY_SRC
-            | wgpu::TextureUsages::COPY_DST,
-        view_formats: &[],
-    })
-}
-
-/// The samplers of the filtered descriptor lookups: linear within a level, the nearest level,
-/// zero outside (clamped to the edge where the adapter has no border addressing: the filtered
-/// gather then refuses to compile) and clamped to the edge.
-fn descriptor_samplers(ctx: &GpuContext) -> (wgpu::Sampler, wgpu::Sampler) {
-    let sampler = |label, address_mode, border_color| {
-        ctx.device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some(label),
-            address_mode_u: address_mode,
-            address_mode_v: address_mode,
-            address_mode_w: address_mode,
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            mipmap_filter: wgpu::MipmapFilterMode::Nearest,
-            border_color,
-            ..Default::default()
-        })
-    };
-    let border = ctx
-        .device
-        .features()
-        .contains(wgpu::Features::ADDRESS_MODE_CLAMP_TO_BORDER);
-    let zero_border = if border {
-        sampler(
-            "zero border",
-            wgpu::AddressMode::ClampToBorder,
-            Some(wgpu::SamplerBorderColor::TransparentBlack),
-        )
-    } else {
-        sampler(
-            "zero border (unsupported)",
-            wgpu::AddressMode::ClampToEdge,
-            None,
-        )
-    };
-    let clamp_edge = sampler("clamp to edge", wgpu::AddressMode::ClampToEdge, None);
-    (zero_border, clamp_edge)
-}
-
-impl Features {
-    fn new(ctx: &GpuContext, slots: u32) -> Result<Features, RenderError> {
-        let (mips_pass, transmittance_pass, lut_pass) = (
-            DensityMips::new(ctx)?,
-            TransmittanceFields::new(ctx)?,
-            PhaseLut::new(ctx)?,
-        );
-        let (mips, transmittance, phase_lut, stencil) =
-            ctx.checked("allocating the feature textures", || {
-                let cube = |label, res, levels| {
-                    feature_texture(ctx, label, wgpu::TextureDimension::D3, [res; 3], levels)
-                };
-                let n = sizes::PHASE_LUT_RESOLUTION;
-                let t = sizes::TRANSMITTANCE_RESOLUTION;
-                (
-                    cube("density mips", sizes::MIP0_RESOLUTION, sizes::MIP_LEVELS),
-                    feature_texture(
-                        ctx,
-                        "transmittance fields",
-                        wgpu::TextureDimension::D3,
-                        [t, t, t * slots],
-                        sizes::TRANSMITTANCE_LEVELS,
-                    ),
-                    feature_texture(ctx, "phase LUT", wgpu::TextureDimension::D2, [n, n, 1], 1),
-                    {
-                        use wgpu::util::DeviceExt;
-                        ctx.device
-                            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                                label: Some("stencil"),
-                                contents: bytemuck::cast_slice(&stencil_points(
-                                    &mrpnn_nn::Stencil::mrpnn(),
-                                )),
-                                usage: wgpu::BufferUsages::UNIFORM,
-                            })
-                    },
-                )
-            })?;
-        let (zero_border, clamp_edge) = descriptor_samplers(ctx);
-        // Bound as a uniform (the descriptor, the resolve) and as read-only storage (the track
-        // pass: lavapipe crashed with a second uniform in that pass's group).
-        let light_slots = {
-            use wgpu::util::DeviceExt;
-            ctx.device
-                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some("light slots"),
-                    contents: bytemuck::bytes_of(&LightSlots::default()),
-                    usage: wgpu::BufferUsages::UNIFORM
-                        | wgpu::BufferUsages::STORAGE
-                        | wgpu::BufferUsages::COPY_DST,
-                })
-        };
-        let descriptor_group = ctx.bind_group(
-            &DESCRIPTOR_GROUP,
-            &[
-                wgpu::BindingResource::TextureView(&mips.create_view(&Default::default())),
-                wgpu::BindingResource::TextureView(&transmittance.create_view(&Default::default())),
-                wgpu::BindingResource::TextureView(&phase_lut.create_view(&Default::default())),
-                stencil.as_entire_binding(),
-                wgpu::BindingResource::Sampler(&zero_border),
-                wgpu::BindingResource::Sampler(&clamp_edge),
-                light_slots.as_entire_binding(),
-            ],
-        );
-        Ok(Features {
-            light_slots,
-            slots,
-            sky_key: None,
-            mips_pass,
-            transmittance_pass,
-            lut_pass,
-            mips,
-            transmittance,
-            phase_lut,
-            descriptor_group,
-            mips_key: None,
-            transmittance_key: None,
-            lut_key: None,
-        })
+/// The sun's features only, under a dark sky.
+impl From<&FeatureInputs> for SceneInputs {
+    fn from(features: &FeatureInputs) -> SceneInputs {
+        SceneInputs::from(*features)
     }
+}
+
+/// The sun's features only, under a dark sky.
+impl From<FeatureInputs> for SceneInputs {
+    fn from(features: FeatureInputs) -> SceneInputs {
+        SceneInputs {
+            features,
+            sky: Sky::constant([0.0; 3]),
+            sky_directions: 0,
+            sky_seed: 0,
+        }
+    }
+}
+
+/// What a scene is prepared for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Products {
+    /// The path tracer and the label walks: the medium and the lights.
+    Reference,
+    /// MRPNN and the descriptor: the lights and every feature too.
+    Mrpnn,
 }
 
 /// A volume on the GPU with its feature caches.
@@ -291,9 +74,9 @@ pub struct GpuScene {
     volume: VolumeGpu,
     features: Option<Features>,
     counts: RebuildCounts,
-    /// The resolved, uploaded sky and the key of what it was resolved from (the sky, and the
-    /// sun it follows).
-    environment: Option<(u64, EnvironmentGpu)>,
+    /// The resolved, uploaded lights and the key of what the sky was resolved from (the sky,
+    /// and the sun it follows).
+    lights: Option<(u64, LightsGpu)>,
 }
 
 impl GpuScene {
@@ -311,13 +94,13 @@ impl GpuScene {
         Ok(GpuScene {
             volume: VolumeGpu::upload(ctx, grid, majorant)?,
             features: None,
-            environment: None,
+            lights: None,
             counts: RebuildCounts::default(),
         })
     }
 
     /// Replaces the volume (nothing if it is the same grid); the features follow at the next
-    /// update. Returns whether it changed.
+    /// preparation. Returns whether it changed.
     pub fn set_volume(&mut self, ctx: &GpuContext, grid: &DenseGrid) -> Result<bool, RenderError> {
         if self.volume.key() == grid_key(grid) {
             return Ok(false);
@@ -331,116 +114,102 @@ impl GpuScene {
         &self.volume
     }
 
-    /// The medium's bind group at `density_scale` (group 0 of the Monte Carlo kernels).
-    pub fn medium_group(&self, ctx: &GpuContext, density_scale: f32) -> wgpu::BindGroup {
+    /// The medium's bind group at `density_scale`.
+    pub fn medium_group(&self, ctx: &GpuContext, density_scale: f32) -> Group {
         self.volume.medium_group(ctx, density_scale)
     }
 
-    /// The feature textures' bind group (group 1 of the MRPNN kernels); an error before the
-    /// first update.
-    pub fn descriptor_group(&self) -> Result<&wgpu::BindGroup, RenderError> {
-        Ok(&self.features()?.descriptor_group)
+    /// The feature textures' bind group; an error before the first MRPNN preparation.
+    pub fn features_group(&self) -> Result<&Group, RenderError> {
+        Ok(&self.features()?.group)
     }
 
     fn features(&self) -> Result<&Features, RenderError> {
         self.features.as_ref().ok_or_else(|| {
             RenderError::InvalidParameter(
-                "the scene's features are not built yet (call GpuScene::update first)".into(),
+                "the scene's features are not built yet (call GpuScene::prepare with \
+                 Products::Mrpnn first)"
+                    .into(),
             )
         })
     }
 
-    /// Brings every feature up to date for `settings` (see [`Self::update`]), with the sky: its
-    /// environment map and the light slots of its directions with their transmittance fields.
-    pub fn prepare(
-        &mut self,
-        ctx: &GpuContext,
-        settings: &RenderSettings,
-    ) -> Result<Rebuilt, RenderError> {
-        let k = sky_directions(settings);
-        self.ensure_slots(ctx, 1 + k)?;
-        self.ensure_environment(ctx, settings)?;
-        let mut rebuilt = self.update(ctx, &FeatureInputs::of(settings))?;
-        rebuilt.transmittance_fields |= self.update_sky(ctx, settings, k)?;
-        Ok(rebuilt)
-    }
-
-    /// The sky's bind group (group 2 of the MRPNN track pass); an error before
-    /// [`Self::prepare`].
-    pub fn environment_group(&self) -> Result<&wgpu::BindGroup, RenderError> {
-        self.environment
-            .as_ref()
-            .map(|(_, e)| &e.group)
-            .ok_or_else(|| {
-                RenderError::InvalidParameter(
-                    "the scene's sky is not resolved yet (call GpuScene::prepare first)".into(),
-                )
-            })
-    }
-
-    /// Resolves and uploads the sky of `settings` unless the one held is for the same sky (and
-    /// the same sun, for a sky that follows it).
-    fn ensure_environment(
-        &mut self,
-        ctx: &GpuContext,
-        settings: &RenderSettings,
-    ) -> Result<(), RenderError> {
-        let key = environment_key(settings);
-        if self.environment.as_ref().is_none_or(|(k, _)| *k != key) {
-            self.environment = Some((key, EnvironmentGpu::for_settings(ctx, settings)?));
-        }
-        Ok(())
-    }
-
-    /// Rebuilds the features whose inputs changed, in one submit without waiting (later work
-    /// on the queue sees them), and says which.
-    pub fn update(
-        &mut self,
-        ctx: &GpuContext,
-        inputs: &FeatureInputs,
-    ) -> Result<Rebuilt, RenderError> {
-        let mut encoder = ctx.encoder();
-        let rebuilt = self.encode_update(ctx, &mut encoder, inputs, &mut |_| {})?;
-        ctx.submit("the feature passes", encoder)?;
-        Ok(rebuilt)
-    }
-
-    /// Like [`Self::update`], but each pass in a submit of its own, waited for and timed (for
-    /// benchmarks: a pass's time is its encoding, submit and wait).
-    pub fn update_timed(
-        &mut self,
-        ctx: &GpuContext,
-        inputs: &FeatureInputs,
-    ) -> Result<PassTimes, RenderError> {
-        self.ensure_features(ctx)?;
-        // Work queued before (uploads) is not a pass's time.
-        ctx.wait()?;
-        let mut encoder = ctx.encoder();
-        let mut durations = Vec::new();
-        let mut error = None;
-        let mut mark = Instant::now();
-        let rebuilt = self.encode_update(ctx, &mut encoder, inputs, &mut |enc| {
-            let done = std::mem::replace(enc, ctx.encoder());
-            if let Err(e) = ctx.submit("a feature pass", done).and_then(|_| ctx.wait()) {
-                error.get_or_insert(e);
-            }
-            durations.push(mark.elapsed());
-            mark = Instant::now();
-        })?;
-        if let Some(e) = error {
-            return Err(e);
-        }
-        let mut it = durations.into_iter();
-        let mut next = |built: bool| if built { it.next() } else { None };
-        Ok(PassTimes {
-            density_mips: next(rebuilt.density_mips),
-            transmittance_fields: next(rebuilt.transmittance_fields),
-            phase_lut: next(rebuilt.phase_lut),
+    /// The lights' bind group; an error before the first preparation.
+    pub fn lights_group(&self) -> Result<&Group, RenderError> {
+        self.lights.as_ref().map(|(_, l)| &l.group).ok_or_else(|| {
+            RenderError::InvalidParameter(
+                "the scene's lights are not resolved yet (call GpuScene::prepare first)".into(),
+            )
         })
     }
 
-    fn ensure_features(&mut self, ctx: &GpuContext) -> Result<(), RenderError> {
-        self.ensure_slots(ctx, 1)
+    /// Brings what `products` need up to date for `inputs` (a [`RenderSettings`], or the sun's
+    /// [`FeatureInputs`] alone): the lights (the environment and its light slots), and for
+    /// MRPNN the features, the sky's light slots and their fields. Rebuilds only what changed,
+    /// in one submit without waiting (later work on the queue sees it), and says what.
+    pub fn prepare(
+        &mut self,
+        ctx: &GpuContext,
+        inputs: impl Into<SceneInputs>,
+        products: Products,
+    ) -> Result<Rebuilt, RenderError> {
+        let (rebuilt, _) = self.prepare_with(ctx, &inputs.into(), products, Recorder::new(ctx))?;
+        Ok(rebuilt)
+    }
+
+    /// [`Self::prepare`], timed by [`Recorder::timed`] (for benchmarks): the rebuilt passes'
+    /// times under their names ([`density_mips::PASS`], [`transmittance_fields::PASS`],
+    /// [`phase_lut::PASS`]).
+    pub fn prepare_timed(
+        &mut self,
+        ctx: &GpuContext,
+        inputs: impl Into<SceneInputs>,
+        products: Products,
+    ) -> Result<(Rebuilt, PassTimes), RenderError> {
+        let inputs = inputs.into();
+        // Uploading new lights is no pass's time.
+        self.ensure_lights(ctx, &inputs)?;
+        self.prepare_with(ctx, &inputs, products, Recorder::timed(ctx)?)
+    }
+
+    fn prepare_with(
+        &mut self,
+        ctx: &GpuContext,
+        inputs: &SceneInputs,
+        products: Products,
+        mut rec: Recorder,
+    ) -> Result<(Rebuilt, PassTimes), RenderError> {
+        let light = inputs.features.validate()?;
+        self.ensure_lights(ctx, inputs)?;
+        let mut rebuilt = Rebuilt::default();
+        if products == Products::Mrpnn {
+            self.ensure_slots(ctx, 1 + inputs.sky_directions)?;
+            let f = self.features.as_mut().expect("made by ensure_slots");
+            rebuilt = f.record_sun(ctx, &mut rec, &self.volume, &inputs.features, light);
+            self.counts.density_mips += rebuilt.density_mips as u32;
+            self.counts.transmittance_fields += rebuilt.transmittance_fields as u32;
+            self.counts.phase_lut += rebuilt.phase_lut as u32;
+            rebuilt.transmittance_fields |= self.record_sky(ctx, &mut rec, inputs);
+        }
+        Ok((rebuilt, rec.submit("the feature passes")?))
+    }
+
+    /// Resolves and uploads the lights of `inputs` unless the ones held are for the same sky
+    /// (and the same sun, for a sky that follows it).
+    fn ensure_lights(&mut self, ctx: &GpuContext, inputs: &SceneInputs) -> Result<(), RenderError> {
+        let key = environment_key(&inputs.sky, inputs.features.light);
+        if self.lights.as_ref().is_none_or(|(k, _)| *k != key) {
+            let environment = inputs
+                .sky
+                .environment(inputs.features.light)
+                .map_err(|e| RenderError::InvalidParameter(e.to_string()))?;
+            self.lights = Some((key, LightsGpu::upload(ctx, environment)?));
+            // New lights hold no sky slots yet.
+            if let Some(f) = &mut self.features {
+                f.sky_key = None;
+            }
+        }
+        Ok(())
     }
 
     /// Makes sure the transmittance texture holds at least `slots` lights' fields, remaking
@@ -461,109 +230,48 @@ impl GpuScene {
         Ok(())
     }
 
-    /// The light slots' table (group 1 binding 6 of the descriptor, the frame's lights); an
-    /// error before the first update.
-    pub fn light_slots(&self) -> Result<&wgpu::Buffer, RenderError> {
-        Ok(&self.features()?.light_slots)
-    }
-
-    /// Builds the `k` sky light slots of `settings` (their directions and transmittance
-    /// fields; nothing for `k` 0) if the sky, the direction count or set, the density scale or
-    /// the volume changed since; says whether it rebuilt. The features, with room for the
-    /// slots, and the environment must be up to date (as [`Self::prepare`] makes them).
-    fn update_sky(
-        &mut self,
-        ctx: &GpuContext,
-        settings: &RenderSettings,
-        k: u32,
-    ) -> Result<bool, RenderError> {
+    /// Records the `k = inputs.sky_directions` sky light slots (their directions and
+    /// transmittance fields; nothing for `k` 0) if the sky, the direction count or set, the
+    /// density scale or the volume changed since; says whether it rebuilt. The features, with
+    /// room for the slots, and the lights must be up to date.
+    fn record_sky(&mut self, ctx: &GpuContext, rec: &mut Recorder, inputs: &SceneInputs) -> bool {
+        let k = inputs.sky_directions;
         let key = {
             use std::hash::{Hash, Hasher};
             let mut h = std::collections::hash_map::DefaultHasher::new();
             (
-                environment_key(settings),
+                environment_key(&inputs.sky, inputs.features.light),
                 k,
-                settings.sky_seed,
-                settings.density_scale.to_bits(),
+                inputs.sky_seed,
+                inputs.features.density_scale.to_bits(),
                 self.volume.key(),
             )
                 .hash(&mut h);
             h.finish()
         };
-        if self.features.as_ref().and_then(|f| f.sky_key) == Some(key) {
-            return Ok(false);
-        }
-        let slots = match (&self.environment, k) {
-            (Some((_, e)), 1..) => sky_slots(&e.environment, k, sky_shift(settings.sky_seed)),
-            _ => LightSlots::default(),
-        };
         let f = self.features.as_mut().expect("made by prepare");
-        let mut encoder = ctx.encoder();
+        if f.sky_key == Some(key) {
+            return false;
+        }
+        let (_, lights) = self.lights.as_ref().expect("made by prepare");
+        let slots = match k {
+            0 => LightSlots::default(),
+            _ => sky_slots(&lights.environment, k, sky_shift(inputs.sky_seed)),
+        };
         for s in 1..=slots.sky_count {
-            f.transmittance_pass.encode(
+            f.transmittance_pass.record(
                 ctx,
-                &mut encoder,
+                rec,
                 &f.mips,
                 slots.slots[s as usize].direction,
-                settings.density_scale,
+                inputs.features.density_scale,
                 &f.transmittance,
                 s,
             );
         }
-        ctx.queue
-            .write_buffer(&f.light_slots, 0, bytemuck::bytes_of(&slots));
-        ctx.submit("the sky's transmittance fields", encoder)?;
+        lights.set_slots(ctx, &slots);
         f.sky_key = Some(key);
-        Ok(true)
-    }
-
-    /// Encodes the stale passes into `encoder`, calling `after_pass` after each one.
-    fn encode_update(
-        &mut self,
-        ctx: &GpuContext,
-        encoder: &mut wgpu::CommandEncoder,
-        inputs: &FeatureInputs,
-        after_pass: &mut dyn FnMut(&mut wgpu::CommandEncoder),
-    ) -> Result<Rebuilt, RenderError> {
-        let light = inputs.validate()?;
-        self.ensure_features(ctx)?;
-        let f = self.features.as_mut().expect("made above");
-        let mut rebuilt = Rebuilt::default();
-        if f.mips_key != Some(self.volume.key()) {
-            f.mips_pass.encode(ctx, encoder, &self.volume, &f.mips);
-            after_pass(encoder);
-            f.mips_key = Some(self.volume.key());
-            f.transmittance_key = None;
-            self.counts.density_mips += 1;
-            rebuilt.density_mips = true;
-        }
-        let key = TransmittanceKey {
-            light: light.map(f32::to_bits),
-            density_scale: inputs.density_scale.to_bits(),
-        };
-        if f.transmittance_key != Some(key) {
-            f.transmittance_pass.encode(
-                ctx,
-                encoder,
-                &f.mips,
-                light,
-                inputs.density_scale,
-                &f.transmittance,
-                0,
-            );
-            after_pass(encoder);
-            f.transmittance_key = Some(key);
-            self.counts.transmittance_fields += 1;
-            rebuilt.transmittance_fields = true;
-        }
-        if f.lut_key != Some(inputs.g.to_bits()) {
-            f.lut_pass.encode(ctx, encoder, inputs.g, &f.phase_lut);
-            after_pass(encoder);
-            f.lut_key = Some(inputs.g.to_bits());
-            self.counts.phase_lut += 1;
-            rebuilt.phase_lut = true;
-        }
-        Ok(rebuilt)
+        slots.sky_count > 0
     }
 
     /// How many times each feature has been built.
@@ -571,7 +279,7 @@ impl GpuScene {
         self.counts
     }
 
-    /// Forgets every cache key, so the next update rebuilds everything (for benchmarks).
+    /// Forgets every cache key, so the next preparation rebuilds everything (for benchmarks).
     pub fn invalidate(&mut self) {
         if let Some(f) = &mut self.features {
             f.mips_key = None;
@@ -604,8 +312,8 @@ impl GpuScene {
     }
 
     /// Installs `texels` (index `i + 512 * j`, as [`Self::read_phase_lut`] returns them from a
-    /// scene that built the LUT at the same `g`) as the phase LUT for `g`, so the next update
-    /// at `g` skips the phase LUT pass. Data generation builds each g's LUT once this way and
+    /// scene that built the LUT at the same `g`) as the phase LUT for `g`, so the next
+    /// preparation at `g` skips the phase LUT pass. Data generation builds each g's LUT once this way and
     /// reuses it across volumes (the pass takes seconds on lavapipe). The texels are not
     /// checked against `g`: they are the caller's to match.
     pub fn load_phase_lut(
@@ -632,9 +340,9 @@ impl GpuScene {
                 texels[i]
             )));
         }
-        self.ensure_features(ctx)?;
+        self.ensure_slots(ctx, 1)?;
         let f = self.features.as_mut().expect("made above");
-        crate::volume::write_r32f(ctx, &f.phase_lut, [n, n, 1], texels);
+        crate::shared::medium::write_r32f(ctx, &f.phase_lut, [n, n, 1], texels);
         f.lut_key = Some(g.to_bits());
         Ok(())
     }
@@ -643,8 +351,8 @@ impl GpuScene {
     pub fn read_features(
         &self,
         ctx: &GpuContext,
-    ) -> Result<crate::passes::descriptor::FeatureData, RenderError> {
-        Ok(crate::passes::descriptor::FeatureData {
+    ) -> Result<crate::mrpnn::descriptor_twin::FeatureData, RenderError> {
+        Ok(crate::mrpnn::descriptor_twin::FeatureData {
             mips: (0..sizes::MIP_LEVELS)
                 .map(|l| self.read_density_mip(ctx, l))
                 .collect::<Result<_, _>>()?,
@@ -656,34 +364,14 @@ impl GpuScene {
     }
 }
 
-/// The Cranley-Patterson shift of the sky's stratified directions for a seed: seed 0 is a fixed
-/// shift (renders are reproducible); the seeds walk the R2 sequence from it.
-fn sky_shift(seed: u32) -> [f32; 2] {
-    let (a1, a2) = (0.754_877_7f64, 0.569_840_3f64);
-    let s = seed as f64;
-    [
-        (0.25 + a1 * s).fract() as f32,
-        (0.625 + a2 * s).fract() as f32,
-    ]
-}
-
-/// Sky directions the network predicts for under `settings` (0 for a dark sky).
-fn sky_directions(settings: &RenderSettings) -> u32 {
-    if settings.sky.is_dark() {
-        0
-    } else {
-        settings.sky_directions.min(MAX_LIGHT_SLOTS as u32 - 1)
-    }
-}
-
-/// The key of what a render's resolved environment depends on: the sky and, for the daylight
-/// sky, the sun.
-fn environment_key(settings: &RenderSettings) -> u64 {
+/// The key of what a resolved environment depends on: the sky and, for the daylight sky, the
+/// sun.
+fn environment_key(sky: &Sky, sun: [f32; 3]) -> u64 {
     use std::hash::{Hash, Hasher};
     let mut h = std::collections::hash_map::DefaultHasher::new();
-    sky_hash(&settings.sky, &mut h);
-    if settings.sky.follows_sun() {
-        settings.sun_direction.map(f32::to_bits).hash(&mut h);
+    sky_hash(sky, &mut h);
+    if sky.follows_sun() {
+        sun.map(f32::to_bits).hash(&mut h);
     }
     h.finish()
 }

@@ -1,6 +1,6 @@
 //! Everything a render needs besides the volume, derived from a scene.
 
-use crate::camera::Camera;
+use crate::shared::camera::Camera;
 use mrpnn_scene::{DAYLIGHT_MAP, Scene};
 use mrpnn_sky::{Sky, SkySource};
 
@@ -31,7 +31,7 @@ pub struct RenderSettings {
     /// Most scattering vertices per path (reference path tracer).
     pub max_bounces: u32,
     /// Sky directions the MRPNN renderer predicts for (each with its own transmittance
-    /// fields, 0..=15; see `passes::sky_light`).
+    /// fields, 0..=15; see [`crate::shared::sky_directions`]).
     pub sky_directions: u32,
     /// Which stratified set of sky directions (a different seed, a different set: averaging
     /// renders over seeds removes the K-point estimate's error; one direction redrawn per
@@ -53,7 +53,7 @@ impl RenderSettings {
             sun_intensity: scene.sun.intensity,
             sky: sky_of(&scene.sky),
             max_bounces: DEFAULT_MAX_BOUNCES,
-            sky_directions: crate::passes::sky_light::DEFAULT_SKY_DIRECTIONS,
+            sky_directions: crate::shared::sky_directions::DEFAULT_SKY_DIRECTIONS,
             sky_seed: 0,
         }
     }

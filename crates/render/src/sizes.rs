@@ -15,8 +15,8 @@ pub const TRANSMITTANCE_STEPS: u32 = 128;
 pub const BETA_BASE: f64 = 1.73;
 /// Phase LUT texels per side.
 pub const PHASE_LUT_RESOLUTION: u32 = 512;
-/// Largest stencil half-angle the phase LUT covers, degrees.
-pub const PHASE_LUT_MAX_HALF_ANGLE_DEGREES: f64 = 60.0;
+/// Largest stencil half-angle the phase LUT covers, radians (60 degrees).
+pub const PHASE_LUT_MAX_HALF_ANGLE: f32 = std::f32::consts::PI / 3.0;
 /// Gauss-Legendre nodes of the phase LUT's outer (polar angle) integral.
 pub const PHASE_LUT_ANGLE_NODES: u32 = 32;
 /// Gauss-Legendre nodes of the phase LUT's inner (azimuth) integral.
@@ -37,8 +37,9 @@ fn chain_voxels(base: u32, levels: u32) -> u64 {
 /// density texture plus the mips, the transmittance fields and the phase LUT (all f32).
 pub fn gpu_memory_bytes(dims: [usize; 3]) -> u64 {
     let full = dims.iter().map(|&d| d as u64).product::<u64>();
-    4 * (full
-        + chain_voxels(MIP0_RESOLUTION, MIP_LEVELS)
-        + chain_voxels(TRANSMITTANCE_RESOLUTION, TRANSMITTANCE_LEVELS)
-        + (PHASE_LUT_RESOLUTION as u64).pow(2))
+    size_of::<f32>() as u64
+        * (full
+            + chain_voxels(MIP0_RESOLUTION, MIP_LEVELS)
+            + chain_voxels(TRANSMITTANCE_RESOLUTION, TRANSMITTANCE_LEVELS)
+            + (PHASE_LUT_RESOLUTION as u64).pow(2))
 }

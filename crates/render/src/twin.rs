@@ -1,5 +1,5 @@
-//! Plain-Rust twins of the shared WGSL helpers (`shaders/common.wgsl`), written to mirror the
-//! WGSL operation by operation in f32; each pass's own twin (in `passes/`) builds on them, and
+//! Plain-Rust twins of the shared WGSL helpers (`shaders/shared/common.wgsl`), written to mirror the
+//! WGSL operation by operation in f32; each pass's own twin (beside its host code) builds on them, and
 //! tests compare GPU output against the twins to a few ulps.
 
 use mrpnn_volume::DenseGrid;

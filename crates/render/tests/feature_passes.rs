@@ -1,9 +1,9 @@
 //! The three precomputed passes on the GPU against their CPU twins and closed forms.
 
-use mrpnn_render::passes::density_mips::{self, ResampleParams};
-use mrpnn_render::passes::phase_lut::{self, PhaseLutParams, phase_lut_nodes};
-use mrpnn_render::passes::transmittance_fields;
-use mrpnn_render::{FeatureInputs, GpuContext, GpuScene, sizes, twin};
+use mrpnn_render::features::density_mips::{self, ResampleParams};
+use mrpnn_render::features::phase_lut::{self, PhaseLutParams, phase_lut_nodes};
+use mrpnn_render::features::transmittance_fields;
+use mrpnn_render::{FeatureInputs, GpuContext, GpuScene, Products, sizes, twin};
 use mrpnn_testkit::Lcg;
 use mrpnn_volume::{DenseGrid, procedural};
 
@@ -17,7 +17,7 @@ const ANY_INPUTS: FeatureInputs = FeatureInputs {
 /// `grid` on the GPU with its features built for `inputs`.
 fn built(ctx: &GpuContext, grid: &DenseGrid, inputs: &FeatureInputs) -> GpuScene {
     let mut scene = GpuScene::new(ctx, grid).unwrap();
-    scene.update(ctx, inputs).unwrap();
+    scene.prepare(ctx, inputs, Products::Mrpnn).unwrap();
     scene
 }
 
@@ -225,13 +225,14 @@ fn transmittance_of_a_homogeneous_cube_is_exp_minus_tau() {
     let eps = 6.0f32;
     for light in [[1.0f32, 0.0, 0.0], [0.0, -1.0, 0.0]] {
         features
-            .update(
+            .prepare(
                 &ctx,
-                &FeatureInputs {
+                FeatureInputs {
                     light,
                     density_scale: eps,
                     g: 0.0,
                 },
+                Products::Mrpnn,
             )
             .unwrap();
         let got = features.read_transmittance(&ctx, 0).unwrap();
@@ -281,13 +282,14 @@ fn phase_lut_matches_cpu_twin_and_closed_forms() {
     let n = sizes::PHASE_LUT_RESOLUTION;
     for g in [0.857f32, -0.5, 0.005, 0.95] {
         features
-            .update(
+            .prepare(
                 &ctx,
-                &FeatureInputs {
+                FeatureInputs {
                     light: [0.0, 1.0, 0.0],
                     density_scale: 1.0,
                     g,
                 },
+                Products::Mrpnn,
             )
             .unwrap();
         let got = features.read_phase_lut(&ctx).unwrap();
@@ -314,13 +316,14 @@ fn phase_lut_matches_cpu_twin_and_closed_forms() {
         assert!(row0 <= 2e-3, "g {g}: {row0}");
     }
     features
-        .update(
+        .prepare(
             &ctx,
-            &FeatureInputs {
+            FeatureInputs {
                 light: [0.0, 1.0, 0.0],
                 density_scale: 1.0,
                 g: 0.0,
             },
+            Products::Mrpnn,
         )
         .unwrap();
     let got = features.read_phase_lut(&ctx).unwrap();
@@ -347,40 +350,42 @@ fn caches_rebuild_only_what_changed() {
         (c.density_mips, c.transmittance_fields, c.phase_lut)
     };
     let mut features = GpuScene::new(&ctx, &a).unwrap();
-    assert!(features.descriptor_group().is_err(), "no features yet");
-    features.update(&ctx, &base).unwrap();
+    assert!(features.features_group().is_err(), "no features yet");
+    features.prepare(&ctx, base, Products::Mrpnn).unwrap();
     assert_eq!(counts(&features), (1, 1, 1));
     assert!(
         !features.set_volume(&ctx, &a.clone()).unwrap(),
         "the same grid is not uploaded again"
     );
-    let t = features.update(&ctx, &base).unwrap();
+    let t = features.prepare(&ctx, base, Products::Mrpnn).unwrap();
     assert_eq!(t.describe(), "nothing rebuilt");
     assert_eq!(counts(&features), (1, 1, 1));
     let t = features
-        .update(&ctx, &FeatureInputs { g: 0.7, ..base })
+        .prepare(&ctx, FeatureInputs { g: 0.7, ..base }, Products::Mrpnn)
         .unwrap();
     assert!(t.phase_lut && !t.transmittance_fields);
     assert_eq!(counts(&features), (1, 1, 2), "g -> phase LUT only");
     features
-        .update(
+        .prepare(
             &ctx,
-            &FeatureInputs {
+            FeatureInputs {
                 g: 0.7,
                 light: [1.0, 1.0, 0.0],
                 ..base
             },
+            Products::Mrpnn,
         )
         .unwrap();
     assert_eq!(counts(&features), (1, 2, 2), "light -> transmittance only");
     features
-        .update(
+        .prepare(
             &ctx,
-            &FeatureInputs {
+            FeatureInputs {
                 g: 0.7,
                 light: [1.0, 1.0, 0.0],
                 density_scale: 20.0,
             },
+            Products::Mrpnn,
         )
         .unwrap();
     assert_eq!(
@@ -390,13 +395,14 @@ fn caches_rebuild_only_what_changed() {
     );
     features.set_volume(&ctx, &b).unwrap();
     features
-        .update(
+        .prepare(
             &ctx,
-            &FeatureInputs {
+            FeatureInputs {
                 g: 0.7,
                 light: [1.0, 1.0, 0.0],
                 density_scale: 20.0,
             },
+            Products::Mrpnn,
         )
         .unwrap();
     assert_eq!(
@@ -419,7 +425,10 @@ fn caches_rebuild_only_what_changed() {
             ..base
         },
     ] {
-        assert!(features.update(&ctx, &bad).is_err(), "{bad:?}");
+        assert!(
+            features.prepare(&ctx, bad, Products::Mrpnn).is_err(),
+            "{bad:?}"
+        );
     }
 }
 
@@ -444,12 +453,17 @@ fn a_loaded_phase_lut_replaces_the_pass_exactly() {
     let other_lut = scene.read_phase_lut(&ctx).unwrap();
     assert!(max_abs_diff(&built_lut, &other_lut) > 0.01, "g 0.6 vs -0.3");
     scene.load_phase_lut(&ctx, 0.6, &built_lut).unwrap();
-    let rebuilt = scene.update(&ctx, &at(0.6)).unwrap();
+    let rebuilt = scene.prepare(&ctx, at(0.6), Products::Mrpnn).unwrap();
     assert!(!rebuilt.phase_lut, "the loaded LUT is used as it is");
     assert_eq!(scene.counts().phase_lut, 1);
     assert_eq!(scene.read_phase_lut(&ctx).unwrap(), built_lut);
     // Another g rebuilds as before.
-    assert!(scene.update(&ctx, &at(-0.3)).unwrap().phase_lut);
+    assert!(
+        scene
+            .prepare(&ctx, at(-0.3), Products::Mrpnn)
+            .unwrap()
+            .phase_lut
+    );
     assert_eq!(scene.read_phase_lut(&ctx).unwrap(), other_lut);
 
     let n = sizes::PHASE_LUT_RESOLUTION as usize;
@@ -467,5 +481,10 @@ fn a_loaded_phase_lut_replaces_the_pass_exactly() {
     let bad_g = scene.load_phase_lut(&ctx, 1.0, &built_lut).unwrap_err();
     assert!(bad_g.to_string().contains("(-1, 1)"), "{bad_g}");
     // A refused load leaves the scene's LUT and key alone.
-    assert!(!scene.update(&ctx, &at(-0.3)).unwrap().phase_lut);
+    assert!(
+        !scene
+            .prepare(&ctx, at(-0.3), Products::Mrpnn)
+            .unwrap()
+            .phase_lut
+    );
 }

@@ -78,7 +78,7 @@ fn labels_match_renders(
     spp: u32,
 ) {
     let size = s.width;
-    let volume = GpuScene::new(ctx, grid).unwrap();
+    let mut volume = GpuScene::new(ctx, grid).unwrap();
     let tracer = PathTracer::new(ctx).unwrap();
     let sampling = |seed| Sampling {
         spp,
@@ -86,12 +86,12 @@ fn labels_match_renders(
         jitter: false,
     };
     let full = tracer
-        .render(ctx, &volume, s, sampling(1), |_, _| {})
+        .render(ctx, &mut volume, s, sampling(1), |_, _| {})
         .unwrap();
     let mut single_settings = s.clone();
     single_settings.max_bounces = 1;
     let single = tracer
-        .render(ctx, &volume, &single_settings, sampling(2), |_, _| {})
+        .render(ctx, &mut volume, &single_settings, sampling(2), |_, _| {})
         .unwrap();
     // Truncation must not matter: in the dense case 22 of 65,536 paths reach 1024 vertices.
     assert!(
@@ -368,7 +368,7 @@ impl SplitMix {
     }
 }
 
-/// The medium of `shaders/medium.wgsl` on the CPU, with one global majorant instead of the
+/// The medium of `shaders/shared/medium.wgsl` on the CPU, with one global majorant instead of the
 /// majorant grid (slower, and independent of it).
 struct CpuMedium<'a> {
     grid: &'a DenseGrid,
@@ -440,7 +440,7 @@ impl<'a> CpuMedium<'a> {
         }
     }
 
-    /// One albedo-1 walk of `shaders/label_walks.wgsl` from query `q`: its total.
+    /// One albedo-1 walk of `shaders/labels/label_walks.wgsl` from query `q`: its total.
     fn walk(&self, q: &WalkQuery, sun: Vec3, max_orders: u32, rng: &mut SplitMix) -> f64 {
         let mut x = Vec3::from(q.u);
         let mut d = sample_hg(Vec3::from(q.omega), q.g, rng);

@@ -2,12 +2,12 @@
 //! weights on the reference vectors) and the descriptor.
 
 use mrpnn_nn::{Descriptor, Network, Stencil, Weights};
-use mrpnn_render::network_code::Shape;
-use mrpnn_render::passes::descriptor;
+use mrpnn_render::mrpnn::descriptor_twin as descriptor;
+use mrpnn_render::mrpnn::network::shape::Shape;
 use mrpnn_render::{
     CollisionRay, FeatureInputs, GpuContext, GpuScene, KernelOptions, LabelWalker, Lookups,
-    NetworkMode, NetworkPass, NetworkWeights, NeuralKernel, PointQuery, Precision, RenderSettings,
-    Renderer,
+    NetworkMode, NetworkPass, NetworkWeights, NeuralKernel, PointQuery, Precision, Products,
+    RenderSettings, Renderer,
 };
 use mrpnn_scene::Scene;
 use mrpnn_volume::procedural;
@@ -194,13 +194,14 @@ fn gpu_descriptor_and_output_match_the_cpu_twins() {
     let settings = RenderSettings::from_scene(&scene);
     let light = settings.sun_direction;
     features
-        .update(
+        .prepare(
             &ctx,
-            &FeatureInputs {
+            FeatureInputs {
                 light,
                 density_scale: settings.density_scale,
                 g: settings.g,
             },
+            Products::Mrpnn,
         )
         .unwrap();
     let data = features.read_features(&ctx).unwrap();

@@ -7,7 +7,7 @@
 //! of more than four of them.
 
 use mrpnn_imaging::Image;
-use mrpnn_render::camera::Camera;
+use mrpnn_render::shared::camera::Camera;
 use mrpnn_render::{
     EnvMap, EnvironmentSampling, GpuContext, GpuScene, Majorant, PathTracer, ReferenceEstimate,
     RenderSettings, Sampling, Sky, SkySource,
@@ -57,13 +57,13 @@ fn render_with(
     majorant: Majorant,
     environment: EnvironmentSampling,
 ) -> ReferenceEstimate {
-    let volume = GpuScene::with_majorant(ctx, grid, majorant).unwrap();
+    let mut volume = GpuScene::with_majorant(ctx, grid, majorant).unwrap();
     PathTracer::new(ctx)
         .unwrap()
         .with_environment_sampling(environment)
         .render(
             ctx,
-            &volume,
+            &mut volume,
             s,
             Sampling {
                 spp,
@@ -233,6 +233,83 @@ fn white_furnace_returns_exactly_the_sky() {
     assert!(
         est.stats.vertices > 2 * est.stats.paths,
         "the medium must scatter many times"
+    );
+}
+
+/// Rays that miss the medium see the map as its CPU twin `EnvMap::lookup` evaluates it,
+/// bilinearly as Mitsuba's envmap: across a 128 x 64 map's horizon (bright above, dark below)
+/// the image ramps through the values between, rather than stepping. Pixel centres, no medium:
+/// each pixel is one lookup, so the GPU and the CPU agree to float rounding (1e-3 relative:
+/// the shaders' accurate atan2 and acos against Rust's).
+#[test]
+fn escaped_rays_see_the_map_bilinearly_as_the_cpu_twin() {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(
+        "escaped_rays_see_the_map_bilinearly_as_the_cpu_twin",
+        GpuContext::new(),
+    ) else {
+        return;
+    };
+    let (w, h) = (128u32, 64u32);
+    let texels = (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            let v = if y < h / 2 { 1.0 } else { 0.1 };
+            [v, v * (1.0 + x as f32 / w as f32), 0.5]
+        })
+        .collect();
+    let mut s = settings(|sc| {
+        sc.camera.width = 32;
+        sc.camera.height = 32;
+        sc.camera.position = [0.0, 0.0, 3.0];
+        sc.camera.look_at = [0.0, 0.0, 0.0];
+        sc.camera.fov_y_degrees = 20.0;
+        sc.volume.density_scale = 0.0;
+        sc.sun.intensity = [0.0; 3];
+    });
+    let map = Arc::new(EnvMap::new("horizon", w, h, texels).unwrap());
+    s.sky = Sky {
+        source: SkySource::Map(map.clone()),
+        intensity: 1.0,
+        rotation_degrees: 0.0,
+    };
+    let mut volume = GpuScene::new(&ctx, &procedural::constant([2, 2, 2], 1.0)).unwrap();
+    let est = PathTracer::new(&ctx)
+        .unwrap()
+        .render(
+            &ctx,
+            &mut volume,
+            &s,
+            Sampling {
+                spp: 1,
+                seed: 1,
+                jitter: false,
+            },
+            |_, _| {},
+        )
+        .unwrap();
+    let (mut worst, mut between) = (0f32, 0);
+    for py in 0..s.height {
+        for px in 0..s.width {
+            let d = s
+                .camera
+                .ray(s.width, s.height, px as f32 + 0.5, py as f32 + 0.5);
+            let want = map.lookup(d);
+            let got = est.image.pixels[(px + s.width * py) as usize];
+            for c in 0..3 {
+                worst = worst.max((got[c] - want[c]).abs() / want[c].max(1e-3));
+            }
+            between += usize::from(want[0] > 0.15 && want[0] < 0.95);
+        }
+    }
+    assert!(
+        worst < 1e-3,
+        "GPU against CPU lookups: worst relative difference {worst}"
+    );
+    // The 20-degree view spans about 11 rows of the map: the ramp covers a row's height, so a
+    // 32-px image has pixel rows inside it (a nearest lookup would give none).
+    assert!(
+        between >= s.width as usize,
+        "{between} pixels between the two halves"
     );
 }
 
@@ -513,13 +590,13 @@ fn bad_render_parameters_are_errors() {
     else {
         return;
     };
-    let volume = GpuScene::new(&ctx, &procedural::constant([2, 2, 2], 1.0)).unwrap();
+    let mut volume = GpuScene::new(&ctx, &procedural::constant([2, 2, 2], 1.0)).unwrap();
     let pt = PathTracer::new(&ctx).unwrap();
     let s = settings(|_| {});
     assert!(
         pt.render(
             &ctx,
-            &volume,
+            &mut volume,
             &s,
             Sampling {
                 spp: 0,
@@ -538,7 +615,7 @@ fn bad_render_parameters_are_errors() {
     let e = pt
         .render(
             &ctx,
-            &volume,
+            &mut volume,
             &huge,
             Sampling {
                 spp: 1,

@@ -1,7 +1,7 @@
 //! The phase LUT's quadrature (CPU twin, so no GPU needed) against brute-force Monte Carlo of
 //! its definition, in f64.
 
-use mrpnn_render::passes::phase_lut::{PhaseLutParams, phase_lut_nodes, phase_lut_texel};
+use mrpnn_render::features::phase_lut::{PhaseLutParams, phase_lut_nodes, phase_lut_texel};
 use mrpnn_render::sizes;
 
 fn hg_pi(c: f64, g: f64) -> f64 {
@@ -12,7 +12,7 @@ fn hg_pi(c: f64, g: f64) -> f64 {
 fn monte_carlo(i: u32, j: u32, g: f64, samples: u32, seed: u64) -> (f64, f64) {
     let n = sizes::PHASE_LUT_RESOLUTION as f64;
     let c = (i as f64 + 0.5) / n * 2.0 - 1.0;
-    let a = (j as f64 + 0.5) / n * sizes::PHASE_LUT_MAX_HALF_ANGLE_DEGREES.to_radians();
+    let a = (j as f64 + 0.5) / n * sizes::PHASE_LUT_MAX_HALF_ANGLE as f64;
     let r = a.tan();
     let centre = [c, (1.0 - c * c).sqrt(), 0.0];
     let mut rng = mrpnn_testkit::Lcg(seed);

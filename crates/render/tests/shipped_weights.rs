@@ -21,8 +21,8 @@
 use glam::Vec3;
 use mrpnn_nn::Weights;
 use mrpnn_render::{
-    CollisionRay, GpuContext, GpuScene, LabelWalker, NeuralKernel, PointQuery, RenderSettings,
-    WalkQuery, WalkSettings,
+    CollisionRay, GpuContext, GpuScene, LabelWalker, NeuralKernel, PointQuery, Products,
+    RenderSettings, WalkQuery, WalkSettings,
 };
 use mrpnn_scene::Scene;
 
@@ -36,7 +36,7 @@ fn shipped_weights_predict_the_labels_at_the_default_scenes_collisions() {
     let grid = mrpnn_volume::load_source(&scene.volume.path).unwrap();
     let s = RenderSettings::from_scene(&scene);
     let mut volume = GpuScene::new(&ctx, &grid).unwrap();
-    volume.prepare(&ctx, &s).unwrap();
+    volume.prepare(&ctx, &s, Products::Mrpnn).unwrap();
     let walker = LabelWalker::new(&ctx).unwrap();
     let n = 24u32;
     let rays: Vec<CollisionRay> = (0..n * n)

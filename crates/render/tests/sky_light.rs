@@ -12,7 +12,8 @@
 use mrpnn_imaging::{Image, compare};
 use mrpnn_nn::Weights;
 use mrpnn_render::{
-    GpuContext, GpuScene, NetworkMode, NeuralKernel, PathTracer, RenderSettings, Sampling, Sky,
+    GpuContext, GpuScene, NetworkMode, NeuralKernel, PathTracer, Products, RenderSettings,
+    Sampling, Sky,
 };
 use mrpnn_scene::Scene;
 use mrpnn_volume::procedural;
@@ -33,7 +34,7 @@ fn mrpnn(ctx: &GpuContext, scene: &mut GpuScene, s: &RenderSettings) -> Image {
     let weights = Weights::load(&mrpnn_nn::resolve_weights_path(None).unwrap()).unwrap();
     let kernel = NeuralKernel::new(ctx).unwrap();
     let net = kernel.upload_weights(ctx, &weights);
-    scene.prepare(ctx, s).unwrap();
+    scene.prepare(ctx, s, Products::Mrpnn).unwrap();
     kernel
         .render(ctx, scene, &net, s, 64, 3, NetworkMode::Enabled, |_, _| {})
         .unwrap()
@@ -61,7 +62,7 @@ fn sky_light_through_the_network_matches_the_path_tracer() {
         .unwrap()
         .render(
             &ctx,
-            &scene,
+            &mut scene,
             &s,
             Sampling {
                 spp: 256,

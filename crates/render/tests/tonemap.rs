@@ -2,7 +2,7 @@
 
 use mrpnn_imaging::{Image, ToneMap};
 use mrpnn_render::GpuContext;
-use mrpnn_render::passes::tonemap::{Tonemapper, View};
+use mrpnn_render::display::tonemap::{Tonemapper, View};
 use wgpu::util::DeviceExt;
 
 #[test]

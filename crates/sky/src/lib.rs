@@ -8,7 +8,7 @@
 //!   [`Sky::environment`] resolves it into an [`Environment`].
 //! - [`Environment`]: the resolved map with the piecewise-constant 2D distribution of pbrt's
 //!   image infinite light (luminance times sin(theta)), for importance sampling. The GPU twin is
-//!   `shaders/environment.wgsl`.
+//!   `shaders/shared/lights.wgsl`.
 //!
 //! Convention (Mitsuba's `envmap`): +y is up; direction d looks up
 //! `u = atan2(d.x, -d.z) / 2pi` (wrapped into [0, 1)) and `v = acos(d.y) / pi`, row 0 at the
@@ -199,10 +199,29 @@ impl EnvMap {
         (x, y)
     }
 
-    /// Radiance toward map-space unit direction `d`.
+    /// Radiance toward map-space unit direction `d`, interpolated bilinearly as Mitsuba's
+    /// `envmap` does: column x at u = (x + 0.5) / width (wrapping around), row y at
+    /// v = y / (height - 1), so row 0 is straight up and the last row straight down
+    /// (`shaders/shared/lights.wgsl` `env_lookup` is the GPU twin).
     pub fn lookup(&self, d: [f32; 3]) -> [f32; 3] {
-        let (x, y) = self.texel_of(d);
-        self.texels[(x + self.width * y) as usize]
+        let [u, v] = direction_to_uv(d);
+        let (w, last_row) = (self.width, self.height - 1);
+        let mut x = u * w as f32 - 0.5;
+        x -= w as f32 * (x / w as f32).floor();
+        let x0 = (x as u32).min(w - 1);
+        let x1 = (x0 + 1) % w;
+        let fx = x - x0 as f32;
+        let y = v * last_row as f32;
+        let y0 = (y as u32).min(last_row.max(1) - 1);
+        let y1 = (y0 + 1).min(last_row);
+        let fy = (y - y0 as f32).clamp(0.0, 1.0);
+        let at = |x: u32, y: u32| self.texels[(x + w * y) as usize];
+        let lerp = |a: [f32; 3], b: [f32; 3], t: f32| [0, 1, 2].map(|k| a[k] + t * (b[k] - a[k]));
+        lerp(
+            lerp(at(x0, y0), at(x1, y0), fx),
+            lerp(at(x0, y1), at(x1, y1), fx),
+            fy,
+        )
     }
 }
 
@@ -325,7 +344,8 @@ pub fn daylight(sun: [f32; 3], turbidity: f32) -> Result<EnvMap, SkyError> {
     let (mut cos_rgb, mut cos_weight) = ([0f64; 3], 0f64);
     for y in 0..h / 2 {
         for x in 0..w {
-            let d = uv_to_direction([(x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32]);
+            // Where [`EnvMap::lookup`] puts the texel.
+            let d = uv_to_direction([(x as f32 + 0.5) / w as f32, y as f32 / (h - 1) as f32]);
             let c = sky(d);
             let sin_theta = (1.0 - d[1] * d[1]).max(0.0).sqrt() as f64;
             lum += luminance(c) as f64 * sin_theta;
@@ -604,6 +624,34 @@ mod tests {
         }
     }
 
+    /// Lookups interpolate between texels as Mitsuba's envmap does: a horizon between two
+    /// rows is a ramp, not a step; columns wrap around; a texel's own direction gives its value.
+    #[test]
+    fn lookups_are_bilinear_in_mitsubas_convention() {
+        // 4 x 3: row 0 (up) 1.0, row 1 (horizon) 0.5, row 2 (down) 0.0; column 3 of row 1 is 2.5.
+        let mut texels = vec![[1.0f32; 3]; 4];
+        texels.extend([[0.5; 3], [0.5; 3], [0.5; 3], [2.5; 3]]);
+        texels.extend(vec![[0.0; 3]; 4]);
+        let map = EnvMap::new("m", 4, 3, texels).unwrap();
+        let at = |u: f32, v: f32| map.lookup(uv_to_direction([u, v]))[0];
+        // Row centres are at v = 0, 0.5, 1 (the rows' own values there).
+        assert!((at(0.125, 0.5) - 0.5).abs() < 1e-5);
+        assert!((at(0.375, 0.0) - 1.0).abs() < 1e-5);
+        // A quarter of the way from the horizon row down: 3/4 of 0.5.
+        assert!(
+            (at(0.375, 0.625) - 0.375).abs() < 1e-4,
+            "{}",
+            at(0.375, 0.625)
+        );
+        // Column 3's centre is at u = 0.875; halfway to column 0 (u = 1.0 = 0.0), wrapping.
+        assert!((at(0.875, 0.5) - 2.5).abs() < 1e-4);
+        assert!((at(0.0, 0.5) - 1.5).abs() < 1e-4, "{}", at(0.0, 0.5));
+        assert!((at(0.999_999, 0.5) - 1.5).abs() < 1e-3);
+        // A one-row map is constant down the sphere.
+        let one = EnvMap::new("m", 2, 1, vec![[3.0; 3], [1.0; 3]]).unwrap();
+        assert!((one.lookup(uv_to_direction([0.25, 0.9]))[0] - 3.0).abs() < 1e-5);
+    }
+
     #[test]
     fn bad_maps_are_refused_with_the_texel_named() {
         let e = EnvMap::new("m", 2, 1, vec![[0.0; 3], [f32::NAN, 0.0, 0.0]]).unwrap_err();
@@ -619,14 +667,19 @@ mod tests {
     }
 
     /// The pdf integrates to 1 over the sphere, and the sampler draws by it: the sample mean of
-    /// f / pdf equals the integral of f, for f = the map's own luminance (where importance
-    /// sampling is exact: every ratio equals the sky's total luminance power).
+    /// f / pdf equals the integral of f, for f = the luminance of the texel a direction falls in
+    /// (the piecewise-constant function the pdf is made from, where importance sampling is
+    /// exact: every ratio equals the sky's total luminance power; the bilinear radiance is not).
     #[test]
     fn the_distribution_is_normalised_and_samples_its_pdf() {
         let mut texels = vec![[0.1f32, 0.2, 0.3]; 32 * 16];
         texels[5 + 32 * 3] = [50.0, 40.0, 30.0];
         texels[20 + 32 * 12] = [0.0; 3];
         let env = Environment::new(EnvMap::new("m", 32, 16, texels).unwrap(), 0.7);
+        let texel_luminance = |d: [f32; 3]| {
+            let (x, y) = env.map.texel_of(rotate_y(d, -env.rotation));
+            luminance(env.map.texels[(x + env.map.width * y) as usize])
+        };
         // Integral of pdf over the sphere, by a fine midpoint grid in (u, v).
         let n = 512;
         let mut total = 0f64;
@@ -637,7 +690,7 @@ mod tests {
                 let d = uv_to_direction(uv);
                 let dw = 2.0 * PI * PI * (PI * uv[1]).sin() / (n * n) as f32;
                 total += (env.pdf(rotate_y(d, env.rotation)) * dw) as f64;
-                power += (luminance(env.radiance(rotate_y(d, env.rotation))) * dw) as f64;
+                power += (texel_luminance(rotate_y(d, env.rotation)) * dw) as f64;
             }
         }
         assert!((total - 1.0).abs() < 1e-3, "integral of pdf = {total}");
@@ -654,7 +707,7 @@ mod tests {
             let (d, pdf) = env.sample([next(), next()]).unwrap();
             assert!((dot(d, d) - 1.0).abs() < 1e-4);
             assert!((pdf - env.pdf(d)).abs() <= 1e-3 * pdf);
-            mean += (luminance(env.radiance(d)) / pdf) as f64 / m as f64;
+            mean += (texel_luminance(d) / pdf) as f64 / m as f64;
         }
         assert!(
             (mean / power - 1.0).abs() < 0.01,

@@ -7,7 +7,7 @@ use crate::session::{Display, Mode, Session};
 use eframe::egui;
 use eframe::egui_wgpu::wgpu;
 use mrpnn_imaging::ToneMap;
-use mrpnn_render::passes::tonemap::View;
+use mrpnn_render::display::tonemap::View;
 use mrpnn_render::{GpuContext, Renderer};
 use mrpnn_scene::Scene;
 use std::path::PathBuf;

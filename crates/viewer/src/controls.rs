@@ -5,7 +5,7 @@ use crate::session::Mode;
 use eframe::egui;
 use mrpnn_imaging::ToneMap;
 use mrpnn_render::RenderSettings;
-use mrpnn_render::passes::tonemap::View;
+use mrpnn_render::display::tonemap::View;
 use mrpnn_scene::Scene;
 use std::path::PathBuf;
 

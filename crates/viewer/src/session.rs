@@ -3,7 +3,7 @@
 
 use eframe::egui_wgpu::wgpu;
 use mrpnn_imaging::ToneMap;
-use mrpnn_render::passes::tonemap::{Tonemapper, View};
+use mrpnn_render::display::tonemap::{Tonemapper, View};
 use mrpnn_render::{GpuContext, MrpnnProgress, PathTraceProgress, RenderSettings, Renderer};
 use std::time::Instant;
 

@@ -139,7 +139,7 @@ fn run_scene(
     // Reference, cached by everything that determines it.
     let mut h = std::collections::hash_map::DefaultHasher::new();
     scene.to_toml().hash(&mut h);
-    mrpnn_render::volume::grid_key(&grid).hash(&mut h);
+    mrpnn_render::shared::medium::grid_key(&grid).hash(&mut h);
     (
         a.reference_spp,
         settings.width,

@@ -1,7 +1,8 @@
 //! `mrpnn bench-passes`: wall time of each precomputed pass at full size, median of runs.
 
 use super::{Result, after_warm_up};
-use mrpnn_render::{FeatureInputs, GpuContext, GpuScene};
+use mrpnn_render::features::{density_mips, phase_lut, transmittance_fields};
+use mrpnn_render::{FeatureInputs, GpuContext, GpuScene, Products};
 use mrpnn_volume::load_source;
 use std::time::Duration;
 
@@ -34,13 +35,17 @@ pub fn time_passes(
 ) -> Result<[Vec<Duration>; 3]> {
     let times = after_warm_up(runs, |run| {
         scene.invalidate();
-        let t = scene.update_timed(ctx, &varied_inputs(run))?;
+        let (_, t) = scene.prepare_timed(ctx, varied_inputs(run), Products::Mrpnn)?;
         tick();
-        let missing = || "every pass was invalidated, so every pass ran".to_string();
+        let time = |pass| {
+            t.ms(pass)
+                .map(|ms| Duration::from_secs_f64(ms * 1e-3))
+                .ok_or_else(|| format!("every pass was invalidated, so {pass} ran"))
+        };
         Ok([
-            t.density_mips.ok_or_else(missing)?,
-            t.transmittance_fields.ok_or_else(missing)?,
-            t.phase_lut.ok_or_else(missing)?,
+            time(density_mips::PASS)?,
+            time(transmittance_fields::PASS)?,
+            time(phase_lut::PASS)?,
         ])
     })?;
     Ok([0, 1, 2].map(|p| times.iter().map(|t| t[p]).collect()))

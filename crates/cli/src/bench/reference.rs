@@ -41,14 +41,14 @@ pub fn run(a: &BenchReferenceArgs) -> Result<()> {
         ("majorant grid (8^3 cells)", Majorant::Grid(8)),
         ("global majorant (baseline)", Majorant::Global),
     ] {
-        let gpu = GpuScene::with_majorant(&ctx, &grid, majorant)?;
+        let mut gpu = GpuScene::with_majorant(&ctx, &grid, majorant)?;
         let runs = after_warm_up(a.runs, |run| {
             let sampling = Sampling {
                 spp: a.spp,
                 seed: 1000 + run,
                 jitter: true,
             };
-            let est = tracer.render(&ctx, &gpu, &settings, sampling, |_, _| {})?;
+            let est = tracer.render(&ctx, &mut gpu, &settings, sampling, |_, _| {})?;
             bar.inc(1);
             Ok(est.stats)
         })?;

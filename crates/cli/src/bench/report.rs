@@ -4,7 +4,7 @@
 //! FMA peak. Every figure is the median of `--runs` timed runs after a warm-up.
 
 use super::{Result, after_warm_up, median};
-use mrpnn_render::passes::mrpnn::FrameBreakdown;
+use mrpnn_render::FrameBreakdown;
 use mrpnn_render::{GpuScene, KernelOptions, NetworkMode, NeuralKernel, Precision, Renderer};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -144,7 +144,7 @@ pub fn run(a: &BenchReportArgs) -> Result<()> {
     }
 
     // The adapter's FMA peak.
-    let peak = mrpnn_render::passes::fma_peak::FmaPeak::new(&ctx, 1 << 16, 4096)?;
+    let peak = mrpnn_render::bench::fma_peak::FmaPeak::new(&ctx, 1 << 16, 4096)?;
     let fma = peak.fmas() / median(after_warm_up(runs, |_| Ok(peak.run(&ctx)?))?);
     bar.inc(runs as u64 + 1);
     bar.finish_and_clear();
@@ -249,7 +249,7 @@ pub fn run(a: &BenchReportArgs) -> Result<()> {
          {albedo_macs} (albedo stage) = {} multiply-adds (weight-matrix entries; the descriptor \
          gather, activations and tracking are not counted, so the fraction is a lower bound of \
          the kernel's arithmetic rate). FMA peak of this adapter, measured in the same run \
-         (`shaders/fma_peak.wgsl`, 2^16 invocations x 4096 x 16 independent FMAs): {:.3e} FMA/s.",
+         (`shaders/bench/fma_peak.wgsl`, 2^16 invocations x 4096 x 16 independent FMAs): {:.3e} FMA/s.",
         feature_macs + albedo_macs,
         fma
     )?;

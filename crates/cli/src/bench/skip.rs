@@ -7,8 +7,7 @@
 
 use super::{Result, median_seconds};
 use mrpnn_render::{
-    FeatureInputs, GpuScene, Majorant, NetworkMode, NeuralKernel, PathTracer, RenderSettings,
-    Sampling,
+    GpuScene, Majorant, NetworkMode, NeuralKernel, PathTracer, Products, RenderSettings, Sampling,
 };
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -52,8 +51,8 @@ pub fn run(a: &BenchSkipArgs) -> Result<()> {
     let tracer = PathTracer::new(&ctx)?;
     let mut grid_scene = GpuScene::with_majorant(&ctx, &grid, Majorant::Grid(8))?;
     let mut global_scene = GpuScene::with_majorant(&ctx, &grid, Majorant::Global)?;
-    grid_scene.prepare(&ctx, &s)?;
-    global_scene.prepare(&ctx, &s)?;
+    grid_scene.prepare(&ctx, &s, Products::Mrpnn)?;
+    global_scene.prepare(&ctx, &s, Products::Mrpnn)?;
     let runs = a.runs;
     let bar = crate::progress::bar(12, "measurements");
     let mrpnn = |v: &GpuScene, st: &RenderSettings| {
@@ -71,7 +70,7 @@ pub fn run(a: &BenchSkipArgs) -> Result<()> {
             Ok(())
         })
     };
-    let pt = |v: &GpuScene, st: &RenderSettings| {
+    let pt = |v: &mut GpuScene, st: &RenderSettings| {
         timed(runs, |run| {
             let sampling = Sampling {
                 spp: 1,
@@ -123,9 +122,9 @@ pub fn run(a: &BenchSkipArgs) -> Result<()> {
         "global majorant".into(),
         m_global,
     ));
-    let p_grid = pt(&grid_scene, &s)?;
+    let p_grid = pt(&mut grid_scene, &s)?;
     bar.inc(1);
-    let p_global = pt(&global_scene, &s)?;
+    let p_global = pt(&mut global_scene, &s)?;
     bar.inc(1);
     rows.push((
         "path tracer, 1 spp".into(),
@@ -134,13 +133,13 @@ pub fn run(a: &BenchSkipArgs) -> Result<()> {
         "global majorant".into(),
         p_global,
     ));
-    // Caches: time update() after each kind of change.
+    // Caches: time prepare() after each kind of change.
     let mut cache_row = |what: &str, change: &dyn Fn(&mut RenderSettings, u32)| -> Result<f64> {
         let mut st = s.clone();
         timed(runs, |run| {
             change(&mut st, run);
-            grid_scene.update(&ctx, &FeatureInputs::of(&st))?;
-            // update() does not wait; the rebuild's cost is the work it queued.
+            grid_scene.prepare(&ctx, &st, Products::Mrpnn)?;
+            // prepare() does not wait; the rebuild's cost is the work it queued.
             ctx.wait()?;
             Ok(())
         })

@@ -11,7 +11,7 @@ use super::{Result, open, square_settings};
 use crate::progress;
 use mrpnn_imaging::{Image, compare, luminance};
 use mrpnn_render::{
-    GpuScene, NetworkMode, NeuralKernel, PathTracer, RenderSettings, Sampling, Sky,
+    GpuScene, NetworkMode, NeuralKernel, PathTracer, Products, RenderSettings, Sampling, Sky,
 };
 use std::path::PathBuf;
 use std::time::Instant;
@@ -112,7 +112,7 @@ pub fn run(a: &BenchSkyArgs) -> Result<()> {
     let bar = progress::bar((LIGHTINGS.len() * (1 + columns)) as u64 + 2, "bench-sky");
     let mut rows = Vec::new();
     let render = |gpu: &mut GpuScene, s: &RenderSettings, mode| -> Result<(Image, f64)> {
-        gpu.prepare(&ctx, s)?;
+        gpu.prepare(&ctx, s, Products::Mrpnn)?;
         ctx.wait()?;
         let t = Instant::now();
         let image = kernel.render(&ctx, gpu, &net, s, a.frames, 1, mode, |_, _| {})?;
@@ -123,7 +123,7 @@ pub fn run(a: &BenchSkyArgs) -> Result<()> {
         let reference = tracer
             .render(
                 &ctx,
-                &gpu,
+                &mut gpu,
                 &s,
                 Sampling {
                     spp: a.spp,
@@ -143,7 +143,7 @@ pub fn run(a: &BenchSkyArgs) -> Result<()> {
         bar.inc(1);
         // Algorithm 1: one direction, redrawn (fields rebuilt) every frame.
         let one = settings_for(l, 1);
-        gpu.prepare(&ctx, &one)?;
+        gpu.prepare(&ctx, &one, Products::Mrpnn)?;
         let mut p = kernel.start(&ctx, &gpu, &net, &one, 1, NetworkMode::Enabled)?;
         let t = Instant::now();
         for f in 0..a.frames {
@@ -153,6 +153,7 @@ pub fn run(a: &BenchSkyArgs) -> Result<()> {
                     sky_seed: f,
                     ..one.clone()
                 },
+                Products::Mrpnn,
             )?;
             kernel.advance(&ctx, &mut p, 1)?;
         }
@@ -184,7 +185,7 @@ pub fn run(a: &BenchSkyArgs) -> Result<()> {
                 sky_seed: if redraw { f } else { 0 },
                 ..s.clone()
             };
-            gpu.prepare(&ctx, &sf)?;
+            gpu.prepare(&ctx, &sf, Products::Mrpnn)?;
             let image = kernel.render(
                 &ctx,
                 &gpu,

@@ -1,0 +1,3 @@
+//! Yardsticks for benchmarks: the adapter's FMA peak ([`fma_peak`]).
+
+pub mod fma_peak;

@@ -1,0 +1,3 @@
+//! Showing an image: the tone map into an rgba8 texture ([`tonemap`]).
+
+pub mod tonemap;

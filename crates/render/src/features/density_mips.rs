@@ -1,0 +1,203 @@
+//! The density mips of algorithm.md section 2 (`shaders/features/density_mips.wgsl`): level 0
+//! is the input resampled to 256^3, level k the 2x2x2 box average of level k - 1. Host pass and
+//! CPU twin.
+
+use crate::gpu::bind::{Bindings, bind_group};
+use crate::gpu::kernel::{Dispatch, Kernel};
+use crate::gpu::recorder::Recorder;
+use crate::twin::trilinear_clamp;
+use crate::{GpuContext, RenderError, VolumeGpu, sizes, wgsl};
+use bytemuck::{Pod, Zeroable};
+use mrpnn_volume::DenseGrid;
+
+/// The pass's name (for its time).
+pub const PASS: &str = "density mips";
+
+bind_group! {
+    /// Both entry points' bindings (`features/density_mips.wgsl`).
+    pub struct DensityMipsBindings in "features/density_mips" as Pass {
+        /// The level read: the input density (resample_level0) or the finer level (reduce).
+        read_level: Texture3d,
+        /// The level written.
+        write_level: StorageTexture3dR32,
+        /// [`ResampleParams`] (resample_level0 only).
+        params: Uniform,
+    }
+}
+
+/// Uniforms of `density_mips.wgsl`'s `resample_level0`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct ResampleParams {
+    /// Minimum corner of the grid's box in the unit cube.
+    pub grid_min: [f32; 3],
+    /// Point samples per level-0 voxel and axis.
+    pub supersample: u32,
+    /// Input voxels per unit length along each axis.
+    pub grid_scale: [f32; 3],
+    /// `256 * supersample`.
+    pub fine_res: f32,
+    /// Size of the grid's box in the unit cube.
+    pub grid_size: [f32; 3],
+    /// Padding.
+    pub _pad: f32,
+}
+
+impl ResampleParams {
+    /// The resampling of `grid` to mip level 0: supersample `max(1, next_pow2(longest) / 256)`.
+    pub fn for_grid(grid: &DenseGrid) -> ResampleParams {
+        let dims = grid.dims();
+        let p = grid.placement();
+        let size = p.size();
+        let longest = *dims.iter().max().expect("3 axes") as u32;
+        let supersample = (longest.next_power_of_two() / sizes::MIP0_RESOLUTION).max(1);
+        ResampleParams {
+            grid_min: p.min,
+            supersample,
+            grid_scale: [0, 1, 2].map(|a| dims[a] as f32 / size[a]),
+            fine_res: (sizes::MIP0_RESOLUTION * supersample) as f32,
+            grid_size: size,
+            _pad: 0.0,
+        }
+    }
+}
+
+crate::gpu_struct!(
+    ResampleParams,
+    "features/density_mips",
+    "ResampleParams",
+    [grid_min, supersample, grid_scale, fine_res, grid_size]
+);
+
+/// The two kernels of the pass.
+pub struct DensityMips {
+    resample: Kernel,
+    reduce: Kernel,
+}
+
+/// One mip level of `t` as a view (storage or sampled).
+pub(crate) fn level_view(t: &wgpu::Texture, level: u32) -> wgpu::TextureView {
+    t.create_view(&wgpu::TextureViewDescriptor {
+        base_mip_level: level,
+        mip_level_count: Some(1),
+        ..Default::default()
+    })
+}
+
+impl DensityMips {
+    /// Compiles the kernels.
+    pub fn new(ctx: &GpuContext) -> Result<DensityMips, RenderError> {
+        let module = wgsl::compose("features/density_mips")?;
+        let layouts = [DensityMipsBindings::layout()];
+        Ok(DensityMips {
+            resample: ctx.kernel(&module, "resample_level0", &layouts)?,
+            reduce: ctx.kernel(&module, "reduce", &layouts)?,
+        })
+    }
+
+    /// Records the whole chain from `volume` into `mips` (r32float, 256^3, 9 levels).
+    pub fn record(
+        &self,
+        ctx: &GpuContext,
+        rec: &mut Recorder,
+        volume: &VolumeGpu,
+        mips: &wgpu::Texture,
+    ) {
+        let params = ctx.uniform("resample params", &volume.resample);
+        let level0 = level_view(mips, 0);
+        let group = ctx.group(DensityMipsBindings {
+            read_level: &volume.density_view,
+            write_level: &level0,
+            params: &params,
+        });
+        let n = sizes::MIP0_RESOLUTION;
+        rec.dispatch(PASS, &self.resample, &[&group], Dispatch::Covering([n; 3]));
+        for level in 1..sizes::MIP_LEVELS {
+            let finer = level_view(mips, level - 1);
+            let coarser = level_view(mips, level);
+            let group = ctx.group(DensityMipsBindings {
+                read_level: &finer,
+                write_level: &coarser,
+                params: &params,
+            });
+            let n = sizes::level_resolution(sizes::MIP0_RESOLUTION, level);
+            rec.dispatch(PASS, &self.reduce, &[&group], Dispatch::Covering([n; 3]));
+        }
+    }
+}
+
+// ---- CPU twin ----
+
+fn input_density(grid: &DenseGrid, p: &ResampleParams, x: [f32; 3]) -> f32 {
+    let rel = [
+        x[0] - p.grid_min[0],
+        x[1] - p.grid_min[1],
+        x[2] - p.grid_min[2],
+    ];
+    if (0..3).any(|a| rel[a] < 0.0 || rel[a] > p.grid_size[a]) {
+        return 0.0;
+    }
+    trilinear_clamp(
+        grid,
+        [
+            rel[0] * p.grid_scale[0],
+            rel[1] * p.grid_scale[1],
+            rel[2] * p.grid_scale[2],
+        ],
+    )
+}
+
+/// Density mip level 0 voxel (i, j, k); `density_mips.wgsl` `resample_level0`.
+pub fn mip0_voxel(grid: &DenseGrid, p: &ResampleParams, id: [u32; 3]) -> f32 {
+    let s = p.supersample;
+    let mut sum = 0.0f32;
+    for c in 0..s {
+        for b in 0..s {
+            for a in 0..s {
+                let fine = [id[0] * s + a, id[1] * s + b, id[2] * s + c].map(|v| v as f32 + 0.5);
+                sum += input_density(grid, p, fine.map(|v| v / p.fine_res - 0.5));
+            }
+        }
+    }
+    sum / (s * s * s) as f32
+}
+
+/// The whole mip chain, level k of side `256 >> k`, x fastest; `density_mips.wgsl`.
+pub fn density_mips(grid: &DenseGrid) -> Vec<Vec<f32>> {
+    let p = ResampleParams::for_grid(grid);
+    let n = sizes::MIP0_RESOLUTION as usize;
+    let mut level0 = vec![0f32; n * n * n];
+    for k in 0..n {
+        for j in 0..n {
+            for i in 0..n {
+                level0[i + n * (j + n * k)] = mip0_voxel(grid, &p, [i as u32, j as u32, k as u32]);
+            }
+        }
+    }
+    let mut levels = vec![level0];
+    for level in 1..sizes::MIP_LEVELS {
+        let fine = levels.last().expect("level 0 exists");
+        let nf = sizes::level_resolution(sizes::MIP0_RESOLUTION, level - 1) as usize;
+        let nc = sizes::level_resolution(sizes::MIP0_RESOLUTION, level) as usize;
+        let at = |x: usize, y: usize, z: usize| fine[x + nf * (y + nf * z)];
+        let mut coarse = vec![0f32; nc * nc * nc];
+        for z in 0..nc {
+            for y in 0..nc {
+                for x in 0..nc {
+                    let (a, b, c) = (2 * x, 2 * y, 2 * z);
+                    let s = at(a, b, c)
+                        + at(a + 1, b, c)
+                        + at(a, b + 1, c)
+                        + at(a + 1, b + 1, c)
+                        + at(a, b, c + 1)
+                        + at(a + 1, b, c + 1)
+                        + at(a, b + 1, c + 1)
+                        + at(a + 1, b + 1, c + 1);
+                    coarse[x + nc * (y + nc * z)] = s * 0.125;
+                }
+            }
+        }
+        levels.push(coarse);
+    }
+    levels
+}

@@ -1,0 +1,301 @@
+//! The precomputed features of algorithm.md section 2 and their passes: density mips
+//! ([`density_mips`]), transmittance fields ([`transmittance_fields`]) and the phase LUT
+//! ([`phase_lut`]), each with its CPU twin; [`Features`] holds the textures, the passes and the
+//! descriptor's bind group over them, with the key of what each was built from.
+
+pub mod density_mips;
+pub mod phase_lut;
+pub mod transmittance_fields;
+
+use crate::gpu::bind::Group;
+use crate::gpu::recorder::Recorder;
+use crate::mrpnn::descriptor::{FeaturesBindings, stencil_points};
+use crate::{GpuContext, RenderError, RenderSettings, VolumeGpu, sizes};
+use density_mips::DensityMips;
+use phase_lut::PhaseLut;
+use transmittance_fields::TransmittanceFields;
+
+/// The scene parameters the features depend on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FeatureInputs {
+    /// Direction toward the light (must be finite and non-zero; the fields use it normalised).
+    pub light: [f32; 3],
+    /// Extinction per unit density and unit-cube length (`eps`); finite, >= 0.
+    pub density_scale: f32,
+    /// Henyey-Greenstein asymmetry, -1 < g < 1.
+    pub g: f32,
+}
+
+impl FeatureInputs {
+    /// The inputs of a render's settings.
+    pub fn of(settings: &RenderSettings) -> FeatureInputs {
+        FeatureInputs {
+            light: settings.sun_direction,
+            density_scale: settings.density_scale,
+            g: settings.g,
+        }
+    }
+
+    /// Checks the ranges and returns the unit light direction.
+    pub fn validate(&self) -> Result<[f32; 3], RenderError> {
+        let [x, y, z] = self.light;
+        let len = (x * x + y * y + z * z).sqrt();
+        if !len.is_finite() || len < 1e-20 {
+            return Err(RenderError::InvalidParameter(format!(
+                "light direction {:?} must be finite and non-zero",
+                self.light
+            )));
+        }
+        if !self.density_scale.is_finite() || self.density_scale < 0.0 {
+            return Err(RenderError::InvalidParameter(format!(
+                "density_scale {} must be finite and >= 0",
+                self.density_scale
+            )));
+        }
+        if !(self.g > -1.0 && self.g < 1.0) {
+            return Err(RenderError::InvalidParameter(format!(
+                "g {} must lie strictly between -1 and 1",
+                self.g
+            )));
+        }
+        Ok([x / len, y / len, z / len])
+    }
+}
+
+/// How many times each feature has been built since the scene was made.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RebuildCounts {
+    /// Density mip chain builds.
+    pub density_mips: u32,
+    /// Transmittance field builds.
+    pub transmittance_fields: u32,
+    /// Phase LUT builds.
+    pub phase_lut: u32,
+}
+
+/// Which features one update rebuilt.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Rebuilt {
+    /// The density mips.
+    pub density_mips: bool,
+    /// The transmittance fields.
+    pub transmittance_fields: bool,
+    /// The phase LUT.
+    pub phase_lut: bool,
+}
+
+impl Rebuilt {
+    /// One line for a status bar, e.g. `rebuilt phase LUT` or `nothing rebuilt`.
+    pub fn describe(&self) -> String {
+        let names: Vec<&str> = [
+            ("density mips", self.density_mips),
+            ("transmittance fields", self.transmittance_fields),
+            ("phase LUT", self.phase_lut),
+        ]
+        .iter()
+        .filter(|(_, r)| *r)
+        .map(|(n, _)| *n)
+        .collect();
+        if names.is_empty() {
+            "nothing rebuilt".into()
+        } else {
+            format!("rebuilt {}", names.join(", "))
+        }
+    }
+}
+
+#[derive(Clone, Copy, PartialEq)]
+pub(crate) struct TransmittanceKey {
+    light: [u32; 3],
+    density_scale: u32,
+}
+
+/// The feature textures, the passes that fill them and the descriptor bind group over them;
+/// made on the first MRPNN preparation (a scene only the path tracer uses never allocates
+/// them).
+pub(crate) struct Features {
+    /// The lights the transmittance texture holds fields for (slot 0 the sun, 1.. the sky),
+    /// and the key of the sky directions built.
+    pub(crate) slots: u32,
+    pub(crate) sky_key: Option<u64>,
+    pub(crate) mips_pass: DensityMips,
+    pub(crate) transmittance_pass: TransmittanceFields,
+    pub(crate) lut_pass: PhaseLut,
+    pub(crate) mips: wgpu::Texture,
+    pub(crate) transmittance: wgpu::Texture,
+    pub(crate) phase_lut: wgpu::Texture,
+    pub(crate) group: Group,
+    /// Key of the volume the mips were built from.
+    pub(crate) mips_key: Option<u64>,
+    pub(crate) transmittance_key: Option<TransmittanceKey>,
+    pub(crate) lut_key: Option<u32>,
+}
+
+fn feature_texture(
+    ctx: &GpuContext,
+    label: &str,
+    dimension: wgpu::TextureDimension,
+    size: [u32; 3],
+    levels: u32,
+) -> wgpu::Texture {
+    ctx.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width: size[0],
+            height: size[1],
+            depth_or_array_layers: size[2],
+        },
+        mip_level_count: levels,
+        sample_count: 1,
+        dimension,
+        format: wgpu::TextureFormat::R32Float,
+        usage: wgpu::TextureUsages::STORAGE_BINDING
+            | wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::COPY_SRC
+            | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    })
+}
+
+/// The samplers of the filtered descriptor lookups: linear within a level, the nearest level,
+/// zero outside (clamped to the edge where the adapter has no border addressing: the filtered
+/// gather then refuses to compile) and clamped to the edge.
+fn descriptor_samplers(ctx: &GpuContext) -> (wgpu::Sampler, wgpu::Sampler) {
+    let sampler = |label, address_mode, border_color| {
+        ctx.device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some(label),
+            address_mode_u: address_mode,
+            address_mode_v: address_mode,
+            address_mode_w: address_mode,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Nearest,
+            border_color,
+            ..Default::default()
+        })
+    };
+    let border = ctx
+        .device
+        .features()
+        .contains(wgpu::Features::ADDRESS_MODE_CLAMP_TO_BORDER);
+    let zero_border = if border {
+        sampler(
+            "zero border",
+            wgpu::AddressMode::ClampToBorder,
+            Some(wgpu::SamplerBorderColor::TransparentBlack),
+        )
+    } else {
+        sampler(
+            "zero border (unsupported)",
+            wgpu::AddressMode::ClampToEdge,
+            None,
+        )
+    };
+    let clamp_edge = sampler("clamp to edge", wgpu::AddressMode::ClampToEdge, None);
+    (zero_border, clamp_edge)
+}
+
+impl Features {
+    pub(crate) fn new(ctx: &GpuContext, slots: u32) -> Result<Features, RenderError> {
+        let (mips_pass, transmittance_pass, lut_pass) = (
+            DensityMips::new(ctx)?,
+            TransmittanceFields::new(ctx)?,
+            PhaseLut::new(ctx)?,
+        );
+        let (mips, transmittance, phase_lut, stencil) =
+            ctx.checked("allocating the feature textures", || {
+                let cube = |label, res, levels| {
+                    feature_texture(ctx, label, wgpu::TextureDimension::D3, [res; 3], levels)
+                };
+                let n = sizes::PHASE_LUT_RESOLUTION;
+                let t = sizes::TRANSMITTANCE_RESOLUTION;
+                (
+                    cube("density mips", sizes::MIP0_RESOLUTION, sizes::MIP_LEVELS),
+                    feature_texture(
+                        ctx,
+                        "transmittance fields",
+                        wgpu::TextureDimension::D3,
+                        [t, t, t * slots],
+                        sizes::TRANSMITTANCE_LEVELS,
+                    ),
+                    feature_texture(ctx, "phase LUT", wgpu::TextureDimension::D2, [n, n, 1], 1),
+                    {
+                        use wgpu::util::DeviceExt;
+                        ctx.device
+                            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                                label: Some("stencil"),
+                                contents: bytemuck::cast_slice(&stencil_points(
+                                    &mrpnn_nn::Stencil::mrpnn(),
+                                )),
+                                usage: wgpu::BufferUsages::UNIFORM,
+                            })
+                    },
+                )
+            })?;
+        let (zero_border, clamp_edge) = descriptor_samplers(ctx);
+        let group = ctx.group(FeaturesBindings {
+            mips: &mips.create_view(&Default::default()),
+            transmittance: &transmittance.create_view(&Default::default()),
+            phase_lut: &phase_lut.create_view(&Default::default()),
+            stencil: &stencil,
+            zero_border: &zero_border,
+            clamp_edge: &clamp_edge,
+        });
+        Ok(Features {
+            slots,
+            sky_key: None,
+            mips_pass,
+            transmittance_pass,
+            lut_pass,
+            mips,
+            transmittance,
+            phase_lut,
+            group,
+            mips_key: None,
+            transmittance_key: None,
+            lut_key: None,
+        })
+    }
+
+    /// Records the stale sun features' passes and says which.
+    pub(crate) fn record_sun(
+        &mut self,
+        ctx: &GpuContext,
+        rec: &mut Recorder,
+        volume: &VolumeGpu,
+        inputs: &FeatureInputs,
+        light: [f32; 3],
+    ) -> Rebuilt {
+        let f = self;
+        let mut rebuilt = Rebuilt::default();
+        if f.mips_key != Some(volume.key()) {
+            f.mips_pass.record(ctx, rec, volume, &f.mips);
+            f.mips_key = Some(volume.key());
+            f.transmittance_key = None;
+            rebuilt.density_mips = true;
+        }
+        let key = TransmittanceKey {
+            light: light.map(f32::to_bits),
+            density_scale: inputs.density_scale.to_bits(),
+        };
+        if f.transmittance_key != Some(key) {
+            f.transmittance_pass.record(
+                ctx,
+                rec,
+                &f.mips,
+                light,
+                inputs.density_scale,
+                &f.transmittance,
+                0,
+            );
+            f.transmittance_key = Some(key);
+            rebuilt.transmittance_fields = true;
+        }
+        if f.lut_key != Some(inputs.g.to_bits()) {
+            f.lut_pass.record(ctx, rec, inputs.g, &f.phase_lut);
+            f.lut_key = Some(inputs.g.to_bits());
+            rebuilt.phase_lut = true;
+        }
+        rebuilt
+    }
+}

@@ -1,0 +1,318 @@
+//! The descriptor of algorithm.md section 4 (`shaders/mrpnn/descriptor.wgsl`): the stencil
+//! (algorithm.md section 3) on the GPU, the feature textures' bind group every descriptor
+//! gather reads ([`FeaturesBindings`]), the gather pass over a queue of queries ([`Gather`],
+//! `shaders/mrpnn/gather.wgsl`) and the weights-free descriptor pass gen-data uses
+//! ([`DescriptorPass`]). The CPU twin is [`super::descriptor_twin`].
+
+use super::layout::{RECORD_STRIDE, record_features};
+use super::queue::{PointQuery, Queue};
+use crate::gpu::bind::{Bindings, Group, bind_group};
+use crate::gpu::kernel::Kernel;
+use crate::shared::lights::LightsBindings;
+use crate::twin::atan2_accurate;
+use crate::{FeatureInputs, GpuContext, GpuScene, RenderError, sizes, wgsl};
+use bytemuck::{Pod, Zeroable};
+use mrpnn_nn::{Descriptor, POINTS, Stencil};
+
+bind_group! {
+    /// The precomputed features every descriptor gather reads (`mrpnn/descriptor.wgsl`).
+    pub struct FeaturesBindings in "mrpnn/descriptor" as Features {
+        /// The density mips (9 levels).
+        mips: Texture3d,
+        /// The transmittance fields (8 levels, one z range per light slot).
+        transmittance: Texture3d,
+        /// The phase LUT.
+        phase_lut: Texture2d,
+        /// The stencil's points, [`StencilPoint`] each.
+        stencil: Uniform,
+        /// Linear within a level, nearest level, zero outside (the filtered lookups).
+        zero_border: Sampler,
+        /// Linear within a level, nearest level, clamped to the edge.
+        clamp_edge: Sampler,
+    }
+}
+
+/// How the gather reads the feature textures.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Lookups {
+    /// Texel loads interpolated in f32 (`descriptor_exact.wgsl`), as the CPU twin: the
+    /// reference, and the default.
+    #[default]
+    Exact,
+    /// One filtered sampler read per feature (`descriptor_filtered.wgsl`): fewer instructions
+    /// where the texture unit interpolates, at the unit's weight precision (see
+    /// docs/performance.md for its error against [`Lookups::Exact`]). Needs
+    /// `ADDRESS_MODE_CLAMP_TO_BORDER` (the density reads zero outside the grid).
+    Filtered,
+}
+
+impl Lookups {
+    /// The import that provides the lookups.
+    fn module(self) -> &'static str {
+        match self {
+            Lookups::Exact => "mrpnn/descriptor_exact",
+            Lookups::Filtered => "mrpnn/descriptor_filtered",
+        }
+    }
+}
+
+option_names!(Lookups, "lookups", Exact => "exact", Filtered => "filtered");
+
+bind_group! {
+    /// The gather's own bindings (`mrpnn/gather.wgsl`).
+    pub struct GatherBindings in "mrpnn/gather" as Pass {
+        /// [`GatherParams`].
+        params: Uniform,
+        /// The chunk's [`super::queue::ChunkParams`].
+        chunk: Uniform,
+        /// The queries.
+        queries: Storage,
+        /// The queue's counters (its length).
+        query_count: Storage,
+        /// The chunk's records.
+        records: StorageTexture2dRgba32,
+    }
+}
+
+/// One stencil point as the shader reads it, with what the gather would otherwise recompute for
+/// every query: the point's footprint half-angle, its direction and its textures' sizes.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct StencilPoint {
+    /// Offset from the collision in the view frame, `radius * point` (low-frequency layers),
+    /// or `(radius, 0, 0)` along the light; unit-cube lengths.
+    pub offset: [f32; 3],
+    /// Angular half-size of the point's footprint, `atan(0.5 * 2^mip / 256 / radius)`, radians.
+    pub half_angle: f32,
+    /// Unit direction of the offset in the view frame (`(1, 0, 0)` along the light and for
+    /// the centre point).
+    pub direction: [f32; 3],
+    /// 1 for the layers along the light.
+    pub along_light: u32,
+    /// Density mip level.
+    pub mip: u32,
+    /// Texels per side of that mip level.
+    pub mip_texels: u32,
+    /// Transmittance level read there, `max(mip - 1, 0)`.
+    pub transmittance_level: u32,
+    /// Texels per side of that transmittance level.
+    pub transmittance_texels: u32,
+}
+
+crate::gpu_struct!(
+    StencilPoint,
+    "mrpnn/descriptor",
+    "StencilPoint",
+    [
+        offset,
+        half_angle,
+        direction,
+        along_light,
+        mip,
+        mip_texels,
+        transmittance_level,
+        transmittance_texels
+    ]
+);
+
+/// The stencil's points in order, as the shader reads them.
+pub fn stencil_points(stencil: &Stencil) -> Vec<StencilPoint> {
+    let mut points = Vec::with_capacity(POINTS);
+    let mut point = |offset: [f32; 3], radius: f32, mip: u32, along_light: bool| {
+        let norm = (offset[0] * offset[0] + offset[1] * offset[1] + offset[2] * offset[2]).sqrt();
+        let direction = if along_light || norm == 0.0 {
+            [1.0, 0.0, 0.0]
+        } else {
+            offset.map(|c| c / norm)
+        };
+        let transmittance_level = mip.saturating_sub(1);
+        points.push(StencilPoint {
+            offset,
+            half_angle: half_angle(mip, radius),
+            direction,
+            along_light: along_light as u32,
+            mip,
+            mip_texels: sizes::level_resolution(sizes::MIP0_RESOLUTION, mip),
+            transmittance_level,
+            transmittance_texels: sizes::level_resolution(
+                sizes::TRANSMITTANCE_RESOLUTION,
+                transmittance_level,
+            ),
+        });
+    };
+    for layer in &stencil.layers {
+        for p in &layer.points {
+            point(p.map(|c| layer.radius * c), layer.radius, layer.mip, false);
+        }
+        for d in &layer.distances {
+            point([*d, 0.0, 0.0], *d, layer.mip, true);
+        }
+    }
+    points
+}
+
+/// Angular half-size of a stencil point of mip level `mip` at distance `radius`, radians
+/// (algorithm.md section 4).
+fn half_angle(mip: u32, radius: f32) -> f32 {
+    atan2_accurate(
+        0.5 * (mip as f32).exp2() / sizes::MIP0_RESOLUTION as f32,
+        radius,
+    )
+}
+
+/// Uniforms of `mrpnn/gather.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct GatherParams {
+    /// Unit vector toward the light (used as given).
+    pub light: [f32; 3],
+    /// HG asymmetry.
+    pub g: f32,
+    /// Single-scattering albedo (its first channel goes into the records).
+    pub albedo: [f32; 3],
+    /// Extinction per unit density.
+    pub density_scale: f32,
+}
+
+crate::gpu_struct!(
+    GatherParams,
+    "mrpnn/gather",
+    "GatherParams",
+    [light, g, albedo, density_scale]
+);
+
+impl GatherParams {
+    /// The parameters of `inputs` (checked; the light is used as given) and an albedo.
+    pub fn new(inputs: &FeatureInputs, albedo: [f32; 3]) -> Result<GatherParams, RenderError> {
+        inputs.validate()?;
+        Ok(GatherParams {
+            light: inputs.light,
+            g: inputs.g,
+            albedo,
+            density_scale: inputs.density_scale,
+        })
+    }
+}
+
+/// The descriptor in a record (its features), with g and gamma for the query's view direction.
+pub fn record_descriptor(record: &[f32], inputs: &FeatureInputs, omega: [f32; 3]) -> Descriptor {
+    let l = inputs.light;
+    let cos = omega[0] * l[0] + omega[1] * l[1] + omega[2] * l[2];
+    record_features(record, inputs.g, cos.clamp(-1.0, 1.0).acos())
+}
+
+/// The gather pass (`mrpnn/gather.wgsl`): descriptor records for a queue's chunks.
+pub struct Gather {
+    kernel: Kernel,
+}
+
+impl Gather {
+    /// Compiles the kernel with exact lookups.
+    pub fn new(ctx: &GpuContext) -> Result<Gather, RenderError> {
+        Self::with_lookups(ctx, Lookups::Exact)
+    }
+
+    /// Compiles the kernel with `lookups`; [`Lookups::Filtered`] fails with
+    /// [`RenderError::Unsupported`] on an adapter without clamp-to-border addressing.
+    pub fn with_lookups(ctx: &GpuContext, lookups: Lookups) -> Result<Gather, RenderError> {
+        let border = wgpu::Features::ADDRESS_MODE_CLAMP_TO_BORDER;
+        if lookups == Lookups::Filtered && !ctx.device.features().contains(border) {
+            return Err(RenderError::Unsupported {
+                adapter: ctx.adapter_info.name.clone(),
+                problem: format!(
+                    "filtered lookups need {border:?} (the density reads zero outside the grid); \
+                     use the exact lookups"
+                ),
+            });
+        }
+        let module = wgsl::compose_with(
+            "mrpnn/gather",
+            &[(Lookups::Exact.module(), lookups.module())],
+        )?;
+        Ok(Gather {
+            kernel: ctx.kernel(
+                &module,
+                "main",
+                &[
+                    FeaturesBindings::layout(),
+                    LightsBindings::layout(),
+                    GatherBindings::layout(),
+                ],
+            )?,
+        })
+    }
+
+    /// The kernel (for indirect dispatches).
+    pub fn kernel(&self) -> &Kernel {
+        &self.kernel
+    }
+
+    /// One bind group per chunk of `queue`, with `params`.
+    pub fn groups(&self, ctx: &GpuContext, queue: &Queue, params: &GatherParams) -> Vec<Group> {
+        let params = ctx.uniform("gather params", params);
+        queue
+            .chunks
+            .iter()
+            .map(|chunk| {
+                ctx.group(GatherBindings {
+                    params: &params,
+                    chunk,
+                    queries: &queue.queries,
+                    query_count: &queue.counters,
+                    records: &queue.records_view,
+                })
+            })
+            .collect()
+    }
+}
+
+/// The weights-free descriptor pass: descriptors at given points, e.g. for training data.
+pub struct DescriptorPass {
+    gather: Gather,
+}
+
+impl DescriptorPass {
+    /// Compiles the kernel.
+    pub fn new(ctx: &GpuContext) -> Result<DescriptorPass, RenderError> {
+        Ok(DescriptorPass {
+            gather: Gather::new(ctx)?,
+        })
+    }
+
+    /// The descriptor at each query; `scene` must be prepared for `inputs`
+    /// ([`GpuScene::prepare`]).
+    pub fn gather(
+        &self,
+        ctx: &GpuContext,
+        scene: &GpuScene,
+        inputs: &FeatureInputs,
+        queries: &[PointQuery],
+    ) -> Result<Vec<Descriptor>, RenderError> {
+        if queries.is_empty() {
+            return Ok(Vec::new());
+        }
+        let params = GatherParams::new(inputs, [1.0; 3])?;
+        let queue = Queue::new(ctx, queries.len() as u32)?;
+        queue.upload(ctx, queries);
+        let groups = self.gather.groups(ctx, &queue, &params);
+        let (features, lights) = (scene.features_group()?, scene.lights_group()?);
+        let mut out = Vec::with_capacity(queries.len());
+        for (c, group) in groups.iter().enumerate() {
+            let n = queue.chunk_len(c, queries.len() as u32);
+            let mut encoder = ctx.encoder();
+            self.gather
+                .kernel
+                .encode(&mut encoder, &[features, lights, group], [n, 1, 1]);
+            ctx.submit("the descriptor pass", encoder)?;
+            let records = queue.read_records(ctx, n)?;
+            let first = c * queue.chunk_size as usize;
+            out.extend(
+                records
+                    .chunks_exact(RECORD_STRIDE)
+                    .zip(&queries[first..])
+                    .map(|(r, q)| record_descriptor(r, inputs, q.omega)),
+            );
+        }
+        Ok(out)
+    }
+}

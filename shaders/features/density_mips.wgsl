@@ -1,0 +1,73 @@
+#import shared/common
+
+// Density mips (algorithm.md section 2): level 0 is the input grid resampled to 256^3 (each level-0
+// voxel averages supersample^3 point samples of the input, which equals resampling to a finer
+// power-of-two grid and box-reducing it by 2 repeatedly); level k is the 2x2x2 box average of
+// level k - 1. Both entry points take
+// `DensityMipsBindings` (crates/render/src/features/density_mips.rs), whose CPU twin is
+// `density_mips` there.
+
+struct ResampleParams {
+    // Minimum corner of the input grid's box in the unit cube.
+    grid_min: vec3<f32>,
+    // Point samples per level-0 voxel and axis.
+    supersample: u32,
+    // Input voxels per unit length along each axis (dims / placed size).
+    grid_scale: vec3<f32>,
+    // Resolution of the fine grid being sampled: 256 * supersample.
+    fine_res: f32,
+    // Size of the grid's box in the unit cube.
+    grid_size: vec3<f32>,
+    _pad: f32,
+}
+
+// The level read (the input density for resample_level0, the finer level for reduce) and the
+// level written.
+@group(0) @binding(0) var read_level: texture_3d<f32>;
+@group(0) @binding(1) var write_level: texture_storage_3d<r32float, write>;
+@group(0) @binding(2) var<uniform> params: ResampleParams;
+
+// The input's value at unit-cube point p: trilinear with clamp to the edge inside the grid's
+// box (so a constant grid stays constant), zero outside it.
+fn input_density(p: vec3<f32>) -> f32 {
+    let rel = p - params.grid_min;
+    if (any(rel < vec3<f32>(0.0f)) || any(rel > params.grid_size)) {
+        return 0.0f;
+    }
+    return trilinear_clamp(read_level, 0i, rel * params.grid_scale);
+}
+
+@compute @workgroup_size(4, 4, 4)
+fn resample_level0(@builtin(global_invocation_id) id: vec3<u32>) {
+    if (any(id >= textureDimensions(write_level))) {
+        return;
+    }
+    let s = params.supersample;
+    var sum = 0.0f;
+    for (var c = 0u; c < s; c = c + 1u) {
+        for (var b = 0u; b < s; b = b + 1u) {
+            for (var a = 0u; a < s; a = a + 1u) {
+                let fine = vec3<f32>(id * s + vec3<u32>(a, b, c)) + vec3<f32>(0.5f);
+                sum = sum + input_density(fine / params.fine_res - vec3<f32>(0.5f));
+            }
+        }
+    }
+    textureStore(write_level, id, vec4<f32>(sum / f32(s * s * s), 0.0f, 0.0f, 0.0f));
+}
+
+@compute @workgroup_size(4, 4, 4)
+fn reduce(@builtin(global_invocation_id) id: vec3<u32>) {
+    if (any(id >= textureDimensions(write_level))) {
+        return;
+    }
+    let b = vec3<i32>(id * 2u);
+    let s = textureLoad(read_level, b, 0i).x
+        + textureLoad(read_level, b + vec3<i32>(1i, 0i, 0i), 0i).x
+        + textureLoad(read_level, b + vec3<i32>(0i, 1i, 0i), 0i).x
+        + textureLoad(read_level, b + vec3<i32>(1i, 1i, 0i), 0i).x
+        + textureLoad(read_level, b + vec3<i32>(0i, 0i, 1i), 0i).x
+        + textureLoad(read_level, b + vec3<i32>(1i, 0i, 1i), 0i).x
+        + textureLoad(read_level, b + vec3<i32>(0i, 1i, 1i), 0i).x
+        + textureLoad(read_level, b + vec3<i32>(1i, 1i, 1i), 0i).x;
+    textureStore(write_level, id, vec4<f32>(s * 0.125f, 0.0f, 0.0f, 0.0f));
+}

@@ -1,0 +1,158 @@
+#import shared/common
+#import shared/random
+
+// The medium of the Monte Carlo passes (Role::Medium, group 1): the full-resolution density, a majorant grid
+// of coarse maxima for empty-space skipping, and free-path sampling (delta tracking) and
+// transmittance estimation (ratio tracking) through it. Host side:
+// crates/render/src/shared/medium.rs (`MediumBindings`, `MediumParams`).
+
+struct MediumParams {
+    // The grid's box in the unit cube.
+    box_min: vec3<f32>,
+    // Extinction per unit density (density_scale), per unit length.
+    density_scale: f32,
+    box_size: vec3<f32>,
+    // Grid voxels per majorant cell along each axis.
+    block: f32,
+    // Grid voxels per axis, as f32.
+    grid_dims: vec3<f32>,
+    // Cap on majorant-cell steps plus tentative collisions per tracked ray.
+    max_track_steps: u32,
+    // Majorant cells per axis.
+    majorant_dims: vec3<u32>,
+    _pad: u32,
+}
+
+@group(1) @binding(0) var density_tex: texture_3d<f32>;
+@group(1) @binding(1) var density_sampler: sampler;
+@group(1) @binding(2) var majorant_tex: texture_3d<f32>;
+@group(1) @binding(3) var<uniform> medium: MediumParams;
+
+// rho at world point p: trilinear, clamped to the edge voxels inside the grid's box, zero outside.
+fn density_at(p: vec3<f32>) -> f32 {
+    let uvw = (p - medium.box_min) / medium.box_size;
+    if (any(uvw < vec3<f32>(0.0f)) || any(uvw > vec3<f32>(1.0f))) {
+        return 0.0f;
+    }
+    return textureSampleLevel(density_tex, density_sampler, uvw, 0.0f).x;
+}
+
+// Entry and exit distances of the ray o + t d through the grid's box (t0 > t1: miss).
+fn box_interval(o: vec3<f32>, d: vec3<f32>) -> vec2<f32> {
+    let inv = vec3<f32>(1.0f) / d;
+    let a = (medium.box_min - o) * inv;
+    let b = (medium.box_min + medium.box_size - o) * inv;
+    let lo = min(a, b);
+    let hi = max(a, b);
+    return vec2<f32>(max(max(lo.x, lo.y), lo.z), min(min(hi.x, hi.y), hi.z));
+}
+
+struct Track {
+    // Distance to the collision (delta tracking), or -1 if the ray left the medium.
+    t: f32,
+    // Transmittance estimate (ratio tracking).
+    transmittance: f32,
+    // Density lookups made.
+    lookups: u32,
+    // Whether the step cap stopped the walk.
+    capped: bool,
+}
+
+// Walks the majorant grid along o + t d for t in [0, t_max]. mode 0: delta tracking, stopping
+// at the first real collision. mode 1: ratio tracking, multiplying the transmittance by
+// (1 - sigma / sigma_majorant) at each tentative collision, with Russian roulette below 0.1
+// (unbiased). mode 2: MRPNN's direct-light estimate (algorithm.md section 6, step 3): ratio tracking,
+// switching to delta tracking once T < 0.5, stopping (T = 0) below 0.001.
+fn track(o: vec3<f32>, d: vec3<f32>, t_max: f32, mode: u32) -> Track {
+    var result = Track(-1.0f, 1.0f, 0u, false);
+    let span = box_interval(o, d);
+    var t = max(span.x, 0.0f);
+    let t_end = min(span.y, t_max);
+    if (t >= t_end) {
+        return result;
+    }
+    // Grid voxel space: q(t) = q0 + t * dq; majorant cells are `block` voxels wide.
+    let scale = medium.grid_dims / medium.box_size;
+    let q0 = (o - medium.box_min) * scale;
+    let dq = d * scale;
+    let maj_hi = vec3<i32>(medium.majorant_dims) - vec3<i32>(1i);
+    var cell = clamp(vec3<i32>(floor((q0 + t * dq) / medium.block)), vec3<i32>(0i), maj_hi);
+    var step = vec3<i32>(1i);
+    var t_next = vec3<f32>(1e30f);
+    var t_delta = vec3<f32>(1e30f);
+    for (var a = 0u; a < 3u; a = a + 1u) {
+        if (dq[a] < 0.0f) {
+            step[a] = -1i;
+        }
+        if (dq[a] != 0.0f) {
+            let boundary = f32(cell[a] + select(0i, 1i, dq[a] > 0.0f)) * medium.block;
+            t_next[a] = (boundary - q0[a]) / dq[a];
+            t_delta[a] = medium.block / abs(dq[a]);
+        }
+    }
+    var steps = 0u;
+    loop {
+        let t_cell_end = min(min(min(t_next.x, t_next.y), t_next.z), t_end);
+        let sigma_maj = medium.density_scale * textureLoad(majorant_tex, cell, 0i).x;
+        if (sigma_maj > 0.0f) {
+            loop {
+                t = t - log(1.0f - rand()) / sigma_maj;
+                steps = steps + 1u;
+                if (t >= t_cell_end || steps >= medium.max_track_steps) {
+                    break;
+                }
+                result.lookups = result.lookups + 1u;
+                let sigma = medium.density_scale * density_at(o + t * d);
+                if (mode == 0u) {
+                    if (rand() * sigma_maj < sigma) {
+                        result.t = t;
+                        return result;
+                    }
+                } else if (mode == 2u && result.transmittance < 0.5f) {
+                    // Delta tracking from here on: the estimate stays T or drops to 0.
+                    if (rand() * sigma_maj < sigma) {
+                        result.transmittance = 0.0f;
+                        return result;
+                    }
+                } else if (mode == 2u) {
+                    result.transmittance = result.transmittance * max(1.0f - sigma / sigma_maj, 0.0f);
+                    if (result.transmittance < 0.001f) {
+                        result.transmittance = 0.0f;
+                        return result;
+                    }
+                } else {
+                    result.transmittance = result.transmittance * max(1.0f - sigma / sigma_maj, 0.0f);
+                    if (result.transmittance < 0.1f) {
+                        if (rand() >= 0.5f) {
+                            result.transmittance = 0.0f;
+                            return result;
+                        }
+                        result.transmittance = result.transmittance * 2.0f;
+                    }
+                }
+            }
+        }
+        steps = steps + 1u;
+        if (steps >= medium.max_track_steps) {
+            result.capped = true;
+            return result;
+        }
+        t = t_cell_end;
+        if (t >= t_end) {
+            return result;
+        }
+        var axis = 0u;
+        if (t_next.y < t_next[axis]) {
+            axis = 1u;
+        }
+        if (t_next.z < t_next[axis]) {
+            axis = 2u;
+        }
+        cell[axis] = cell[axis] + step[axis];
+        if (cell[axis] < 0i || cell[axis] > maj_hi[axis]) {
+            return result;
+        }
+        t_next[axis] = t_next[axis] + t_delta[axis];
+    }
+    return result;
+}
