@@ -4,7 +4,7 @@
 // stencil (algorithm.md section 3) with its per-point constants, and two samplers. How the
 // textures are read is descriptor_exact.wgsl (texel by texel, as the CPU twin does) or
 // descriptor_filtered.wgsl (by the samplers); descriptor_gather.wgsl gathers the descriptor.
-// Host side: crates/render/src/mrpnn/descriptor.rs (`FeaturesBindings`); CPU twin:
+// Host side: crates/render/src/mrpnn/stencil.rs (`FeaturesBindings`, `StencilPoint`); CPU twin:
 // crates/render/src/mrpnn/descriptor_twin.rs (`descriptor`). The lights whose fields the
 // transmittance texture holds are lights.wgsl's slots.
 

@@ -29,7 +29,7 @@ pub struct ViewCell {
     /// Henyey-Greenstein asymmetry.
     pub g: f32,
     /// The render's camera.
-    pub camera: mrpnn_render::shared::camera::Camera,
+    pub camera: mrpnn_render::settings::Camera,
     /// Side of the (square) image, pixels.
     pub size: u32,
 }

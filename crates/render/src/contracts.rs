@@ -18,7 +18,7 @@ fn layouts() -> Vec<&'static GroupLayout> {
         crate::features::density_mips::DensityMipsBindings::layout(),
         crate::features::transmittance_fields::FieldBindings::layout(),
         crate::features::phase_lut::PhaseLutBindings::layout(),
-        crate::mrpnn::descriptor::FeaturesBindings::layout(),
+        crate::mrpnn::stencil::FeaturesBindings::layout(),
         crate::mrpnn::descriptor::GatherBindings::layout(),
         UniformWeights::layout(),
         StorageWeights::layout(),
@@ -174,7 +174,7 @@ fn every_gpu_struct_matches_its_wgsl_twin() {
         twin::<features::density_mips::ResampleParams>(),
         twin::<features::transmittance_fields::FieldParams>(),
         twin::<features::phase_lut::PhaseLutParams>(),
-        twin::<mrpnn::descriptor::StencilPoint>(),
+        twin::<mrpnn::stencil::StencilPoint>(),
         twin::<mrpnn::descriptor::GatherParams>(),
         twin::<mrpnn::queue::PointQuery>(),
         twin::<mrpnn::queue::ChunkParams>(),
@@ -321,4 +321,205 @@ fn every_pointer_in_a_comment_resolves() {
         paths_in("see crates/render/src/nosuch.rs (`X`)."),
         [(4, "crates/render/src/nosuch.rs".to_string())]
     );
+}
+
+/// The crate's module graph (file imports file) has no cycle: read from every `use` and every
+/// `crate::`/`super::` path outside test modules, names the crate root re-exports resolved to
+/// the file that defines them.
+#[test]
+fn the_module_graph_has_no_cycle() {
+    let edges = module_graph();
+    assert!(edges.len() > 20, "too few imports found: {edges:?}");
+    if let Some(cycle) = find_cycle(&edges) {
+        panic!("module cycle: {}", cycle.join(" -> "));
+    }
+    // The check can fail: a graph with a cycle is refused.
+    let cyclic: Vec<(String, String)> = vec![
+        ("a".into(), "b".into()),
+        ("b".into(), "c".into()),
+        ("c".into(), "a".into()),
+    ];
+    assert!(find_cycle(&cyclic).is_some());
+}
+
+/// `path::{a, b::{c, d}}` as full paths.
+fn expand_use(text: &str) -> Vec<String> {
+    let text: String = text.chars().filter(|c| !c.is_whitespace()).collect();
+    fn expand(prefix: &str, s: &str, out: &mut Vec<String>) {
+        let Some(open) = s.find('{') else {
+            out.push(format!("{prefix}{s}"));
+            return;
+        };
+        let Some(close) = s.rfind('}').filter(|&c| c > open) else {
+            return; // not a path (a `use` in a string)
+        };
+        let head = format!("{prefix}{}", &s[..open]);
+        let inner = &s[open + 1..close];
+        let (mut depth, mut start) = (0, 0);
+        for (i, c) in inner.char_indices() {
+            match c {
+                '{' => depth += 1,
+                '}' => depth -= 1,
+                ',' if depth == 0 => {
+                    expand(&head, &inner[start..i], out);
+                    start = i + 1;
+                }
+                _ => {}
+            }
+        }
+        if start < inner.len() {
+            expand(&head, &inner[start..], out);
+        }
+    }
+    let mut out = Vec::new();
+    expand("", &text, &mut out);
+    out.into_iter()
+        .map(|p| p.split(" as ").next().unwrap().to_string())
+        .collect()
+}
+
+/// Edges (file, file) of the crate's imports, by module path ("" is the crate root).
+fn module_graph() -> Vec<(String, String)> {
+    let src = roots().0;
+    let mut files = Vec::new();
+    files_under(&src, "rs", &mut files);
+    let module_of = |file: &Path| {
+        let rel = file.strip_prefix(&src).unwrap().with_extension("");
+        let rel = rel.to_string_lossy().replace('/', "::");
+        let rel = rel.trim_end_matches("::mod").to_string();
+        if rel == "lib" { String::new() } else { rel }
+    };
+    let modules: Vec<String> = files.iter().map(|f| module_of(f)).collect();
+    let source = |f: &Path| {
+        let text = std::fs::read_to_string(f).unwrap();
+        // Code only: no comments, nothing from the tests module on.
+        let code: Vec<&str> = text
+            .lines()
+            .take_while(|l| !l.trim().starts_with("mod tests"))
+            .map(|l| l.split("//").next().unwrap())
+            .collect();
+        code.join("\n")
+    };
+    let uses = |code: &str| -> Vec<String> {
+        let mut out = Vec::new();
+        for (i, _) in code.match_indices("use ") {
+            let before = code[..i].chars().next_back();
+            if before.is_some_and(|c| c.is_alphanumeric() || c == '_') {
+                continue;
+            }
+            let end = code[i..].find(';').map_or(code.len(), |e| i + e);
+            out.extend(expand_use(&code[i + 4..end]));
+        }
+        for prefix in ["crate::", "super::"] {
+            for (i, _) in code.match_indices(prefix) {
+                let before = code[..i].chars().next_back();
+                if before.is_some_and(|c| c.is_alphanumeric() || c == '_' || c == ':') {
+                    continue;
+                }
+                let end = code[i..]
+                    .find(|c: char| !(c.is_alphanumeric() || c == '_' || c == ':'))
+                    .map_or(code.len(), |e| i + e);
+                out.push(code[i..end].to_string());
+            }
+        }
+        out
+    };
+    // The root's re-exports: name -> the path it re-exports.
+    let lib = src.join("lib.rs");
+    let reexports: Vec<(String, String)> = uses(&source(&lib))
+        .into_iter()
+        .filter_map(|p| Some((p.rsplit("::").next()?.to_string(), p)))
+        .collect();
+    let resolve = |from: &str, path: &str| -> Option<String> {
+        let segments: Vec<&str> = path.split("::").filter(|s| !s.is_empty()).collect();
+        let mut base: Vec<String> = if from.is_empty() {
+            Vec::new()
+        } else {
+            from.split("::").map(String::from).collect()
+        };
+        let rest: Vec<&str> = match segments.first().copied() {
+            Some("crate") => {
+                base.clear();
+                segments[1..].to_vec()
+            }
+            Some("super") => {
+                base.pop();
+                segments[1..].to_vec()
+            }
+            Some("self") => segments[1..].to_vec(),
+            Some(first) => {
+                let child = [base.clone(), vec![first.to_string()]].concat().join("::");
+                if !modules.contains(&child) {
+                    return None; // another crate
+                }
+                segments
+            }
+            None => return None,
+        };
+        let mut full: Vec<String> = base;
+        full.extend(rest.iter().map(|s| s.to_string()));
+        // The longest prefix that is a module; the root's names through its re-exports.
+        for n in (1..=full.len()).rev() {
+            let m = full[..n].join("::");
+            if modules.contains(&m) {
+                return Some(m);
+            }
+        }
+        let name = full.first()?;
+        let (_, target) = reexports.iter().find(|(n, _)| n == name)?;
+        let target = target.trim_start_matches("crate::");
+        let t: Vec<&str> = target.split("::").collect();
+        (1..=t.len())
+            .rev()
+            .map(|n| t[..n].join("::"))
+            .find(|m| modules.contains(m))
+    };
+    let mut edges = Vec::new();
+    for (file, module) in files.iter().zip(&modules) {
+        if module.is_empty() || module == "contracts" {
+            continue;
+        }
+        for path in uses(&source(file)) {
+            if let Some(to) = resolve(module, &path)
+                && &to != module
+                && !to.is_empty()
+                && !edges.contains(&(module.clone(), to.clone()))
+            {
+                edges.push((module.clone(), to));
+            }
+        }
+    }
+    edges
+}
+
+/// A cycle of `edges`, if there is one.
+fn find_cycle(edges: &[(String, String)]) -> Option<Vec<String>> {
+    fn visit(
+        n: &str,
+        edges: &[(String, String)],
+        stack: &mut Vec<String>,
+        done: &mut Vec<String>,
+    ) -> Option<Vec<String>> {
+        if let Some(i) = stack.iter().position(|s| s == n) {
+            let mut cycle = stack[i..].to_vec();
+            cycle.push(n.to_string());
+            return Some(cycle);
+        }
+        if done.iter().any(|d| d == n) {
+            return None;
+        }
+        stack.push(n.to_string());
+        for (_, to) in edges.iter().filter(|(from, _)| from == n) {
+            if let Some(c) = visit(to, edges, stack, done) {
+                return Some(c);
+            }
+        }
+        stack.pop();
+        done.push(n.to_string());
+        None
+    }
+    let (mut stack, mut done) = (Vec::new(), Vec::new());
+    edges
+        .iter()
+        .find_map(|(from, _)| visit(from, edges, &mut stack, &mut done))
 }

@@ -45,11 +45,10 @@ pub use labels::label_walks::{
     CollisionRay, LabelWalker, PointLabel, WalkQuery, WalkSettings, WalkStats,
 };
 pub use mrpnn::descriptor::{DescriptorPass, Lookups};
-pub use mrpnn::frame::{FrameBreakdown, MrpnnProgress};
+pub use mrpnn::frame::{FrameBreakdown, KernelOptions, MrpnnProgress, NetworkMode, NeuralKernel};
 pub use mrpnn::network::{NetworkPass, NetworkWeights, Precision};
 pub use mrpnn::points::PointResult;
 pub use mrpnn::queue::PointQuery;
-pub use mrpnn::{KernelOptions, NetworkMode, NeuralKernel};
 pub use mrpnn_sky::{EnvMap, Sky, SkySource};
 pub use reference::path_trace::{
     EnvironmentSampling, PathTraceProgress, PathTraceStats, PathTracer, ReferenceEstimate, Sampling,

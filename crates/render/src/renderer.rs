@@ -17,10 +17,11 @@
 //! compose a [`GpuScene`] with the kernels ([`crate::mrpnn`], [`crate::reference`],
 //! [`crate::labels`]) directly, as `Renderer` does.
 
-use crate::mrpnn::frame::{FrameBreakdown, MrpnnProgress};
+use crate::mrpnn::frame::{
+    FrameBreakdown, KernelOptions, MrpnnProgress, NetworkMode, NeuralKernel,
+};
 use crate::mrpnn::network::NetworkWeights;
 use crate::mrpnn::points::PointResult;
-use crate::mrpnn::{KernelOptions, NetworkMode, NeuralKernel};
 use crate::reference::path_trace::{PathTraceProgress, PathTracer, ReferenceEstimate, Sampling};
 use crate::{
     GpuContext, GpuScene, PointQuery, Products, RebuildCounts, Rebuilt, RenderError, RenderSettings,

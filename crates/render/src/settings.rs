@@ -1,8 +1,53 @@
-//! Everything a render needs besides the volume, derived from a scene.
+//! Everything a render needs besides the volume, derived from a scene: the camera and the
+//! per-render parameters.
 
-use crate::shared::camera::Camera;
 use mrpnn_scene::{DAYLIGHT_MAP, Scene};
 use mrpnn_sky::{Sky, SkySource};
+
+/// A pinhole camera: origin, forward, and right/up scaled to the image plane's half extents
+/// at unit distance, so pixel (sx, sy) in [-1, 1]^2 looks along `forward + sx*right + sy*up`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Camera {
+    /// Eye position.
+    pub origin: [f32; 3],
+    /// Unit view direction.
+    pub forward: [f32; 3],
+    /// Right vector times `tan(fov_y / 2) * aspect`.
+    pub right: [f32; 3],
+    /// Up vector times `tan(fov_y / 2)`.
+    pub up: [f32; 3],
+}
+
+impl Camera {
+    /// The camera of a (validated) scene's `[camera]` section.
+    pub fn from_scene(c: &mrpnn_scene::CameraSection) -> Camera {
+        let origin = glam::Vec3::from(c.position);
+        let forward = (glam::Vec3::from(c.look_at) - origin).normalize_or_zero();
+        let right = forward.cross(glam::Vec3::from(c.up)).normalize_or_zero();
+        let up = right.cross(forward);
+        let half = (c.fov_y_degrees.to_radians() * 0.5).tan();
+        let aspect = c.width as f32 / c.height as f32;
+        Camera {
+            origin: origin.into(),
+            forward: forward.into(),
+            right: (right * half * aspect).into(),
+            up: (up * half).into(),
+        }
+    }
+
+    /// Unit direction through image position (x, y) in pixels (y down), as the shaders do.
+    pub fn ray(&self, width: u32, height: u32, x: f32, y: f32) -> [f32; 3] {
+        let sx = 2.0 * x / width as f32 - 1.0;
+        let sy = 1.0 - 2.0 * y / height as f32;
+        let d = glam::Vec3::from(self.forward)
+            + sx * glam::Vec3::from(self.right)
+            + sy * glam::Vec3::from(self.up);
+        d.normalize().into()
+    }
+}
+
+/// Sky directions the network predicts for by default.
+pub const DEFAULT_SKY_DIRECTIONS: u32 = 8;
 
 /// Default cap on scattering vertices per path: enough for albedo-1 clouds to converge.
 pub const DEFAULT_MAX_BOUNCES: u32 = 1024;
@@ -53,7 +98,7 @@ impl RenderSettings {
             sun_intensity: scene.sun.intensity,
             sky: sky_of(&scene.sky),
             max_bounces: DEFAULT_MAX_BOUNCES,
-            sky_directions: crate::shared::sky_directions::DEFAULT_SKY_DIRECTIONS,
+            sky_directions: DEFAULT_SKY_DIRECTIONS,
             sky_seed: 0,
         }
     }

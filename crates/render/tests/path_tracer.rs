@@ -7,7 +7,7 @@
 //! of more than four of them.
 
 use mrpnn_imaging::Image;
-use mrpnn_render::shared::camera::Camera;
+use mrpnn_render::settings::Camera;
 use mrpnn_render::{
     EnvMap, EnvironmentSampling, GpuContext, GpuScene, Majorant, PathTracer, ReferenceEstimate,
     RenderSettings, Sampling, Sky, SkySource,

@@ -63,7 +63,7 @@ pub fn square_settings(scene: &Scene, size: u32) -> RenderSettings {
     let mut cam = scene.camera.clone();
     cam.width = size;
     cam.height = size;
-    s.camera = mrpnn_render::shared::camera::Camera::from_scene(&cam);
+    s.camera = mrpnn_render::settings::Camera::from_scene(&cam);
     s.width = size;
     s.height = size;
     s

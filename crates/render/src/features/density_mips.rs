@@ -46,13 +46,22 @@ pub struct ResampleParams {
 impl ResampleParams {
     /// The resampling of `grid` to mip level 0: supersample `max(1, next_pow2(longest) / 256)`.
     pub fn for_grid(grid: &DenseGrid) -> ResampleParams {
-        let dims = grid.dims();
         let p = grid.placement();
-        let size = p.size();
-        let longest = *dims.iter().max().expect("3 axes") as u32;
+        Self::new(grid.dims().map(|d| d as u32), p.min, p.size())
+    }
+
+    /// The resampling of the grid `volume` holds (as [`Self::for_grid`] of its grid).
+    pub fn for_volume(volume: &VolumeGpu) -> ResampleParams {
+        let m = volume.medium_params(0.0);
+        Self::new(volume.dims(), m.box_min, m.box_size)
+    }
+
+    /// The resampling of a grid of `dims` voxels in the box at `min` of `size`.
+    fn new(dims: [u32; 3], min: [f32; 3], size: [f32; 3]) -> ResampleParams {
+        let longest = *dims.iter().max().expect("3 axes");
         let supersample = (longest.next_power_of_two() / sizes::MIP0_RESOLUTION).max(1);
         ResampleParams {
-            grid_min: p.min,
+            grid_min: min,
             supersample,
             grid_scale: [0, 1, 2].map(|a| dims[a] as f32 / size[a]),
             fine_res: (sizes::MIP0_RESOLUTION * supersample) as f32,
@@ -103,7 +112,7 @@ impl DensityMips {
         volume: &VolumeGpu,
         mips: &wgpu::Texture,
     ) {
-        let params = ctx.uniform("resample params", &volume.resample);
+        let params = ctx.uniform("resample params", &ResampleParams::for_volume(volume));
         let level0 = level_view(mips, 0);
         let group = ctx.group(DensityMipsBindings {
             read_level: &volume.density_view,

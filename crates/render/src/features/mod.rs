@@ -9,7 +9,7 @@ pub mod transmittance_fields;
 
 use crate::gpu::bind::Group;
 use crate::gpu::recorder::Recorder;
-use crate::mrpnn::descriptor::{FeaturesBindings, stencil_points};
+use crate::mrpnn::stencil::{FeaturesBindings, stencil_points};
 use crate::{GpuContext, RenderError, RenderSettings, VolumeGpu, sizes};
 use density_mips::DensityMips;
 use phase_lut::PhaseLut;

@@ -2,7 +2,7 @@
 //! `descriptor_exact.wgsl`): the descriptor of algorithm.md section 4 from features read back
 //! from the GPU, operation by operation as the shader computes it.
 
-use super::descriptor::stencil_points;
+use super::stencil::stencil_points;
 use crate::twin::{acos_accurate, hg_pi, lerp, trilinear_clamp_cube, trilinear_zero};
 use crate::{FeatureInputs, sizes};
 

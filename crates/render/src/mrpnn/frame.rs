@@ -4,22 +4,114 @@
 //! chunks), then per chunk `mrpnn/gather.wgsl`, `mrpnn/network_pass.wgsl` and
 //! `mrpnn/resolve.wgsl` (the network's term into each pixel's running mean), dispatched
 //! indirectly so that whole workgroups of collisions evaluate the network together; one submit
-//! per band of rows. [`MrpnnProgress`] holds a progressive render's buffers and bind groups,
-//! made once at [`NeuralKernel::start`].
+//! per band of rows. [`NeuralKernel`] holds the compiled kernels, [`MrpnnProgress`] a
+//! progressive render's buffers and bind groups, made once at [`NeuralKernel::start`].
 
-use super::network::{NetworkParams, NetworkWeights};
-use super::queue::{ChunkArgs, Queue};
-use super::{NetworkMode, NeuralKernel};
-use crate::gpu::bind::{Group, bind_group};
-use crate::gpu::kernel::Dispatch;
+use super::descriptor::{Gather, Lookups};
+use super::network::{NetworkParams, NetworkPass, NetworkWeights, Precision};
+use super::queue::{self, ChunkArgs, Queue};
+use crate::gpu::bind::{Bindings, Group, bind_group};
+use crate::gpu::kernel::{Dispatch, Kernel};
 use crate::gpu::readback;
 use crate::gpu::recorder::{PassTimes, Recorder};
 use crate::mrpnn::descriptor::GatherParams;
 use crate::mrpnn::layout::QueueCounter;
 use crate::shared::camera::{LightingUniform, ViewUniform, accumulation_bytes};
-use crate::{FeatureInputs, GpuContext, GpuScene, RenderError, RenderSettings};
+use crate::shared::lights::LightsBindings;
+use crate::shared::medium::MediumBindings;
+use crate::{FeatureInputs, GpuContext, GpuScene, RenderError, RenderSettings, wgsl};
 use bytemuck::{Pod, Zeroable};
 use mrpnn_imaging::Image;
+
+/// Whether the network runs (MRPNN) or is forced to zero (single scattering only).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NetworkMode {
+    /// The full method.
+    Enabled,
+    /// S_ms = 0: only the single scattering term remains (the baseline of the oracle test).
+    SingleScatterOnly,
+}
+
+/// What the MRPNN kernels are compiled with.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct KernelOptions {
+    /// How the descriptor gather reads the feature textures.
+    pub lookups: Lookups,
+    /// The network's arithmetic.
+    pub precision: Precision,
+}
+
+/// The compiled MRPNN kernels (render and point mode).
+pub struct NeuralKernel {
+    lookups: Lookups,
+    pub(crate) track: Kernel,
+    pub(crate) args: Kernel,
+    pub(crate) gather: Gather,
+    pub(crate) network: NetworkPass,
+    pub(crate) resolve: Kernel,
+}
+
+impl NeuralKernel {
+    /// Compiles the kernels with the default options.
+    pub fn new(ctx: &GpuContext) -> Result<NeuralKernel, RenderError> {
+        Self::with_options(ctx, KernelOptions::default())
+    }
+
+    /// Compiles the kernels with `options`.
+    pub fn with_options(
+        ctx: &GpuContext,
+        options: KernelOptions,
+    ) -> Result<NeuralKernel, RenderError> {
+        let gather = Gather::with_lookups(ctx, options.lookups)?;
+        let network = NetworkPass::with_shape(ctx, options.precision.shape_on(ctx))?;
+        // The chunks' indirect arguments are counted in workgroups of the gather's width.
+        debug_assert_eq!(
+            gather.kernel().workgroup_width(),
+            network.kernel().workgroup_width()
+        );
+        Ok(NeuralKernel {
+            lookups: options.lookups,
+            track: ctx.kernel(
+                &wgsl::compose("mrpnn/track")?,
+                "main",
+                &[
+                    MediumBindings::layout(),
+                    LightsBindings::layout(),
+                    TrackBindings::layout(),
+                ],
+            )?,
+            args: queue::args_kernel(ctx)?,
+            gather,
+            network,
+            resolve: ctx.kernel(
+                &wgsl::compose("mrpnn/resolve")?,
+                "main",
+                &[LightsBindings::layout(), ResolveBindings::layout()],
+            )?,
+        })
+    }
+
+    /// Uploads checked `weights` in the form this kernel's network reads.
+    pub fn upload_weights(&self, ctx: &GpuContext, weights: &mrpnn_nn::Weights) -> NetworkWeights {
+        NetworkWeights::upload_for(ctx, weights, self.network.shape())
+    }
+
+    /// The network's shape (whether it runs in f16, how it reads its weights).
+    pub fn network_shape(&self) -> super::network::shape::Shape {
+        self.network.shape()
+    }
+
+    /// What the kernels were compiled with, e.g. "exact lookups, f32 generated/network_textures".
+    pub fn describe(&self) -> String {
+        let shape = self.network.shape();
+        format!(
+            "{} lookups, {} {}",
+            self.lookups,
+            if shape.half { "f16" } else { "f32" },
+            shape.module()
+        )
+    }
+}
 
 bind_group! {
     /// The track pass's own bindings (`mrpnn/track.wgsl`).

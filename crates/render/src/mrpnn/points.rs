@@ -1,8 +1,8 @@
 //! Point mode: the gather and network passes of a frame on given points instead of a frame's
 //! collisions (for tests, the quality table and the trainer's checks).
 
-use super::NeuralKernel;
 use super::descriptor::{GatherParams, record_descriptor};
+use super::frame::NeuralKernel;
 use super::layout::RECORD_STRIDE;
 use super::network::{NetworkParams, NetworkWeights};
 use super::queue::{PointQuery, Queue};

@@ -1,51 +1,9 @@
-//! The pinhole camera, and the uniforms every image-making kernel shares
-//! (`shaders/shared/camera.wgsl`): what the camera sees ([`ViewUniform`]), how the scene is lit
+//! The uniforms every image-making kernel shares (`shaders/shared/camera.wgsl`): what the
+//! camera ([`crate::settings::Camera`]) sees ([`ViewUniform`]), how the scene is lit
 //! ([`LightingUniform`]), and the image's accumulation buffer ([`accumulation_bytes`]).
 
 use crate::{GpuContext, RenderError, RenderSettings};
 use bytemuck::{Pod, Zeroable};
-
-/// A pinhole camera: origin, forward, and right/up scaled to the image plane's half extents
-/// at unit distance, so pixel (sx, sy) in [-1, 1]^2 looks along `forward + sx*right + sy*up`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Camera {
-    /// Eye position.
-    pub origin: [f32; 3],
-    /// Unit view direction.
-    pub forward: [f32; 3],
-    /// Right vector times `tan(fov_y / 2) * aspect`.
-    pub right: [f32; 3],
-    /// Up vector times `tan(fov_y / 2)`.
-    pub up: [f32; 3],
-}
-
-impl Camera {
-    /// The camera of a (validated) scene's `[camera]` section.
-    pub fn from_scene(c: &mrpnn_scene::CameraSection) -> Camera {
-        let origin = glam::Vec3::from(c.position);
-        let forward = (glam::Vec3::from(c.look_at) - origin).normalize_or_zero();
-        let right = forward.cross(glam::Vec3::from(c.up)).normalize_or_zero();
-        let up = right.cross(forward);
-        let half = (c.fov_y_degrees.to_radians() * 0.5).tan();
-        let aspect = c.width as f32 / c.height as f32;
-        Camera {
-            origin: origin.into(),
-            forward: forward.into(),
-            right: (right * half * aspect).into(),
-            up: (up * half).into(),
-        }
-    }
-
-    /// Unit direction through image position (x, y) in pixels (y down), as the shaders do.
-    pub fn ray(&self, width: u32, height: u32, x: f32, y: f32) -> [f32; 3] {
-        let sx = 2.0 * x / width as f32 - 1.0;
-        let sy = 1.0 - 2.0 * y / height as f32;
-        let d = glam::Vec3::from(self.forward)
-            + sx * glam::Vec3::from(self.right)
-            + sy * glam::Vec3::from(self.up);
-        d.normalize().into()
-    }
-}
 
 /// `View` of `shaders/shared/camera.wgsl`: the camera, the image it fills and the random seed.
 #[repr(C)]
@@ -59,7 +17,7 @@ pub struct ViewUniform {
     pub forward: [f32; 3],
     /// Image height, pixels.
     pub height: u32,
-    /// Right vector (scaled, see [`Camera`]).
+    /// Right vector (scaled, see [`crate::settings::Camera`]).
     pub right: [f32; 3],
     /// 1 to jitter samples inside pixels.
     pub jitter: u32,

@@ -109,18 +109,6 @@ pub struct LightsGpu {
 }
 
 impl LightsGpu {
-    /// Resolves and uploads the sky of `settings` (for its sun direction).
-    pub fn for_settings(
-        ctx: &GpuContext,
-        settings: &crate::RenderSettings,
-    ) -> Result<LightsGpu, RenderError> {
-        let environment = settings
-            .sky
-            .environment(settings.sun_direction)
-            .map_err(|e| RenderError::InvalidParameter(e.to_string()))?;
-        Self::upload(ctx, environment)
-    }
-
     /// Uploads `environment`; an error if its texels exceed the adapter's storage limit.
     pub fn upload(ctx: &GpuContext, environment: Environment) -> Result<LightsGpu, RenderError> {
         let map = &environment.map;

@@ -84,7 +84,6 @@ pub struct VolumeGpu {
     sampler: wgpu::Sampler,
     majorant_view: wgpu::TextureView,
     key: u64,
-    pub(crate) resample: crate::features::density_mips::ResampleParams,
     medium: MediumParams,
     majorant: Majorant,
 }
@@ -189,7 +188,6 @@ impl VolumeGpu {
             sampler,
             majorant_view: majorant_tex.create_view(&Default::default()),
             key,
-            resample: crate::features::density_mips::ResampleParams::for_grid(grid),
             majorant,
             medium: MediumParams {
                 box_min: p.min,

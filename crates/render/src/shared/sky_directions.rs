@@ -15,9 +15,6 @@ use super::lights::{LightSlot, LightSlots, MAX_LIGHT_SLOTS};
 use crate::RenderSettings;
 use mrpnn_sky::Environment;
 
-/// Sky directions by default.
-pub const DEFAULT_SKY_DIRECTIONS: u32 = 8;
-
 /// The sky slots for `k` directions (at most 15) of `environment`, stratified and shifted by
 /// `shift` (two numbers in [0, 1)); none for a black sky.
 pub fn sky_slots(environment: &Environment, k: u32, shift: [f32; 2]) -> LightSlots {
