@@ -46,6 +46,17 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Read the authors' published network from their CUDA header (`core/NNWeight.cuh`,
+    /// GPL-3.0) into a safetensors file for `--weights` (checked against the network's layout).
+    ImportWeights {
+        /// The authors' NNWeight.cuh.
+        header: std::path::PathBuf,
+        /// The safetensors file to write.
+        output: std::path::PathBuf,
+        /// Overwrite the output if it exists.
+        #[arg(long)]
+        force: bool,
+    },
     /// Render with MRPNN (the neural renderer): linear EXR, optional PNG.
     Render(render::RenderArgs),
     /// Render the ground truth with the reference path tracer (linear EXR, optional PNG).
@@ -87,6 +98,11 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Info { volume } => info::run(&volume),
+        Command::ImportWeights {
+            header,
+            output,
+            force,
+        } => import_weights(&header, &output, force),
         Command::Render(args) => render::run(&args),
         Command::Reference(args) => reference::run(&args),
         Command::BenchRender(args) => bench::render::run(&args),
@@ -125,6 +141,27 @@ fn convert(
     mrpnn_volume::save(&grid, output)?;
     let [x, y, z] = grid.dims();
     println!("wrote {} ({x} x {y} x {z})", output.display());
+    Ok(())
+}
+
+fn import_weights(
+    header: &std::path::Path,
+    output: &std::path::Path,
+    force: bool,
+) -> Result<(), Box<dyn std::error::Error>> {
+    output::check_file(output, force)?;
+    let weights = mrpnn_nn::load_cuda_header(header)?;
+    // Written beside the output and renamed, so a failed write leaves no half file.
+    let partial = output.with_extension("safetensors.partial");
+    std::fs::write(&partial, weights.to_bytes())?;
+    std::fs::rename(&partial, output)?;
+    println!(
+        "wrote {}: {} tensors, {} parameters, checked against the network's layout.\n{}",
+        output.display(),
+        mrpnn_nn::layout().len(),
+        mrpnn_nn::PARAMETER_COUNT,
+        mrpnn_nn::AUTHORS_LICENCE
+    );
     Ok(())
 }
 

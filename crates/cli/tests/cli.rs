@@ -350,3 +350,55 @@ fn outputs_that_cannot_be_written_are_refused_before_any_work() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn import_weights_writes_the_authors_network_and_states_its_licence() {
+    let test = "import_weights_writes_the_authors_network_and_states_its_licence";
+    let Some(header) = mrpnn_testkit::reference_or_skip(test, "NNWeight.cuh") else {
+        return;
+    };
+    let Some(reference) = mrpnn_testkit::reference_or_skip(test, "mrpnn-official.safetensors")
+    else {
+        return;
+    };
+    let dir = temp_dir("import");
+    let out = dir.join("authors.safetensors");
+    let (h, o) = (header.to_string_lossy(), out.to_string_lossy());
+    let (ok, stdout, err) = mrpnn(&["import-weights", &h, &o]);
+    assert!(ok, "{err}");
+    assert!(
+        stdout.contains("GPL-3.0") && stdout.contains("146 tensors"),
+        "{stdout}"
+    );
+    let (ours, theirs) = (
+        mrpnn_nn::Weights::load(&out).unwrap(),
+        mrpnn_nn::Weights::load(&reference).unwrap(),
+    );
+    for t in mrpnn_nn::layout() {
+        let bits = |w: &mrpnn_nn::Weights| {
+            w.get(&t.name)
+                .iter()
+                .map(|v| v.to_bits())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&ours), bits(&theirs), "{}", t.name);
+    }
+    // Not overwritten without --force; a header that is not one is refused, nothing written.
+    let (ok, _, err) = mrpnn(&["import-weights", &h, &o]);
+    assert!(!ok && err.contains("--force"), "{err}");
+    let bad = dir.join("bad.cuh");
+    std::fs::write(
+        &bad,
+        "__device__ __constant__ float LD01W[2] = {1.0,2.0};\n",
+    )
+    .unwrap();
+    let other = dir.join("other.safetensors");
+    let (ok, _, err) = mrpnn(&[
+        "import-weights",
+        &bad.to_string_lossy(),
+        &other.to_string_lossy(),
+    ]);
+    assert!(!ok && err.contains("no array LSE01W"), "{err}");
+    assert!(!other.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

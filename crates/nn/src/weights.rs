@@ -100,21 +100,40 @@ impl Weights {
                 .chunks_exact(4)
                 .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
                 .collect();
+            tensors.insert(spec.name.clone(), values);
+        }
+        for name in st.names() {
+            tensors.entry(name.to_string()).or_default();
+        }
+        Weights::from_tensors(tensors)
+    }
+
+    /// Checks named tensors against the layout: every tensor present with its length, every
+    /// value finite, no other name; the error names the offending tensor.
+    pub fn from_tensors(tensors: BTreeMap<String, Vec<f32>>) -> Result<Weights, String> {
+        let specs = layout();
+        for spec in &specs {
+            let values = tensors.get(&spec.name).ok_or_else(|| {
+                format!("missing tensor {:?} (shape {:?})", spec.name, spec.shape())
+            })?;
+            if values.len() != spec.len() {
+                return Err(format!(
+                    "tensor {:?} has {} values; the network needs {:?}",
+                    spec.name,
+                    values.len(),
+                    spec.shape()
+                ));
+            }
             if let Some(i) = values.iter().position(|v| !v.is_finite()) {
                 return Err(format!(
                     "tensor {:?} holds a non-finite value ({}) at index {i}",
                     spec.name, values[i]
                 ));
             }
-            tensors.insert(spec.name.clone(), values);
         }
-        let known: std::collections::HashSet<&str> =
-            specs.iter().map(|s| s.name.as_str()).collect();
-        let mut extra: Vec<String> = st
-            .names()
-            .into_iter()
-            .filter(|n| !known.contains(&n[..]))
-            .map(|n| n.to_string())
+        let mut extra: Vec<&String> = tensors
+            .keys()
+            .filter(|n| !specs.iter().any(|s| &s.name == *n))
             .collect();
         if !extra.is_empty() {
             extra.sort();
