@@ -6,9 +6,11 @@ use mrpnn_render::{KernelOptions, Lookups, Precision};
 /// `--lookups` and `--precision`.
 #[derive(clap::Args, Debug, Clone, Copy)]
 pub struct KernelArgs {
-    /// How the descriptor gather reads the feature textures: exact (texel loads in f32, the
-    /// reference) or filtered (one sampler read each; needs clamp-to-border addressing).
-    #[arg(long, default_value_t = Lookups::Exact)]
+    /// How the descriptor gather reads the feature textures: auto (filtered where the
+    /// adapter's filtering is exact in f32, as lavapipe's; else exact), exact (texel loads in
+    /// f32, the reference) or filtered (one sampler read each; needs clamp-to-border
+    /// addressing).
+    #[arg(long, default_value_t = Lookups::Auto)]
     pub lookups: Lookups,
     /// The network's arithmetic: auto (f16 on GPUs with SHADER_F16, f32 on CPU adapters, where
     /// f16 measures slower), f32 (the reference) or f16.

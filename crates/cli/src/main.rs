@@ -86,6 +86,9 @@ enum Command {
     BenchError(bench::error::BenchErrorArgs),
     /// The performance report: pass times, ms/frame, evaluations/s, FMA rate vs the adapter's peak.
     BenchReport(bench::report::BenchReportArgs),
+    /// Slider latency: from each slider's change to the first frame that shows it, beside a
+    /// steady frame's time.
+    BenchInteractive(bench::interactive::BenchInteractiveArgs),
     /// What leaving out unneeded work saves (grey albedo, no sun, majorant grid, caches).
     BenchSkip(bench::skip::BenchSkipArgs),
     /// Time each precomputed pass at full size on the current adapter (median of several runs).
@@ -121,6 +124,7 @@ fn main() -> ExitCode {
         Command::BenchError(args) => bench::error::run(&args),
         Command::BenchReport(args) => bench::report::run(&args),
         Command::BenchSkip(args) => bench::skip::run(&args),
+        Command::BenchInteractive(args) => bench::interactive::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -15,6 +15,7 @@ fn layouts() -> Vec<&'static GroupLayout> {
     vec![
         crate::shared::medium::MediumBindings::layout(),
         crate::shared::lights::LightsBindings::layout(),
+        crate::shared::filter_probe::FilterProbeBindings::layout(),
         crate::features::density_mips::DensityMipsBindings::layout(),
         crate::features::transmittance_fields::FieldBindings::layout(),
         crate::features::phase_lut::PhaseLutBindings::layout(),

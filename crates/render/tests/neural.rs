@@ -284,8 +284,15 @@ fn gpu_descriptor_and_output_match_the_cpu_twins() {
         .contains(wgpu::Features::ADDRESS_MODE_CLAMP_TO_BORDER)
     {
         let (worst_d, worst_s) = compare(Lookups::Filtered);
-        assert!(worst_d <= 2e-2, "{worst_d}");
-        assert!(worst_s <= 2e-2, "{worst_s}");
+        // Where the probe finds the filtering exact (lavapipe), the filtered features are the
+        // exact ones to rounding, which is what lets `Lookups::Auto` pick them there.
+        let exact = mrpnn_render::shared::filter_probe::filtering_is_exact(&ctx).unwrap();
+        let (bound_d, bound_s) = if exact { (1e-5, 1e-4) } else { (2e-2, 2e-2) };
+        assert!(worst_d <= bound_d, "{worst_d} (filtering exact: {exact})");
+        assert!(worst_s <= bound_s, "{worst_s} (filtering exact: {exact})");
+        if ctx.adapter_info.device_type == wgpu::DeviceType::Cpu {
+            assert!(exact, "lavapipe filters in f32; the probe must say so");
+        }
     } else {
         mrpnn_testkit::skip(
             "gpu_descriptor_and_output_match_the_cpu_twins (filtered part)",

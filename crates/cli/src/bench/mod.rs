@@ -2,6 +2,7 @@
 //! square images of a scene.
 
 pub mod error;
+pub mod interactive;
 pub mod passes;
 pub mod reference;
 pub mod render;

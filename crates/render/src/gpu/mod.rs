@@ -63,6 +63,9 @@ pub struct GpuContext {
     pub adapter_info: wgpu::AdapterInfo,
     /// Bind group layouts by (module, role), shared by every kernel and bind group.
     pub(crate) layouts: Mutex<HashMap<(&'static str, bind::Role), wgpu::BindGroupLayout>>,
+    /// Whether linear filtering is exact in f32, once measured
+    /// (`crate::shared::filter_probe::filtering_is_exact`).
+    pub(crate) filtering_exact: std::sync::OnceLock<bool>,
 }
 
 fn rank(t: wgpu::DeviceType) -> u32 {
@@ -164,6 +167,7 @@ impl GpuContext {
             queue,
             adapter_info: info,
             layouts: Mutex::default(),
+            filtering_exact: Default::default(),
         })
     }
 
@@ -186,6 +190,7 @@ impl GpuContext {
             queue,
             adapter_info,
             layouts: Mutex::default(),
+            filtering_exact: Default::default(),
         })
     }
 

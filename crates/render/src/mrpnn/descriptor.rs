@@ -8,6 +8,7 @@ use super::queue::{PointQuery, Queue};
 use super::stencil::FeaturesBindings;
 use crate::gpu::bind::{Bindings, Group, bind_group};
 use crate::gpu::kernel::Kernel;
+use crate::shared::filter_probe::filtering_is_exact;
 use crate::shared::lights::LightsBindings;
 use crate::{FeatureInputs, GpuContext, GpuScene, RenderError, wgsl};
 use bytemuck::{Pod, Zeroable};
@@ -16,9 +17,13 @@ use mrpnn_nn::Descriptor;
 /// How the gather reads the feature textures.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Lookups {
-    /// Texel loads interpolated in f32 (`descriptor_exact.wgsl`), as the CPU twin: the
-    /// reference, and the default.
+    /// [`Lookups::Filtered`] where the adapter's filtering is exact in f32 (lavapipe's is,
+    /// `crate::shared::filter_probe`) and it has clamp-to-border addressing, else
+    /// [`Lookups::Exact`]: the same features either way, the faster where they are the same.
     #[default]
+    Auto,
+    /// Texel loads interpolated in f32 (`descriptor_exact.wgsl`), as the CPU twin: the
+    /// reference.
     Exact,
     /// One filtered sampler read per feature (`descriptor_filtered.wgsl`): fewer instructions
     /// where the texture unit interpolates, at the unit's weight precision (see
@@ -31,13 +36,29 @@ impl Lookups {
     /// The import that provides the lookups.
     fn module(self) -> &'static str {
         match self {
-            Lookups::Exact => "mrpnn/descriptor_exact",
+            Lookups::Exact | Lookups::Auto => "mrpnn/descriptor_exact",
             Lookups::Filtered => "mrpnn/descriptor_filtered",
         }
     }
+
+    /// What these lookups are on `ctx`'s adapter ([`Lookups::Auto`] decided).
+    pub fn on(self, ctx: &GpuContext) -> Result<Lookups, RenderError> {
+        if self != Lookups::Auto {
+            return Ok(self);
+        }
+        let border = ctx
+            .device
+            .features()
+            .contains(wgpu::Features::ADDRESS_MODE_CLAMP_TO_BORDER);
+        Ok(if border && filtering_is_exact(ctx)? {
+            Lookups::Filtered
+        } else {
+            Lookups::Exact
+        })
+    }
 }
 
-option_names!(Lookups, "lookups", Exact => "exact", Filtered => "filtered");
+option_names!(Lookups, "lookups", Auto => "auto", Exact => "exact", Filtered => "filtered");
 
 bind_group! {
     /// The gather's own bindings (`mrpnn/gather.wgsl`).
@@ -98,18 +119,21 @@ pub fn record_descriptor(record: &[f32], inputs: &FeatureInputs, omega: [f32; 3]
 
 /// The gather pass (`mrpnn/gather.wgsl`): descriptor records for a queue's chunks.
 pub struct Gather {
+    lookups: Lookups,
     kernel: Kernel,
 }
 
 impl Gather {
-    /// Compiles the kernel with exact lookups.
+    /// Compiles the kernel with exact lookups (the CPU twin's, whatever the adapter).
     pub fn new(ctx: &GpuContext) -> Result<Gather, RenderError> {
         Self::with_lookups(ctx, Lookups::Exact)
     }
 
-    /// Compiles the kernel with `lookups`; [`Lookups::Filtered`] fails with
-    /// [`RenderError::Unsupported`] on an adapter without clamp-to-border addressing.
+    /// Compiles the kernel with `lookups` (decided for the adapter, [`Lookups::on`]);
+    /// [`Lookups::Filtered`] fails with [`RenderError::Unsupported`] on an adapter without
+    /// clamp-to-border addressing.
     pub fn with_lookups(ctx: &GpuContext, lookups: Lookups) -> Result<Gather, RenderError> {
+        let lookups = lookups.on(ctx)?;
         let border = wgpu::Features::ADDRESS_MODE_CLAMP_TO_BORDER;
         if lookups == Lookups::Filtered && !ctx.device.features().contains(border) {
             return Err(RenderError::Unsupported {
@@ -125,6 +149,7 @@ impl Gather {
             &[(Lookups::Exact.module(), lookups.module())],
         )?;
         Ok(Gather {
+            lookups,
             kernel: ctx.kernel(
                 &module,
                 "main",
@@ -140,6 +165,11 @@ impl Gather {
     /// The kernel (for indirect dispatches).
     pub fn kernel(&self) -> &Kernel {
         &self.kernel
+    }
+
+    /// The lookups it reads with (never [`Lookups::Auto`]).
+    pub fn lookups(&self) -> Lookups {
+        self.lookups
     }
 
     /// One bind group per chunk of `queue`, with `params`.

@@ -70,7 +70,7 @@ impl NeuralKernel {
             network.kernel().workgroup_width()
         );
         Ok(NeuralKernel {
-            lookups: options.lookups,
+            lookups: gather.lookups(),
             track: ctx.kernel(
                 &wgsl::compose("mrpnn/track")?,
                 "main",
