@@ -1,4 +1,5 @@
 #import shared/common
+#import features/lookups_exact
 
 // Density mips (algorithm.md section 2): level 0 is the input grid resampled to 256^3 (each level-0
 // voxel averages supersample^3 point samples of the input, which equals resampling to a finer
@@ -26,6 +27,8 @@ struct ResampleParams {
 @group(0) @binding(0) var read_level: texture_3d<f32>;
 @group(0) @binding(1) var write_level: texture_storage_3d<r32float, write>;
 @group(0) @binding(2) var<uniform> params: ResampleParams;
+// Linear, clamped to the edge (read by features/lookups_filtered.wgsl only).
+@group(0) @binding(3) var clamp_edge: sampler;
 
 // The input's value at unit-cube point p: trilinear with clamp to the edge inside the grid's
 // box (so a constant grid stays constant), zero outside it.
@@ -34,7 +37,7 @@ fn input_density(p: vec3<f32>) -> f32 {
     if (any(rel < vec3<f32>(0.0f)) || any(rel > params.grid_size)) {
         return 0.0f;
     }
-    return trilinear_clamp(read_level, 0i, rel * params.grid_scale);
+    return sample_clamp(read_level, clamp_edge, rel * params.grid_scale);
 }
 
 @compute @workgroup_size(4, 4, 4)

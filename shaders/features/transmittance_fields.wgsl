@@ -1,4 +1,5 @@
 #import shared/common
+#import features/lookups_exact
 
 // Transmittance fields (algorithm.md section 2): level t (resolution R = 128 >> t) holds, at
 // each voxel centre x, exp(-extinction * D(x)), where D(x) is the integral of density mip t + 1
@@ -37,6 +38,9 @@ struct FieldParams {
 @group(0) @binding(2) var<uniform> params: FieldParams;
 // D at the light-aligned grid's points (i fastest, then j, then k along l).
 @group(0) @binding(3) var<storage, read_write> depth: array<f32>;
+// Linear within a level, the nearest level, zero outside (read by features/lookups_filtered.wgsl
+// only).
+@group(0) @binding(4) var zero_border: sampler;
 
 // The grid step k's span of the workgroup's columns, reduced over its lanes.
 var<workgroup> k_first: atomic<i32>;
@@ -92,7 +96,7 @@ fn columns(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocati
         var sum = 0.0f;
         for (var s = 0u; s < 2u; s = s + 1u) {
             let p = grid_point(vec3<f32>(f32(i), f32(j), f32(k) + 0.25f + 0.5f * f32(s)));
-            let rho = trilinear_zero(mips, mip, (p + vec3<f32>(0.5f)) * res);
+            let rho = sample_zero(mips, zero_border, mip, (p + vec3<f32>(0.5f)) * res);
             sum = sum + select(0.0f, rho, all(abs(p) <= vec3<f32>(0.5f)));
         }
         if (k < n - 1i) {

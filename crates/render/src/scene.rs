@@ -204,9 +204,9 @@ impl GpuScene {
                 .environment(inputs.features.light)
                 .map_err(|e| RenderError::InvalidParameter(e.to_string()))?;
             self.lights = Some((key, LightsGpu::upload(ctx, environment)?));
-            // New lights hold no sky slots yet.
+            // New lights hold no sky slots yet (the fields built may still serve).
             if let Some(f) = &mut self.features {
-                f.sky_key = None;
+                f.sky_table_key = None;
             }
         }
         Ok(())
@@ -230,48 +230,59 @@ impl GpuScene {
         Ok(())
     }
 
-    /// Records the `k = inputs.sky_directions` sky light slots (their directions and
-    /// transmittance fields; nothing for `k` 0) if the sky, the direction count or set, the
-    /// density scale or the volume changed since; says whether it rebuilt. The features, with
-    /// room for the slots, and the lights must be up to date.
+    /// Brings the sky's light slots up to date for `inputs` (`k = inputs.sky_directions`
+    /// directions drawn from the lights' environment; none for `k` 0): the slots' table, and
+    /// the transmittance fields of each slot whose direction, density scale or volume changed
+    /// since its fields were built (an intensity alone changes the table, not the fields). Says
+    /// whether it rebuilt fields. The features, with room for the slots, and the lights must be
+    /// up to date.
     fn record_sky(&mut self, ctx: &GpuContext, rec: &mut Recorder, inputs: &SceneInputs) -> bool {
         let k = inputs.sky_directions;
-        let key = {
+        let table_key = {
             use std::hash::{Hash, Hasher};
             let mut h = std::collections::hash_map::DefaultHasher::new();
             (
                 environment_key(&inputs.sky, inputs.features.light),
                 k,
                 inputs.sky_seed,
-                inputs.features.density_scale.to_bits(),
-                self.volume.key(),
             )
                 .hash(&mut h);
             h.finish()
         };
+        let built_for = (inputs.features.density_scale.to_bits(), self.volume.key());
         let f = self.features.as_mut().expect("made by prepare");
-        if f.sky_key == Some(key) {
+        let (_, lights) = self.lights.as_ref().expect("made by prepare");
+        if f.sky_table_key == Some(table_key) && f.sky_fields.iter().all(|s| s.1 == built_for) {
             return false;
         }
-        let (_, lights) = self.lights.as_ref().expect("made by prepare");
         let slots = match k {
             0 => LightSlots::default(),
             _ => sky_slots(&lights.environment, k, sky_shift(inputs.sky_seed)),
         };
-        for s in 1..=slots.sky_count {
-            f.transmittance_pass.record(
-                ctx,
-                rec,
-                &f.mips,
-                slots.slots[s as usize].direction,
-                inputs.features.density_scale,
-                &f.transmittance,
-                s,
-            );
+        let mut rebuilt = false;
+        f.sky_fields
+            .resize(slots.sky_count as usize, ([f32::NAN; 3], (0, 0)));
+        for (i, built) in f.sky_fields.iter_mut().enumerate() {
+            let direction = slots.slots[i + 1].direction;
+            let same = built.1 == built_for
+                && (0..3).all(|a| (built.0[a] - direction[a]).abs() <= SAME_DIRECTION);
+            if !same {
+                f.transmittance_pass.record(
+                    ctx,
+                    rec,
+                    &f.mips,
+                    direction,
+                    inputs.features.density_scale,
+                    &f.transmittance,
+                    i as u32 + 1,
+                );
+                *built = (direction, built_for);
+                rebuilt = true;
+            }
         }
         lights.set_slots(ctx, &slots);
-        f.sky_key = Some(key);
-        slots.sky_count > 0
+        f.sky_table_key = Some(table_key);
+        rebuilt
     }
 
     /// How many times each feature has been built.
@@ -363,6 +374,10 @@ impl GpuScene {
         })
     }
 }
+
+/// Directions closer than this per component share transmittance fields (a sky whose intensity
+/// alone changed draws the same directions, to rounding).
+const SAME_DIRECTION: f32 = 1e-6;
 
 /// The key of what a resolved environment depends on: the sky and, for the daylight sky, the
 /// sun.

@@ -26,6 +26,8 @@ pub const FILES: &[(&str, &str)] = &[
     shader_file!("shared/medium"),
     shader_file!("shared/lights"),
     shader_file!("shared/filter_probe"),
+    shader_file!("features/lookups_exact"),
+    shader_file!("features/lookups_filtered"),
     shader_file!("features/density_mips"),
     shader_file!("features/transmittance_fields"),
     shader_file!("features/phase_lut"),

@@ -2,6 +2,7 @@
 
 use mrpnn_render::features::density_mips::{self, ResampleParams};
 use mrpnn_render::features::phase_lut::{self, PhaseLutParams, phase_lut_nodes};
+use mrpnn_render::features::phase_series;
 use mrpnn_render::features::transmittance_fields;
 use mrpnn_render::{FeatureInputs, GpuContext, GpuScene, Products, sizes, twin};
 use mrpnn_testkit::Lcg;
@@ -269,6 +270,9 @@ fn transmittance_of_a_homogeneous_cube_is_exp_minus_tau() {
     }
 }
 
+/// The phase LUT a scene holds: the Legendre series where it has the orders (uploaded as
+/// computed), the quadrature pass beyond (|g| above about 0.98: against its CPU twin); row 0
+/// (half-angle 0.06 degrees) is hg itself, and g = 0 is exactly 1/4.
 #[test]
 fn phase_lut_matches_cpu_twin_and_closed_forms() {
     let Some(ctx) = mrpnn_testkit::gpu_or_skip(
@@ -280,32 +284,30 @@ fn phase_lut_matches_cpu_twin_and_closed_forms() {
     let mut features = GpuScene::new(&ctx, &procedural::constant([4, 4, 4], 1.0)).unwrap();
     let nodes = phase_lut_nodes();
     let n = sizes::PHASE_LUT_RESOLUTION;
-    for g in [0.857f32, -0.5, 0.005, 0.95] {
-        features
-            .prepare(
-                &ctx,
-                FeatureInputs {
-                    light: [0.0, 1.0, 0.0],
-                    density_scale: 1.0,
-                    g,
-                },
-                Products::Mrpnn,
-            )
-            .unwrap();
+    let at = |g| FeatureInputs {
+        light: [0.0, 1.0, 0.0],
+        density_scale: 1.0,
+        g,
+    };
+    for g in [0.857f32, -0.5, 0.005, 0.95, 0.99, -0.985] {
+        features.prepare(&ctx, at(g), Products::Mrpnn).unwrap();
         let got = features.read_phase_lut(&ctx).unwrap();
-        let p = PhaseLutParams::new(g);
-        let mut worst = 0f32;
-        for j in (0..n).step_by(7) {
-            for i in (0..n).step_by(7) {
-                let want = phase_lut::phase_lut_texel(&p, &nodes, i, j);
-                let have = got[(i + n * j) as usize];
-                let e = (want - have).abs() / want.abs().max(1.0);
-                worst = worst.max(e);
+        match phase_series::phase_lut(g) {
+            Some(series) => assert_eq!(got, series, "g {g}: the series as computed"),
+            None => {
+                let p = PhaseLutParams::new(g);
+                let mut worst = 0f32;
+                for j in (0..n).step_by(7) {
+                    for i in (0..n).step_by(7) {
+                        let want = phase_lut::phase_lut_texel(&p, &nodes, i, j);
+                        let have = got[(i + n * j) as usize];
+                        worst = worst.max((want - have).abs() / want.abs().max(1.0));
+                    }
+                }
+                eprintln!("phase LUT g = {g}: max |GPU - CPU| / max(1, |CPU|) = {worst:e}");
+                assert!(worst <= 1e-4, "g {g}: {worst}");
             }
         }
-        eprintln!("phase LUT g = {g}: max |GPU - CPU| / max(1, |CPU|) = {worst:e}");
-        assert!(worst <= 1e-4, "g {g}: {worst}");
-        // Row j = 0 (half-angle 0.06 degrees) is hg itself.
         let mut row0 = 0f64;
         for i in 0..n {
             let c = (i as f32 + 0.5) / n as f32 * 2.0 - 1.0;
@@ -315,17 +317,11 @@ fn phase_lut_matches_cpu_twin_and_closed_forms() {
         eprintln!("phase LUT g = {g}: row 0 vs hg(c): max relative difference {row0:e}");
         assert!(row0 <= 2e-3, "g {g}: {row0}");
     }
-    features
-        .prepare(
-            &ctx,
-            FeatureInputs {
-                light: [0.0, 1.0, 0.0],
-                density_scale: 1.0,
-                g: 0.0,
-            },
-            Products::Mrpnn,
-        )
-        .unwrap();
+    assert!(
+        phase_series::phase_lut(0.99).is_none(),
+        "0.99 must run the pass"
+    );
+    features.prepare(&ctx, at(0.0), Products::Mrpnn).unwrap();
     let got = features.read_phase_lut(&ctx).unwrap();
     let d = got.iter().map(|v| (v - 0.25).abs()).fold(0.0, f32::max);
     assert!(d <= 1e-6, "g = 0: max |LUT - 1/4| = {d}");

@@ -2,6 +2,7 @@
 //! is the input resampled to 256^3, level k the 2x2x2 box average of level k - 1. Host pass and
 //! CPU twin.
 
+use super::lookups::FeatureLookups;
 use crate::gpu::bind::{Bindings, bind_group};
 use crate::gpu::kernel::{Dispatch, Kernel};
 use crate::gpu::recorder::Recorder;
@@ -22,6 +23,8 @@ bind_group! {
         write_level: StorageTexture3dR32,
         /// [`ResampleParams`] (resample_level0 only).
         params: Uniform,
+        /// Clamped to the edge (the filtered reads, [`super::lookups`]).
+        clamp_edge: Sampler,
     }
 }
 
@@ -82,6 +85,7 @@ crate::gpu_struct!(
 pub struct DensityMips {
     resample: Kernel,
     reduce: Kernel,
+    lookups: FeatureLookups,
 }
 
 /// One mip level of `t` as a view (storage or sampled).
@@ -96,11 +100,13 @@ pub(crate) fn level_view(t: &wgpu::Texture, level: u32) -> wgpu::TextureView {
 impl DensityMips {
     /// Compiles the kernels.
     pub fn new(ctx: &GpuContext) -> Result<DensityMips, RenderError> {
-        let module = wgsl::compose("features/density_mips")?;
+        let lookups = FeatureLookups::new(ctx, false)?;
+        let module = wgsl::compose_with("features/density_mips", &[lookups.alias])?;
         let layouts = [DensityMipsBindings::layout()];
         Ok(DensityMips {
             resample: ctx.kernel(&module, "resample_level0", &layouts)?,
             reduce: ctx.kernel(&module, "reduce", &layouts)?,
+            lookups,
         })
     }
 
@@ -118,6 +124,7 @@ impl DensityMips {
             read_level: &volume.density_view,
             write_level: &level0,
             params: &params,
+            clamp_edge: &self.lookups.sampler,
         });
         let n = sizes::MIP0_RESOLUTION;
         rec.dispatch(PASS, &self.resample, &[&group], Dispatch::Covering([n; 3]));
@@ -128,6 +135,7 @@ impl DensityMips {
                 read_level: &finer,
                 write_level: &coarser,
                 params: &params,
+                clamp_edge: &self.lookups.sampler,
             });
             let n = sizes::level_resolution(sizes::MIP0_RESOLUTION, level);
             rec.dispatch(PASS, &self.reduce, &[&group], Dispatch::Covering([n; 3]));

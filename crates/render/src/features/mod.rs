@@ -1,15 +1,19 @@
 //! The precomputed features of algorithm.md section 2 and their passes: density mips
-//! ([`density_mips`]), transmittance fields ([`transmittance_fields`]) and the phase LUT
-//! ([`phase_lut`]), each with its CPU twin; [`Features`] holds the textures, the passes and the
+//! ([`density_mips`]), transmittance fields ([`transmittance_fields`]) and the phase LUT (its
+//! Legendre series on the host, [`phase_series`], or the quadrature pass, [`phase_lut`]), each
+//! with its CPU twin; [`Features`] holds the textures, the passes and the
 //! descriptor's bind group over them, with the key of what each was built from.
 
 pub mod density_mips;
+pub mod lookups;
 pub mod phase_lut;
+pub mod phase_series;
 pub mod transmittance_fields;
 
 use crate::gpu::bind::Group;
 use crate::gpu::recorder::Recorder;
 use crate::mrpnn::stencil::{FeaturesBindings, stencil_points};
+use crate::shared::medium::write_r32f;
 use crate::{GpuContext, RenderError, RenderSettings, VolumeGpu, sizes};
 use density_mips::DensityMips;
 use phase_lut::PhaseLut;
@@ -114,10 +118,13 @@ pub(crate) struct TransmittanceKey {
 /// made on the first MRPNN preparation (a scene only the path tracer uses never allocates
 /// them).
 pub(crate) struct Features {
-    /// The lights the transmittance texture holds fields for (slot 0 the sun, 1.. the sky),
-    /// and the key of the sky directions built.
+    /// The lights the transmittance texture holds fields for (slot 0 the sun, 1.. the sky).
     pub(crate) slots: u32,
-    pub(crate) sky_key: Option<u64>,
+    /// The key of the sky's light slot table last written.
+    pub(crate) sky_table_key: Option<u64>,
+    /// Per sky slot (1..), the direction its fields were built for and the (density scale
+    /// bits, volume key) they were built at.
+    pub(crate) sky_fields: Vec<([f32; 3], (u32, u64))>,
     pub(crate) mips_pass: DensityMips,
     pub(crate) transmittance_pass: TransmittanceFields,
     pub(crate) lut_pass: PhaseLut,
@@ -243,7 +250,8 @@ impl Features {
         });
         Ok(Features {
             slots,
-            sky_key: None,
+            sky_table_key: None,
+            sky_fields: Vec::new(),
             mips_pass,
             transmittance_pass,
             lut_pass,
@@ -292,7 +300,13 @@ impl Features {
             rebuilt.transmittance_fields = true;
         }
         if f.lut_key != Some(inputs.g.to_bits()) {
-            f.lut_pass.record(ctx, rec, inputs.g, &f.phase_lut);
+            // The Legendre series on the host where it has the orders (|g| to about 0.98),
+            // else the quadrature pass.
+            let n = sizes::PHASE_LUT_RESOLUTION;
+            match rec.host(phase_lut::PASS, || phase_series::phase_lut(inputs.g)) {
+                Some(texels) => write_r32f(ctx, &f.phase_lut, [n, n, 1], &texels),
+                None => f.lut_pass.record(ctx, rec, inputs.g, &f.phase_lut),
+            }
             f.lut_key = Some(inputs.g.to_bits());
             rebuilt.phase_lut = true;
         }

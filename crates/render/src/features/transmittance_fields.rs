@@ -6,6 +6,7 @@
 //! [`march_voxel`] is the 128-step march the shipped weights were trained with, the definition
 //! the propagation is tested against (`transmittance_propagation_is_within_tolerance_of_the_march`).
 
+use super::lookups::FeatureLookups;
 use crate::features::density_mips::level_view;
 use crate::gpu::bind::{Bindings, bind_group};
 use crate::gpu::kernel::{Dispatch, Kernel};
@@ -28,6 +29,8 @@ bind_group! {
         params: Uniform,
         /// The light-aligned grid's optical depths.
         depth: StorageReadWrite,
+        /// Zero outside (the filtered reads, [`super::lookups`]).
+        zero_border: Sampler,
     }
 }
 
@@ -140,6 +143,7 @@ pub struct TransmittanceFields {
     columns: Kernel,
     resample: Kernel,
     depth: wgpu::Buffer,
+    lookups: FeatureLookups,
 }
 
 impl TransmittanceFields {
@@ -155,11 +159,13 @@ impl TransmittanceFields {
             })
             .max()
             .expect("levels") as u64;
-        let module = wgsl::compose("features/transmittance_fields")?;
+        let lookups = FeatureLookups::new(ctx, true)?;
+        let module = wgsl::compose_with("features/transmittance_fields", &[lookups.alias])?;
         let kernel = |entry| ctx.kernel(&module, entry, &[FieldBindings::layout()]);
         Ok(TransmittanceFields {
             columns: kernel("columns")?,
             resample: kernel("resample")?,
+            lookups,
             depth: ctx.checked("allocating the light-aligned optical depth grid", || {
                 ctx.storage_zeroed(
                     "transmittance optical depth",
@@ -193,6 +199,7 @@ impl TransmittanceFields {
                 out_level: &target,
                 params: &params,
                 depth: &self.depth,
+                zero_border: &self.lookups.sampler,
             });
             let res = sizes::level_resolution(sizes::TRANSMITTANCE_RESOLUTION, level);
             let columns = Dispatch::Covering([p.points, p.points, 1]);

@@ -151,6 +151,30 @@ impl<'c> Recorder<'c> {
         }
     }
 
+    /// Runs host work `f` that belongs to pass `pass` (e.g. a table computed on the CPU and
+    /// uploaded); a timed recorder times it, after finishing the GPU pass before it.
+    pub fn host<T>(&mut self, pass: &'static str, f: impl FnOnce() -> T) -> T {
+        if let Timing::Wall(current) = &mut self.timing
+            && let Some((name, start)) = current.take()
+        {
+            let done = std::mem::replace(&mut self.encoder, self.ctx.encoder());
+            if let Err(e) = self
+                .ctx
+                .submit("a timed pass", done)
+                .and_then(|_| self.ctx.wait())
+            {
+                self.error.get_or_insert(e);
+            }
+            self.times.add(name, start.elapsed().as_secs_f64() * 1e3);
+        }
+        let start = Instant::now();
+        let out = f();
+        if !matches!(self.timing, Timing::Off) {
+            self.times.add(pass, start.elapsed().as_secs_f64() * 1e3);
+        }
+        out
+    }
+
     /// Submits what was recorded; a timed recorder waits and returns each pass's time (an
     /// untimed one returns no times and does not wait).
     pub fn submit(self, what: &str) -> Result<PassTimes, RenderError> {
