@@ -225,11 +225,20 @@ impl App {
             self.dirty = false;
             self.resolution.checked = false;
         }
-        self.session.step(self.args.target_spp, &self.display)?;
+        self.session.step(self.target_frames(), &self.display)?;
         if self.args.size.is_none() && self.session.samples() >= 1 {
-            self.resolution.adapt(self.session.last_frame_ms);
+            self.resolution.adapt(self.session.pacing.last_kernel_ms);
         }
         Ok(())
+    }
+
+    /// Frames to accumulate: the target, or exactly `--frames` when a screenshot waits for them
+    /// (a refresh may render several frames).
+    fn target_frames(&self) -> u32 {
+        match self.args.screenshot {
+            Some(_) => self.args.frames.min(self.args.target_spp),
+            None => self.args.target_spp,
+        }
     }
 
     fn screenshot_flow(&mut self, ui: &egui::Ui) {
@@ -237,7 +246,7 @@ impl App {
             return;
         };
         let frames = self.session.samples();
-        if !self.screenshot.requested && frames >= self.args.frames.min(self.args.target_spp) {
+        if !self.screenshot.requested && frames >= self.target_frames() {
             self.screenshot.requested = true;
             if let Some(stem) = self.args.save_as.clone() {
                 match self.save_to(&stem.to_string_lossy()) {
@@ -265,7 +274,10 @@ impl App {
         if let Some(saved) = done {
             let mut code = 0u8;
             match saved {
-                Ok(()) => eprintln!("screenshot saved after {frames} frames"),
+                Ok(()) => {
+                    eprintln!("screenshot saved after {frames} frames");
+                    eprintln!("{}", self.frame_summary());
+                }
                 Err(e) => {
                     eprintln!("error: screenshot: {e}");
                     code = 1;
@@ -277,6 +289,24 @@ impl App {
             *self.screenshot.exit_code.lock().unwrap() = code;
             ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
         }
+    }
+
+    /// The render size and the frames' kernel and whole times since the last restart, for
+    /// the log.
+    fn frame_summary(&self) -> String {
+        let p = &self.session.pacing;
+        let (w, h) = self.session.size();
+        format!(
+            "frames: {w} x {h} px (scale {:.3}), over {} frames since the last restart: kernel \
+             {:.1} ms, whole frame {:.1} ms ({:.2}x the kernel); the window's own refresh \
+             {:.1} ms",
+            self.resolution.scale,
+            p.frames(),
+            p.kernel_ms(),
+            p.whole_frame_ms(),
+            p.whole_frame_ms() / p.kernel_ms().max(1e-9),
+            p.window_ms(),
+        )
     }
 
     /// Changes g through the app's state and checks that only the phase LUT was rebuilt.
@@ -380,12 +410,14 @@ impl eframe::App for App {
                 // height, and so the render's size, at every restart.
                 ui.add(
                     egui::Label::new(format!(
-                        "{} | {:?} | {w} x {h} px | {}/{} frames | {:.1} ms/frame{} | {}",
+                        "{} | {:?} | {w} x {h} px | {}/{} frames | kernel {:.1} ms, frame \
+                         {:.1} ms{} | {}",
                         s.ctx.adapter_info.name,
                         s.mode,
                         s.samples(),
                         self.args.target_spp,
-                        s.last_frame_ms,
+                        s.pacing.kernel_ms(),
+                        s.pacing.whole_frame_ms(),
                         s.evaluations_per_second()
                             .map(|e| format!(" | {e:.0} network evals/s"))
                             .unwrap_or_default(),
@@ -397,7 +429,7 @@ impl eframe::App for App {
         egui::CentralPanel::default_margins().show(ui, |ui| self.viewport(ui));
         self.file_browser(&ui.ctx().clone());
         self.screenshot_flow(ui);
-        let accumulating = self.session.samples() < self.args.target_spp;
+        let accumulating = self.session.samples() < self.target_frames();
         if accumulating || self.dirty || self.args.screenshot.is_some() {
             ui.ctx().request_repaint();
         }

@@ -4,6 +4,7 @@
 mod app;
 mod controls;
 mod files;
+mod pacing;
 mod session;
 
 use clap::Parser;

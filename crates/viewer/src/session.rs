@@ -1,6 +1,7 @@
 //! The render session: which renderer fills the view, its progressive accumulation, and the
 //! display pass that turns it into the viewport texture each refresh.
 
+use crate::pacing::Pacing;
 use eframe::egui_wgpu::wgpu;
 use mrpnn_imaging::ToneMap;
 use mrpnn_render::display::tonemap::{Tonemapper, View};
@@ -60,14 +61,10 @@ pub struct Session {
     // difference views.
     last_reference: wgpu::Buffer,
     pub has_reference: bool,
-    // Rows of an MRPNN frame rendered per UI refresh, adapted to keep refreshes near 50 ms.
-    rows_per_refresh: u32,
     // Network evaluations per MRPNN frame (read back once per restart).
     evaluations_per_frame: Option<u64>,
-    /// Wall time of the last whole frame, ms.
-    pub last_frame_ms: f64,
-    // Time spent on the bands of the MRPNN frame in progress, ms.
-    band_ms: f64,
+    /// How much each refresh renders, and the frame times since the restart.
+    pub pacing: Pacing,
 }
 
 /// The viewport texture and the last reference image of a `size` image.
@@ -120,10 +117,8 @@ impl Session {
             texture_view,
             last_reference,
             has_reference: false,
-            rows_per_refresh: 8,
             evaluations_per_frame: None,
-            last_frame_ms: 0.0,
-            band_ms: 0.0,
+            pacing: Pacing::default(),
         })
     }
 
@@ -142,7 +137,7 @@ impl Session {
         self.last_reference = last_reference;
         self.has_reference = false;
         self.progress = None;
-        self.rows_per_refresh = self.rows_per_refresh.min(size.1);
+        self.pacing.resized();
     }
 
     /// Frames (or samples per pixel) accumulated so far.
@@ -158,8 +153,8 @@ impl Session {
     /// Network evaluations per second in MRPNN mode, once measured.
     pub fn evaluations_per_second(&self) -> Option<f64> {
         match (self.mode, self.evaluations_per_frame) {
-            (Mode::Mrpnn, Some(n)) if self.last_frame_ms > 0.0 => {
-                Some(n as f64 / (self.last_frame_ms * 1e-3))
+            (Mode::Mrpnn, Some(n)) if self.pacing.last_kernel_ms > 0.0 => {
+                Some(n as f64 / (self.pacing.last_kernel_ms * 1e-3))
             }
             _ => None,
         }
@@ -181,7 +176,7 @@ impl Session {
             )),
         });
         self.evaluations_per_frame = None;
-        self.band_ms = 0.0;
+        self.pacing.restarted();
         let rebuilt = if self.mode == Mode::Mrpnn {
             self.renderer.last_rebuild().describe()
         } else {
@@ -193,42 +188,58 @@ impl Session {
         ))
     }
 
-    /// Advances the accumulation by a bounded amount of work (while below `target`
-    /// samples) and draws it into the viewport texture.
+    /// Advances the accumulation by this refresh's share of work (while below `target`
+    /// samples; see [`crate::pacing`]) and draws it into the viewport texture.
     pub fn step(&mut self, target: u32, display: &Display) -> Result<(), String> {
         let Some(progress) = self.progress.as_mut() else {
             return Ok(());
         };
         if progress.samples() < target {
-            let t = Instant::now();
-            match progress {
-                // A band of rows per refresh, sized to about 50 ms, so the UI stays responsive
-                // on slow adapters; changes restart at the next refresh.
-                Progress::Mrpnn(p) => {
-                    let rows = self.rows_per_refresh;
-                    let frames = p.frames();
-                    self.renderer
-                        .advance_mrpnn_rows(&self.ctx, p, rows)
-                        .map_err(|e| e.to_string())?;
-                    let ms = t.elapsed().as_secs_f64() * 1e3;
-                    // A frame's time is the sum of its bands' (the last band of a frame may
-                    // be shorter than asked for, so one band's time does not scale up).
-                    self.band_ms += ms;
-                    if p.frames() > frames {
-                        self.last_frame_ms = self.band_ms;
-                        self.band_ms = 0.0;
+            // The window's drawing of the last refresh is the window's time, not the kernel's.
+            self.ctx.wait().map_err(|e| e.to_string())?;
+            let first_refresh = self.pacing.frames() == 0;
+            let budget = self.pacing.refresh_started();
+            let mut spent = 0.0;
+            let mut bands = 0;
+            while progress.samples() < target {
+                let t = Instant::now();
+                let frame_done = match progress {
+                    Progress::Mrpnn(p) => {
+                        let rows = self
+                            .pacing
+                            .rows_for(budget - spent, p.rows_left(), bands == 0);
+                        if rows == 0 {
+                            break;
+                        }
+                        let frames = p.frames();
+                        self.renderer
+                            .advance_mrpnn_rows(&self.ctx, p, rows)
+                            .map_err(|e| e.to_string())?;
+                        let ms = t.elapsed().as_secs_f64() * 1e3;
+                        let done = p.frames() > frames;
+                        self.pacing.band_done(rows, ms, done);
+                        spent += ms;
+                        if p.frames() == 1 && self.evaluations_per_frame.is_none() {
+                            self.evaluations_per_frame = p.network_evaluations(&self.ctx).ok();
+                        }
+                        done
                     }
-                    let next = (rows as f64 * 50.0 / ms.max(1.0)).round() as u32;
-                    self.rows_per_refresh = next.clamp(1, self.size.1);
-                    if p.frames() == 1 && self.evaluations_per_frame.is_none() {
-                        self.evaluations_per_frame = p.network_evaluations(&self.ctx).ok();
+                    Progress::Reference(p) => {
+                        if bands > 0 && spent + self.pacing.last_kernel_ms > budget {
+                            break;
+                        }
+                        self.renderer
+                            .advance_reference(&self.ctx, p, 1)
+                            .map_err(|e| e.to_string())?;
+                        let ms = t.elapsed().as_secs_f64() * 1e3;
+                        self.pacing.sample_done(ms);
+                        spent += ms;
+                        true
                     }
-                }
-                Progress::Reference(p) => {
-                    self.renderer
-                        .advance_reference(&self.ctx, p, 1)
-                        .map_err(|e| e.to_string())?;
-                    self.last_frame_ms = t.elapsed().as_secs_f64() * 1e3;
+                };
+                bands += 1;
+                if (first_refresh && frame_done) || spent >= budget {
+                    break;
                 }
             }
         }
@@ -261,6 +272,7 @@ impl Session {
             &self.texture_view,
         );
         self.ctx.queue.submit([enc.finish()]);
+        self.pacing.refresh_ended();
         Ok(())
     }
 

@@ -261,6 +261,11 @@ impl MrpnnProgress {
         self.params.frame
     }
 
+    /// Rows of the frame in progress still to render (its height at a frame boundary).
+    pub fn rows_left(&self) -> u32 {
+        self.params.view.height - self.next_row
+    }
+
     /// The running mean radiance (vec4 per pixel), for display passes.
     pub fn mean_buffer(&self) -> &wgpu::Buffer {
         &self.accum
