@@ -28,8 +28,11 @@ struct StencilPoint {
 @group(2) @binding(1) var transmittance: texture_3d<f32>;
 @group(2) @binding(2) var phase_lut: texture_2d<f32>;
 @group(2) @binding(3) var<uniform> stencil: array<StencilPoint, POINTS>;
+// Per point p, at [p / 4][p % 4]: lut(direction.x, half_angle), the LUT toward the camera
+// (constant per point and g; 0 along the light and at the centre).
+@group(2) @binding(4) var<uniform> camera_phase: array<vec4<f32>, POINTS / 4u>;
 // Linear filtering within a level, the nearest level, zero outside (descriptor_filtered.wgsl;
 // the exact lookups of descriptor_exact.wgsl read the textures texel by texel instead).
-@group(2) @binding(4) var zero_border: sampler;
+@group(2) @binding(5) var zero_border: sampler;
 // As zero_border, clamped to the edge outside.
-@group(2) @binding(5) var clamp_edge: sampler;
+@group(2) @binding(6) var clamp_edge: sampler;

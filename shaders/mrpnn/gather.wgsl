@@ -67,10 +67,16 @@ fn gather_descriptor(u: vec3<f32>, omega: vec3<f32>, y_axis: vec3<f32>, z_axis: 
             density[c] = log(1.0f + eps * rho / DENSITY_NORMALISER);
             trans[c] = transmittance_at(v, sp.transmittance_level, sp.transmittance_texels, slot, l, inv_l);
             // dhat = normalize(v - u) is `direction` in the view frame (l on the light ray).
-            let to_camera = select(sp.direction.x, cos_ol, along_light);
-            let to_light = select(dot(sp.direction, l_frame), 1.0f, along_light);
+            // Off the light ray the camera's LUT value is the point's constant; `along_light`
+            // is the same in every lane, so the branch keeps uniform control flow.
             let a = sp.half_angle;
-            phase[c] = select(log(1.0f + lut(to_camera, a) * lut(to_light, a)), centre_phase, p == 0u);
+            var camera = camera_phase[p / 4u][p % 4u];
+            var to_light = dot(sp.direction, l_frame);
+            if (along_light) {
+                camera = lut(cos_ol, a);
+                to_light = 1.0f;
+            }
+            phase[c] = select(log(1.0f + camera * lut(to_light, a)), centre_phase, p == 0u);
         }
         if (write) {
             textureStore(records, record_texel(q, p4), density);

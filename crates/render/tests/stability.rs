@@ -250,3 +250,34 @@ fn energy_is_sane() {
         prev = m;
     }
 }
+
+/// A render's queue is reused by the next one of its size: a render repeated after others (of
+/// another g, of another size) must give the same image and count the same evaluations.
+#[test]
+fn a_render_repeated_after_others_is_the_same() {
+    let test = "a_render_repeated_after_others_is_the_same";
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(test, GpuContext::new()) else {
+        return;
+    };
+    let mut r = Renderer::new(&ctx, &weights()).unwrap();
+    r.set_volume(&ctx, &procedural::cumulus(24, 3)).unwrap();
+    let a = settings(|s| (s.camera.width, s.camera.height) = (16, 16));
+    let other_g = settings(|s| {
+        (s.camera.width, s.camera.height) = (16, 16);
+        s.medium.g = 0.3;
+    });
+    let other_size = settings(|_| {});
+    let mut run = |s: &RenderSettings| {
+        let mut p = r.start_mrpnn(&ctx, s, 7).unwrap();
+        r.advance_mrpnn(&ctx, &mut p, 2).unwrap();
+        (p.image(&ctx).unwrap(), p.network_evaluations(&ctx).unwrap())
+    };
+    let (first, first_evaluations) = run(&a);
+    assert!(first_evaluations > 0, "the cloud is in view");
+    run(&other_g);
+    run(&other_size);
+    let (again, again_evaluations) = run(&a);
+    assert_eq!(first_evaluations, again_evaluations);
+    assert_eq!(first.pixels, again.pixels);
+    finite(&again, test);
+}

@@ -163,6 +163,8 @@ impl Session {
     /// Restarts accumulation with `settings`; rebuilds only what they invalidate and says what.
     pub fn restart(&mut self, settings: &RenderSettings) -> Result<String, String> {
         let t = Instant::now();
+        // Dropped first, so that the new render can take over its buffers.
+        self.progress = None;
         self.progress = Some(match self.mode {
             Mode::Mrpnn => Progress::Mrpnn(Box::new(
                 self.renderer

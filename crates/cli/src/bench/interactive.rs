@@ -107,12 +107,12 @@ pub fn run(a: &BenchInteractiveArgs) -> Result<()> {
         let ms = t.elapsed().as_secs_f64() * 1e3;
         Ok((ms, renderer.last_rebuild().describe()))
     };
-    // A steady frame: nothing changed since the last.
+    // A steady frame: the second of a render, nothing changed since the first.
     let mut frame_ms = Vec::new();
     for run in 0..=a.runs {
         show(&mut renderer, &base)?;
         let mut p = renderer.start_mrpnn(&ctx, &base, 2 + run)?;
-        ctx.wait()?;
+        renderer.advance_mrpnn(&ctx, &mut p, 1)?;
         let t = Instant::now();
         renderer.advance_mrpnn(&ctx, &mut p, 1)?;
         if run > 0 {

@@ -12,11 +12,11 @@ pub mod transmittance_fields;
 
 use crate::gpu::bind::Group;
 use crate::gpu::recorder::Recorder;
-use crate::mrpnn::stencil::{FeaturesBindings, stencil_points};
+use crate::mrpnn::stencil::{FeaturesBindings, StencilPoint, camera_phases, stencil_points};
 use crate::shared::medium::write_r32f;
 use crate::{GpuContext, RenderError, RenderSettings, VolumeGpu, sizes};
 use density_mips::DensityMips;
-use phase_lut::PhaseLut;
+use phase_lut::{PhaseLut, PhaseLutParams, phase_lut_nodes};
 use transmittance_fields::TransmittanceFields;
 
 /// The scene parameters the features depend on.
@@ -131,6 +131,9 @@ pub(crate) struct Features {
     pub(crate) mips: wgpu::Texture,
     pub(crate) transmittance: wgpu::Texture,
     pub(crate) phase_lut: wgpu::Texture,
+    /// The stencil's points and the LUT toward the camera at each (see [`camera_phases`]).
+    points: Vec<StencilPoint>,
+    camera_phase: wgpu::Buffer,
     pub(crate) group: Group,
     /// Key of the volume the mips were built from.
     pub(crate) mips_key: Option<u64>,
@@ -209,6 +212,7 @@ impl Features {
             TransmittanceFields::new(ctx)?,
             PhaseLut::new(ctx)?,
         );
+        let points = stencil_points(&mrpnn_nn::Stencil::mrpnn());
         let (mips, transmittance, phase_lut, stencil) =
             ctx.checked("allocating the feature textures", || {
                 let cube = |label, res, levels| {
@@ -231,20 +235,25 @@ impl Features {
                         ctx.device
                             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
                                 label: Some("stencil"),
-                                contents: bytemuck::cast_slice(&stencil_points(
-                                    &mrpnn_nn::Stencil::mrpnn(),
-                                )),
+                                contents: bytemuck::cast_slice(&points),
                                 usage: wgpu::BufferUsages::UNIFORM,
                             })
                     },
                 )
             })?;
         let (zero_border, clamp_edge) = descriptor_samplers(ctx);
+        let camera_phase = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("camera phases"),
+            size: (points.len().div_ceil(4) * 16) as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
         let group = ctx.group(FeaturesBindings {
             mips: &mips.create_view(&Default::default()),
             transmittance: &transmittance.create_view(&Default::default()),
             phase_lut: &phase_lut.create_view(&Default::default()),
             stencil: &stencil,
+            camera_phase: &camera_phase,
             zero_border: &zero_border,
             clamp_edge: &clamp_edge,
         });
@@ -258,6 +267,8 @@ impl Features {
             mips,
             transmittance,
             phase_lut,
+            points,
+            camera_phase,
             group,
             mips_key: None,
             transmittance_key: None,
@@ -303,10 +314,22 @@ impl Features {
             // The Legendre series on the host where it has the orders (|g| to about 0.98),
             // else the quadrature pass.
             let n = sizes::PHASE_LUT_RESOLUTION;
-            match rec.host(phase_lut::PASS, || phase_series::phase_lut(inputs.g)) {
-                Some(texels) => write_r32f(ctx, &f.phase_lut, [n, n, 1], &texels),
-                None => f.lut_pass.record(ctx, rec, inputs.g, &f.phase_lut),
-            }
+            let camera = match rec.host(phase_lut::PASS, || phase_series::phase_lut(inputs.g)) {
+                Some(texels) => {
+                    write_r32f(ctx, &f.phase_lut, [n, n, 1], &texels);
+                    camera_phases(&f.points, |i, j| texels[i + n as usize * j])
+                }
+                None => {
+                    f.lut_pass.record(ctx, rec, inputs.g, &f.phase_lut);
+                    // The few texels the camera's lookups read, by the pass's CPU twin.
+                    let (params, nodes) = (PhaseLutParams::new(inputs.g), phase_lut_nodes());
+                    camera_phases(&f.points, |i, j| {
+                        phase_lut::phase_lut_texel(&params, &nodes, i as u32, j as u32)
+                    })
+                }
+            };
+            ctx.queue
+                .write_buffer(&f.camera_phase, 0, bytemuck::cast_slice(&camera));
             f.lut_key = Some(inputs.g.to_bits());
             rebuilt.phase_lut = true;
         }

@@ -5,7 +5,7 @@
 use crate::gpu::bind::{Bindings, bind_group};
 use crate::gpu::kernel::{Dispatch, Kernel};
 use crate::gpu::recorder::Recorder;
-use crate::twin::{acos_accurate, asin_accurate, atan2_accurate, hg_pi, sin_accurate};
+use crate::twin::{acos_accurate, asin_accurate, atan2_accurate, hg_pi, lerp, sin_accurate};
 use crate::{GpuContext, RenderError, sizes, wgsl};
 use bytemuck::{Pod, Zeroable};
 
@@ -132,6 +132,24 @@ impl PhaseLut {
         let n = sizes::PHASE_LUT_RESOLUTION;
         rec.dispatch(PASS, &self.kernel, &[&group], Dispatch::Covering([n, n, 1]));
     }
+}
+
+/// The LUT read at cosine `c` and half-angle `a` from its texels (`texel(i, j)`: cosine index,
+/// half-angle index): bilinear, clamped; `lut()` of `shaders/mrpnn/descriptor_exact.wgsl`.
+pub fn lookup(texel: impl Fn(usize, usize) -> f32, c: f32, a: f32) -> f32 {
+    let n = sizes::PHASE_LUT_RESOLUTION as usize;
+    let q = [
+        (c * 0.5 + 0.5) * n as f32 - 0.5,
+        a / sizes::PHASE_LUT_MAX_HALF_ANGLE * n as f32 - 0.5,
+    ];
+    let fl = q.map(f32::floor);
+    let w = [q[0] - fl[0], q[1] - fl[1]];
+    let hi = n as i32 - 1;
+    let i0 = fl.map(|v| (v as i32).clamp(0, hi) as usize);
+    let i1 = fl.map(|v| (v as i32 + 1).clamp(0, hi) as usize);
+    let x0 = lerp(texel(i0[0], i0[1]), texel(i1[0], i0[1]), w[0]);
+    let x1 = lerp(texel(i0[0], i1[1]), texel(i1[0], i1[1]), w[0]);
+    lerp(x0, x1, w[1])
 }
 
 // ---- CPU twin ----

@@ -3,7 +3,7 @@
 //! from the GPU, operation by operation as the shader computes it.
 
 use super::stencil::stencil_points;
-use crate::twin::{acos_accurate, hg_pi, lerp, trilinear_clamp_cube, trilinear_zero};
+use crate::twin::{acos_accurate, hg_pi, trilinear_clamp_cube, trilinear_zero};
 use crate::{FeatureInputs, sizes};
 
 /// CPU copies of the precomputed features (read back from the GPU), for the descriptor twin.
@@ -48,19 +48,7 @@ fn transmittance_at(f: &FeatureData, v: [f32; 3], t: usize, l: [f32; 3]) -> f32 
 
 fn lut(f: &FeatureData, c: f32, a: f32) -> f32 {
     let n = sizes::PHASE_LUT_RESOLUTION as usize;
-    let q = [
-        (c * 0.5 + 0.5) * n as f32 - 0.5,
-        a / sizes::PHASE_LUT_MAX_HALF_ANGLE * n as f32 - 0.5,
-    ];
-    let fl = q.map(f32::floor);
-    let w = [q[0] - fl[0], q[1] - fl[1]];
-    let hi = n as i32 - 1;
-    let i0 = fl.map(|v| (v as i32).clamp(0, hi) as usize);
-    let i1 = fl.map(|v| (v as i32 + 1).clamp(0, hi) as usize);
-    let at = |x: usize, y: usize| f.phase_lut[x + n * y];
-    let x0 = lerp(at(i0[0], i0[1]), at(i1[0], i0[1]), w[0]);
-    let x1 = lerp(at(i0[0], i1[1]), at(i1[0], i1[1]), w[0]);
-    lerp(x0, x1, w[1])
+    crate::features::phase_lut::lookup(|i, j| f.phase_lut[i + n * j], c, a)
 }
 
 /// The descriptor at collision `u` for view direction `omega` and frame (omega, y, omega x y);

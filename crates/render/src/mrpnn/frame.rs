@@ -22,6 +22,7 @@ use crate::shared::medium::MediumBindings;
 use crate::{FeatureInputs, GpuContext, GpuScene, RenderError, RenderSettings, wgsl};
 use bytemuck::{Pod, Zeroable};
 use mrpnn_imaging::Image;
+use std::sync::Arc;
 
 /// Whether the network runs (MRPNN) or is forced to zero (single scattering only).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -49,6 +50,10 @@ pub struct NeuralKernel {
     pub(crate) gather: Gather,
     pub(crate) network: NetworkPass,
     pub(crate) resolve: Kernel,
+    /// The queue of the last render started, for the next one of the same size: its buffers
+    /// are scratch, and a fresh one costs its first frame the zeroing of its records (on
+    /// lavapipe, about that frame's time again).
+    spare_queue: std::sync::Mutex<Option<Arc<Queue>>>,
 }
 
 impl NeuralKernel {
@@ -88,7 +93,24 @@ impl NeuralKernel {
                 "main",
                 &[LightsBindings::layout(), ResolveBindings::layout()],
             )?,
+            spare_queue: Default::default(),
         })
+    }
+
+    /// A queue for `capacity` queries: the spare one if it has that capacity and no render
+    /// holds it any more (its counters cleared), else a new one, kept as the spare.
+    fn queue_for(&self, ctx: &GpuContext, capacity: u32) -> Result<Arc<Queue>, RenderError> {
+        let mut spare = self.spare_queue.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(q) = spare.as_ref()
+            && q.capacity() == capacity
+            && Arc::strong_count(q) == 1
+        {
+            q.clear_counters(ctx);
+            return Ok(q.clone());
+        }
+        let q = Arc::new(Queue::new(ctx, capacity)?);
+        *spare = Some(q.clone());
+        Ok(q)
     }
 
     /// Uploads checked `weights` in the form this kernel's network reads.
@@ -243,7 +265,7 @@ pub struct MrpnnProgress {
     params: FrameParams,
     uniform: wgpu::Buffer,
     accum: wgpu::Buffer,
-    queue: Queue,
+    queue: Arc<Queue>,
     args: ChunkArgs,
     medium: Group,
     lights: Group,
@@ -343,7 +365,7 @@ impl NeuralKernel {
             ctx.storage_zeroed("mrpnn accumulation", bytes)
         })?;
         // A collision queues a pair (sun, sky) when both light it.
-        let queue = Queue::new(ctx, 2 * w * h)?;
+        let queue = self.queue_for(ctx, 2 * w * h)?;
         let args = ChunkArgs::new(ctx, &queue, self.gather.kernel().workgroup_width());
         let track = ctx.group(TrackBindings {
             params: &uniform,

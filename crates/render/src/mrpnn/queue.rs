@@ -126,6 +126,7 @@ pub struct Queue {
     pub chunks: Vec<wgpu::Buffer>,
     /// Queries per chunk (at most [`CHUNK_QUERIES`]).
     pub chunk_size: u32,
+    capacity: u32,
 }
 
 impl Queue {
@@ -177,8 +178,20 @@ impl Queue {
                     })
                     .collect(),
                 chunk_size,
+                capacity,
             }
         })
+    }
+
+    /// The most queries it holds.
+    pub fn capacity(&self) -> u32 {
+        self.capacity
+    }
+
+    /// Zeroes every counter (the queue starts over for a new render).
+    pub fn clear_counters(&self, ctx: &GpuContext) {
+        ctx.queue
+            .write_buffer(&self.counters, 0, &[0u8; QUEUE_COUNTER_BYTES as usize]);
     }
 
     /// Queries in chunk `c` of a queue holding `count` (for the host's own dispatches).

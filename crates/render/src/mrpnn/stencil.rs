@@ -19,6 +19,8 @@ bind_group! {
         phase_lut: Texture2d,
         /// The stencil's points, [`StencilPoint`] each.
         stencil: Uniform,
+        /// The phase LUT at each point's direction toward the camera ([`camera_phases`]).
+        camera_phase: Uniform,
         /// Linear within a level, nearest level, zero outside (the filtered lookups).
         zero_border: Sampler,
         /// Linear within a level, nearest level, clamped to the edge.
@@ -103,6 +105,24 @@ pub fn stencil_points(stencil: &Stencil) -> Vec<StencilPoint> {
     points
 }
 
+/// Per stencil point (four to a vec4, in order), the phase LUT at the point's direction toward
+/// the camera and its half-angle: constant per point and g, so looked up once per LUT rather
+/// than per query. 0 for the points along the light (theirs depends on the light) and the
+/// centre. `texel(i, j)` reads the LUT ([`crate::features::phase_lut::lookup`]).
+pub fn camera_phases(
+    points: &[StencilPoint],
+    texel: impl Fn(usize, usize) -> f32,
+) -> Vec<[f32; 4]> {
+    let mut out = vec![[0.0f32; 4]; points.len().div_ceil(4)];
+    for (p, sp) in points.iter().enumerate().skip(1) {
+        if sp.along_light == 0 {
+            out[p / 4][p % 4] =
+                crate::features::phase_lut::lookup(&texel, sp.direction[0], sp.half_angle);
+        }
+    }
+    out
+}
+
 /// Angular half-size of a stencil point of mip level `mip` at distance `radius`, radians
 /// (algorithm.md section 4).
 fn half_angle(mip: u32, radius: f32) -> f32 {
@@ -110,4 +130,49 @@ fn half_angle(mip: u32, radius: f32) -> f32 {
         0.5 * (mip as f32).exp2() / sizes::MIP0_RESOLUTION as f32,
         radius,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::features::{phase_lut, phase_series};
+
+    /// Where the LUT comes from the GPU pass (|g| past the series' reach), the camera's values
+    /// come from the pass's CPU twin at the texels they read: at a g both reach, the two
+    /// sources must agree to the quadrature's own error (up to ~1e-3 near g 0.86, see
+    /// `phase_series`), and every point off the light ray must be looked up.
+    #[test]
+    fn camera_phases_from_the_series_and_from_the_quadrature_agree() {
+        let points = stencil_points(&mrpnn_nn::Stencil::mrpnn());
+        let g = 0.857;
+        let n = sizes::PHASE_LUT_RESOLUTION as usize;
+        let series = phase_series::phase_lut(g).unwrap();
+        let from_series = camera_phases(&points, |i, j| series[i + n * j]);
+        let (params, nodes) = (
+            phase_lut::PhaseLutParams::new(g),
+            phase_lut::phase_lut_nodes(),
+        );
+        let from_quadrature = camera_phases(&points, |i, j| {
+            phase_lut::phase_lut_texel(&params, &nodes, i as u32, j as u32)
+        });
+        let mut worst = 0.0f32;
+        for (p, sp) in points.iter().enumerate() {
+            let (a, b) = (from_series[p / 4][p % 4], from_quadrature[p / 4][p % 4]);
+            if p == 0 || sp.along_light == 1 {
+                assert_eq!(
+                    (a, b),
+                    (0.0, 0.0),
+                    "point {p} is not the camera's to look up"
+                );
+            } else {
+                assert!(a > 0.0, "point {p}: {a}");
+                worst = worst.max((a - b).abs() / a);
+            }
+        }
+        eprintln!("series against quadrature, worst relative difference {worst:e}");
+        assert!(
+            worst < 2e-3,
+            "series and quadrature differ by {worst} (relative)"
+        );
+    }
 }
