@@ -3,6 +3,8 @@
 // crates/imaging/src/lib.rs, `Image::to_srgb8`. Host side: crates/render/src/display/tonemap.rs
 // (`TonemapBindings`).
 
+#import shared/common
+
 struct TonemapParams {
     width: u32,
     height: u32,
@@ -73,7 +75,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         // Difference of the displayed values, amplified 4x: black = equal, red = brighter
         // than the reference, blue = darker.
         let d = (display(radiance[pixel].xyz) - display(other[pixel].xyz)) * 4.0f;
-        let l = dot(d, vec3<f32>(0.2126f, 0.7152f, 0.0722f));
+        let l = luminance(d);
         c = clamp(vec3<f32>(max(l, 0.0f), 0.0f, max(-l, 0.0f)), vec3<f32>(0.0f), vec3<f32>(1.0f));
     }
     if (params.view == 1u && id.x == params.width / 2u) {

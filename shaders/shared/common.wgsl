@@ -1,8 +1,13 @@
-// Shared helpers (pi-scaled HG phase, accurate trigonometry, exact trilinear sampling, cube
+// Shared helpers (luminance, pi-scaled HG phase, accurate trigonometry, exact trilinear sampling, cube
 // exit). Files that use them say `#import shared/common` (crates/render/src/wgsl.rs resolves it).
 // All literals are f32 (suffix f) or explicitly typed integers.
 
 const PI: f32 = 3.14159265358979f;
+
+// Rec. 709 luminance of a linear RGB colour (crates/imaging/src/lib.rs, `luminance`).
+fn luminance(c: vec3<f32>) -> f32 {
+    return dot(c, vec3<f32>(0.2126f, 0.7152f, 0.0722f));
+}
 
 // pi times the normalized Henyey-Greenstein phase function (algorithm.md section 1): integrates to pi
 // over the sphere. `c` is the cosine between the propagation direction and the light direction.

@@ -26,4 +26,14 @@ impl KernelArgs {
             precision: self.precision,
         }
     }
+
+    /// The same options as command-line arguments (for a child process).
+    pub fn as_args(&self) -> [String; 4] {
+        [
+            "--lookups".into(),
+            self.lookups.to_string(),
+            "--precision".into(),
+            self.precision.to_string(),
+        ]
+    }
 }

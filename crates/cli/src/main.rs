@@ -38,7 +38,9 @@ enum Command {
     /// Write a volume as .vol, .bin or .raw/.json, exactly as placed in the unit cube (the .vol
     /// bounding box is the placement), so other renderers can be given the same medium.
     Convert {
-        /// The input volume (a file or builtin:cloud).
+        /// The input volume: a file, builtin:cloud, builtin:model, or dataset:NAME (one of the
+        /// training pipeline's volumes, by its name in crates/datagen/src/volumes.rs, at 128^3;
+        /// dataset:NAME@RES at RES^3).
         input: String,
         /// The output file; its extension picks the format.
         output: std::path::PathBuf,
@@ -89,6 +91,9 @@ enum Command {
     /// Slider latency: from each slider's change to the first frame that shows it, beside a
     /// steady frame's time.
     BenchInteractive(bench::interactive::BenchInteractiveArgs),
+    /// Setup included: a fresh `mrpnn render` to MRPNN's error floor against a fresh `mrpnn
+    /// reference` to the same error, wall clock
+    BenchSetup(bench::setup::BenchSetupArgs),
     /// What leaving out unneeded work saves (grey albedo, no sun, majorant grid, caches).
     BenchSkip(bench::skip::BenchSkipArgs),
     /// Time each precomputed pass at full size on the current adapter (median of several runs).
@@ -125,6 +130,7 @@ fn main() -> ExitCode {
         Command::BenchReport(args) => bench::report::run(&args),
         Command::BenchSkip(args) => bench::skip::run(&args),
         Command::BenchInteractive(args) => bench::interactive::run(&args),
+        Command::BenchSetup(args) => bench::setup::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -141,11 +147,33 @@ fn convert(
     force: bool,
 ) -> Result<(), Box<dyn std::error::Error>> {
     output::check_file(output, force)?;
-    let grid = mrpnn_volume::load_source(input)?;
+    let grid = match input.strip_prefix("dataset:") {
+        Some(name) => dataset_volume(name)?,
+        None => mrpnn_volume::load_source(input)?,
+    };
     mrpnn_volume::save(&grid, output)?;
     let [x, y, z] = grid.dims();
     println!("wrote {} ({x} x {y} x {z})", output.display());
     Ok(())
+}
+
+/// The training pipeline's volume `NAME` or `NAME@RES` (default 128^3, gen-data's).
+fn dataset_volume(name: &str) -> Result<mrpnn_volume::DenseGrid, Box<dyn std::error::Error>> {
+    let (name, res) = match name.split_once('@') {
+        Some((n, r)) => (
+            n,
+            r.parse::<usize>()
+                .map_err(|_| format!("dataset:{name}: RES must be a number"))?,
+        ),
+        None => (name, 128),
+    };
+    if !(8..=512).contains(&res) {
+        return Err(format!("dataset:{name}@{res}: RES must be in 8..=512").into());
+    }
+    let spec = mrpnn_datagen::volumes::by_name(name).ok_or_else(|| {
+        format!("dataset:{name}: no such volume (names: crates/datagen/src/volumes.rs)")
+    })?;
+    Ok(spec.build(res))
 }
 
 fn import_weights(

@@ -11,9 +11,8 @@
 //! log-log slope of its last 4 steps (clamped to [-1, -0.1]; marked as such).
 
 use mrpnn_imaging::{Image, compare};
-use mrpnn_render::{GpuContext, RenderSettings, Renderer, Sampling};
+use mrpnn_render::{GpuContext, RenderSettings, Renderer};
 use std::fmt::Write as _;
-use std::hash::{Hash, Hasher};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -74,19 +73,6 @@ struct SceneResult {
     size: (u32, u32),
 }
 
-fn cache_dir(explicit: &Option<PathBuf>) -> PathBuf {
-    if let Some(p) = explicit {
-        return p.clone();
-    }
-    if let Some(x) = std::env::var_os("XDG_CACHE_HOME") {
-        return PathBuf::from(x).join("mrpnn");
-    }
-    let home = std::env::var_os("HOME")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| ".".into());
-    home.join(".cache").join("mrpnn")
-}
-
 fn measure(img: &Image, reference: &Image, samples: u32, seconds: f64) -> Result<Point, String> {
     let m = compare(img, reference).map_err(|e| e.to_string())?;
     Ok(Point {
@@ -136,38 +122,16 @@ fn run_scene(
     let name = scene_name(scene_path);
     renderer.set_volume(ctx, &grid)?;
 
-    // Reference, cached by everything that determines it.
-    let mut h = std::collections::hash_map::DefaultHasher::new();
-    scene.to_toml().hash(&mut h);
-    mrpnn_render::shared::medium::grid_key(&grid).hash(&mut h);
-    (
+    let reference = super::reference_image::cached(
+        &a.cache,
+        ctx,
+        renderer,
+        &scene,
+        &grid,
+        &settings,
         a.reference_spp,
-        settings.width,
-        settings.height,
-        settings.max_bounces,
-    )
-        .hash(&mut h);
-    let cache = cache_dir(&a.cache).join(format!("reference-{:016x}.exr", h.finish()));
-    let reference = if cache.exists() {
-        eprintln!("{name}: reference from {}", cache.display());
-        Image::read_exr(&cache)?
-    } else {
-        let bar = crate::progress::bar(a.reference_spp as u64, &format!("{name}: reference spp"));
-        let est = renderer.reference(
-            ctx,
-            &settings,
-            Sampling {
-                spp: a.reference_spp,
-                seed: 0x5EED_0001,
-                jitter: true,
-            },
-            |done, _| bar.set_position(done as u64),
-        )?;
-        bar.finish_and_clear();
-        std::fs::create_dir_all(cache.parent().expect("has a parent"))?;
-        est.image.write_exr(&cache)?;
-        est.image
-    };
+        &name,
+    )?;
 
     // Feature precompute, then one untimed frame of each method: the first dispatch of a
     // pipeline includes its JIT compilation on some drivers (seconds on lavapipe).
@@ -339,7 +303,7 @@ pub fn run(a: &BenchErrorArgs) -> Result<(), Box<dyn std::error::Error>> {
         crate::output::check_file(r, a.force)?;
     }
     crate::output::check_dir(&a.out)?;
-    crate::output::check_dir(&cache_dir(&a.cache))?;
+    crate::output::check_dir(&super::reference_image::cache_dir(&a.cache))?;
     let mut names = Vec::new();
     for s in &a.scenes {
         let name = scene_name(Some(s));

@@ -5,8 +5,10 @@ pub mod error;
 pub mod interactive;
 pub mod passes;
 pub mod reference;
+pub mod reference_image;
 pub mod render;
 pub mod report;
+pub mod setup;
 pub mod skip;
 pub mod sky;
 
