@@ -41,6 +41,10 @@ pub struct BenchSetupArgs {
     /// Fresh-process runs of each command (the median is reported).
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..))]
     pub runs: u32,
+    /// Also time an older `mrpnn` binary's fresh processes at the same counts, alternating
+    /// with this one's (before/after figures from one run).
+    #[arg(long)]
+    pub compare_with: Option<PathBuf>,
     /// Reference cache directory (default: $XDG_CACHE_HOME/mrpnn or ~/.cache/mrpnn).
     #[arg(long)]
     pub cache: Option<PathBuf>,
@@ -69,6 +73,8 @@ struct Row {
     pt_error: f64,
     pt_s: f64,
     pt_fresh_error: f64,
+    /// The older binary's wall clocks (MRPNN, path tracer), with `--compare-with`.
+    old_s: Option<(f64, f64)>,
 }
 
 fn error_of(img: &Image, reference: &Image) -> Result<f64> {
@@ -178,9 +184,9 @@ fn run_scene(
     let scene_file = work.join(format!("{name}.toml"));
     std::fs::write(&scene_file, sized.to_toml())?;
     let (mrpnn_out, pt_out) = (work.join("mrpnn.exr"), work.join("reference.exr"));
-    let exe = std::env::current_exe()?;
-    let render = || {
-        let mut c = Command::new(&exe);
+    let this = std::env::current_exe()?;
+    let render = |exe: &Path| {
+        let mut c = Command::new(exe);
         c.arg("render").arg(&scene_file);
         c.args([
             "--spp",
@@ -196,8 +202,8 @@ fn run_scene(
         c.args(a.kernel.as_args());
         c
     };
-    let trace = || {
-        let mut c = Command::new(&exe);
+    let trace = |exe: &Path| {
+        let mut c = Command::new(exe);
         c.arg("reference").arg(&scene_file);
         c.args([
             "--spp",
@@ -209,11 +215,16 @@ fn run_scene(
         c.arg("--out").arg(&pt_out);
         c
     };
-    let (mut mrpnn_s, mut pt_s) = (Vec::new(), Vec::new());
+    let (mut mrpnn_s, mut pt_s, mut old_mrpnn_s, mut old_pt_s) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for run in 0..a.runs {
         eprintln!("{name}: fresh processes, run {} of {}", run + 1, a.runs);
-        mrpnn_s.push(wall(&mut render())?);
-        pt_s.push(wall(&mut trace())?);
+        if let Some(old) = &a.compare_with {
+            old_mrpnn_s.push(wall(&mut render(old))?);
+            old_pt_s.push(wall(&mut trace(old))?);
+        }
+        mrpnn_s.push(wall(&mut render(&this))?);
+        pt_s.push(wall(&mut trace(&this))?);
     }
     Ok(Row {
         name,
@@ -226,6 +237,10 @@ fn run_scene(
         pt_error,
         pt_s: super::median(pt_s),
         pt_fresh_error: error_of(&Image::read_exr(&pt_out)?, &reference)?,
+        old_s: a
+            .compare_with
+            .is_some()
+            .then(|| (super::median(old_mrpnn_s), super::median(old_pt_s))),
     })
 }
 
@@ -266,13 +281,28 @@ pub fn run(a: &BenchSetupArgs) -> Result<()> {
          kernel: {kernel}. Made by `mrpnn bench-setup`.\n",
         a.frames, a.runs, a.reference_spp
     )?;
+    let old_columns = match &a.compare_with {
+        Some(old) => format!(
+            " MRPNN wall clock, s, {} | path tracer's | path tracer / MRPNN |",
+            old.display()
+        ),
+        None => String::new(),
+    };
     writeln!(
         md,
-        "| scene | size | MRPNN frames | its error | its wall clock, s | path tracer spp | its error | its wall clock, s | path tracer / MRPNN |"
+        "| scene | size | MRPNN frames | its error | its wall clock, s | path tracer spp | its error | its wall clock, s | path tracer / MRPNN |{old_columns}"
     )?;
-    writeln!(md, "|---|---|---|---|---|---|---|---|---|")?;
+    writeln!(
+        md,
+        "|---|---|---|---|---|---|---|---|---|{}",
+        if a.compare_with.is_some() {
+            "---|---|---|"
+        } else {
+            ""
+        }
+    )?;
     for r in &rows {
-        writeln!(
+        write!(
             md,
             "| {} | {}x{} | {} | {:.3} ({:.3}) | {:.2} | {} | {:.3} ({:.3}) | {:.2} | {:.2}x |",
             r.name,
@@ -288,6 +318,10 @@ pub fn run(a: &BenchSetupArgs) -> Result<()> {
             r.pt_s,
             r.pt_s / r.mrpnn_s
         )?;
+        match r.old_s {
+            Some((m, p)) => writeln!(md, " {m:.2} | {p:.2} | {:.2}x |", p / m)?,
+            None => writeln!(md)?,
+        }
     }
     crate::output::write_report(a.out.as_deref(), &md)?;
     Ok(())
