@@ -43,9 +43,8 @@ pub fn run(a: &RenderArgs) -> Result<(), Box<dyn std::error::Error>> {
         sky_directions: a.sky_directions,
         ..RenderSettings::from_scene(&scene)
     };
-    let mut renderer = Renderer::with_options(&ctx, &weights, a.kernel.options())?;
     let t0 = std::time::Instant::now();
-    renderer.set_volume(&ctx, &grid)?;
+    let mut renderer = Renderer::with_volume(&ctx, &weights, a.kernel.options(), &grid, &settings)?;
     let mode = if a.single_scatter_only {
         NetworkMode::SingleScatterOnly
     } else {
@@ -63,7 +62,8 @@ pub fn run(a: &RenderArgs) -> Result<(), Box<dyn std::error::Error>> {
     }
     a.output.write(&image)?;
     println!(
-        "wrote {} ({} x {}, {} frames, weights {}) in {:.2} s; mean luminance {:.6}",
+        "wrote {} ({} x {}, {} frames, weights {}) in {:.2} s (kernels and features included); \
+         mean luminance {:.6}",
         a.output.out.display(),
         settings.width,
         settings.height,

@@ -61,6 +61,33 @@ impl Renderer {
         })
     }
 
+    /// [`Self::with_options`] and [`Self::set_volume`] with the features `settings` need
+    /// already built, the kernels compiled on a second thread meanwhile: on lavapipe the
+    /// network's pipeline takes ~0.7 s of JIT, about what the volume's upload and features take
+    /// beside it.
+    pub fn with_volume(
+        ctx: &GpuContext,
+        weights: &Weights,
+        options: KernelOptions,
+        grid: &DenseGrid,
+        settings: &RenderSettings,
+    ) -> Result<Renderer, RenderError> {
+        let (renderer, scene) = std::thread::scope(|s| {
+            let kernels = s.spawn(|| Self::with_options(ctx, weights, options));
+            let scene = GpuScene::new(ctx, grid).and_then(|mut scene| {
+                let rebuilt = scene.prepare(ctx, settings, Products::Mrpnn)?;
+                Ok((scene, rebuilt))
+            });
+            let renderer = kernels
+                .join()
+                .map_err(|_| RenderError::Gpu("compiling the kernels panicked".into()))?;
+            Ok::<_, RenderError>((renderer?, scene?))
+        })?;
+        let mut renderer = renderer;
+        (renderer.scene, renderer.last_rebuild) = (Some(scene.0), scene.1);
+        Ok(renderer)
+    }
+
     /// Uploads a volume (nothing if it is the same grid); its features are built by the next
     /// render.
     pub fn set_volume(&mut self, ctx: &GpuContext, grid: &DenseGrid) -> Result<(), RenderError> {

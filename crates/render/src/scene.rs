@@ -353,8 +353,7 @@ impl GpuScene {
         }
         self.ensure_slots(ctx, 1)?;
         let f = self.features.as_mut().expect("made above");
-        crate::shared::medium::write_r32f(ctx, &f.phase_lut, [n, n, 1], texels);
-        f.lut_key = Some(g.to_bits());
+        f.install_phase_lut(ctx, g, texels);
         Ok(())
     }
 

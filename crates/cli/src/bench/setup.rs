@@ -42,7 +42,8 @@ pub struct BenchSetupArgs {
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..))]
     pub runs: u32,
     /// Also time an older `mrpnn` binary's fresh processes at the same counts, alternating
-    /// with this one's (before/after figures from one run).
+    /// with this one's (before/after figures from one run; it runs with its own default
+    /// kernel options).
     #[arg(long)]
     pub compare_with: Option<PathBuf>,
     /// Reference cache directory (default: $XDG_CACHE_HOME/mrpnn or ~/.cache/mrpnn).
@@ -185,6 +186,7 @@ fn run_scene(
     std::fs::write(&scene_file, sized.to_toml())?;
     let (mrpnn_out, pt_out) = (work.join("mrpnn.exr"), work.join("reference.exr"));
     let this = std::env::current_exe()?;
+    // The older binary runs with its own defaults (what a user of it got).
     let render = |exe: &Path| {
         let mut c = Command::new(exe);
         c.arg("render").arg(&scene_file);
@@ -199,7 +201,9 @@ fn run_scene(
         if let Some(w) = &a.weights {
             c.arg("--weights").arg(w);
         }
-        c.args(a.kernel.as_args());
+        if exe == this {
+            c.args(a.kernel.as_args());
+        }
         c
     };
     let trace = |exe: &Path| {

@@ -313,26 +313,33 @@ impl Features {
         if f.lut_key != Some(inputs.g.to_bits()) {
             // The Legendre series on the host where it has the orders (|g| to about 0.98),
             // else the quadrature pass.
-            let n = sizes::PHASE_LUT_RESOLUTION;
-            let camera = match rec.host(phase_lut::PASS, || phase_series::phase_lut(inputs.g)) {
-                Some(texels) => {
-                    write_r32f(ctx, &f.phase_lut, [n, n, 1], &texels);
-                    camera_phases(&f.points, |i, j| texels[i + n as usize * j])
-                }
+            match rec.host(phase_lut::PASS, || phase_series::phase_lut(inputs.g)) {
+                Some(texels) => f.install_phase_lut(ctx, inputs.g, &texels),
                 None => {
                     f.lut_pass.record(ctx, rec, inputs.g, &f.phase_lut);
                     // The few texels the camera's lookups read, by the pass's CPU twin.
                     let (params, nodes) = (PhaseLutParams::new(inputs.g), phase_lut_nodes());
-                    camera_phases(&f.points, |i, j| {
+                    let camera = camera_phases(&f.points, |i, j| {
                         phase_lut::phase_lut_texel(&params, &nodes, i as u32, j as u32)
-                    })
+                    });
+                    ctx.queue
+                        .write_buffer(&f.camera_phase, 0, bytemuck::cast_slice(&camera));
+                    f.lut_key = Some(inputs.g.to_bits());
                 }
-            };
-            ctx.queue
-                .write_buffer(&f.camera_phase, 0, bytemuck::cast_slice(&camera));
-            f.lut_key = Some(inputs.g.to_bits());
+            }
             rebuilt.phase_lut = true;
         }
         rebuilt
+    }
+
+    /// Installs `texels` (index `i + 512 * j`) as the phase LUT for `g`: the texture, the
+    /// camera's table read from the same texels, and the key.
+    pub(crate) fn install_phase_lut(&mut self, ctx: &GpuContext, g: f32, texels: &[f32]) {
+        let n = sizes::PHASE_LUT_RESOLUTION;
+        write_r32f(ctx, &self.phase_lut, [n, n, 1], texels);
+        let camera = camera_phases(&self.points, |i, j| texels[i + n as usize * j]);
+        ctx.queue
+            .write_buffer(&self.camera_phase, 0, bytemuck::cast_slice(&camera));
+        self.lut_key = Some(g.to_bits());
     }
 }
