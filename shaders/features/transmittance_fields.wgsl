@@ -1,10 +1,11 @@
 #import shared/common
 #import features/lookups_exact
 
-// Transmittance fields (algorithm.md section 2): level t (resolution R = 128 >> t) holds, at
-// each voxel centre x, exp(-extinction * D(x)), where D(x) is the integral of density mip t + 1
-// (also R per side) from x to the cube exit along the light l, and extinction =
-// density_scale / 1.73^(t+1). Two passes per level over a grid aligned with the light (axes
+// Optical depths of the transmittance fields (algorithm.md section 2): level t (resolution
+// R = 128 >> t) holds, at each voxel centre x, D(x), the integral of density mip t + 1 (also R
+// per side) from x to the cube exit along the light l; `features/transmittance_extinction.wgsl`
+// turns them into the fields, exp(-extinction * D), so that a density change redoes only that.
+// Two passes per level over a grid aligned with the light (axes
 // e1, e2, l; spacing 1 / 128 on levels 0..=3, 1 / 64 below; N points per axis centred on the
 // cube):
 // - `columns`: one lane per column (i, j) integrates the mip along l from the far end, two
@@ -12,7 +13,7 @@
 //   every grid point: each sample is taken once for all the voxels along that line;
 // - `resample`: each voxel reads D trilinearly at its own position in that grid.
 // Host side: crates/render/src/features/transmittance_fields.rs (`FieldBindings`); CPU twin: the
-// same file's `transmittance_level`.
+// same file's `optical_depth_level`.
 
 struct FieldParams {
     // Unit vector toward the light, and the light frame's other two axes.
@@ -20,8 +21,7 @@ struct FieldParams {
     // Level t being written.
     level: u32,
     e1: vec3<f32>,
-    // density_scale / 1.73^(t+1), computed on the CPU.
-    extinction: f32,
+    _pad0: u32,
     e2: vec3<f32>,
     // Grid points per axis of the light-aligned grid.
     points: u32,
@@ -29,12 +29,13 @@ struct FieldParams {
     z_offset: u32,
     // Grid points per unit length (R, or more on the coarse levels).
     grid_resolution: f32,
-    _pad0: u32,
     _pad1: u32,
+    _pad2: u32,
 }
 
 @group(0) @binding(0) var mips: texture_3d<f32>;
-@group(0) @binding(1) var out_level: texture_storage_3d<r32float, write>;
+// The level's optical depths, all light slots stacked along z.
+@group(0) @binding(1) var depth_level: texture_storage_3d<r32float, write>;
 @group(0) @binding(2) var<uniform> params: FieldParams;
 // D at the light-aligned grid's points (i fastest, then j, then k along l).
 @group(0) @binding(3) var<storage, read_write> depth: array<f32>;
@@ -121,7 +122,7 @@ fn depth_at(i: vec3<i32>) -> f32 {
 
 @compute @workgroup_size(4, 4, 4)
 fn resample(@builtin(global_invocation_id) id: vec3<u32>) {
-    let res = textureDimensions(out_level).x;
+    let res = textureDimensions(depth_level).x;
     if (any(id >= vec3<u32>(res))) {
         return;
     }
@@ -143,5 +144,5 @@ fn resample(@builtin(global_invocation_id) id: vec3<u32>) {
         w,
     );
     let texel = vec3<u32>(id.x, id.y, id.z + params.z_offset);
-    textureStore(out_level, texel, vec4<f32>(exp(-params.extinction * d), 0.0f, 0.0f, 0.0f));
+    textureStore(depth_level, texel, vec4<f32>(d, 0.0f, 0.0f, 0.0f));
 }

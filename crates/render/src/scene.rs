@@ -4,7 +4,7 @@
 //! MRPNN renderer, the path tracer, the descriptor pass, the label walks) takes a `GpuScene`;
 //! every command and the viewer compose one.
 
-use crate::features::{FeatureInputs, Features, RebuildCounts, Rebuilt};
+use crate::features::{FeatureInputs, Features, RebuildCounts, Rebuilt, SkyFields};
 #[cfg(doc)]
 use crate::features::{density_mips, phase_lut, transmittance_fields};
 use crate::gpu::bind::Group;
@@ -249,10 +249,11 @@ impl GpuScene {
                 .hash(&mut h);
             h.finish()
         };
-        let built_for = (inputs.features.density_scale.to_bits(), self.volume.key());
+        let (scale, volume) = (inputs.features.density_scale, self.volume.key());
         let f = self.features.as_mut().expect("made by prepare");
         let (_, lights) = self.lights.as_ref().expect("made by prepare");
-        if f.sky_table_key == Some(table_key) && f.sky_fields.iter().all(|s| s.1 == built_for) {
+        let current = |s: &SkyFields| s.volume == volume && s.density_scale == scale.to_bits();
+        if f.sky_table_key == Some(table_key) && f.sky_fields.iter().all(current) {
             return false;
         }
         let slots = match k {
@@ -260,25 +261,30 @@ impl GpuScene {
             _ => sky_slots(&lights.environment, k, sky_shift(inputs.sky_seed)),
         };
         let mut rebuilt = false;
-        f.sky_fields
-            .resize(slots.sky_count as usize, ([f32::NAN; 3], (0, 0)));
+        let unbuilt = SkyFields {
+            direction: [f32::NAN; 3],
+            volume: 0,
+            density_scale: 0,
+        };
+        f.sky_fields.resize(slots.sky_count as usize, unbuilt);
+        let textures = (&f.optical_depth, &f.transmittance);
         for (i, built) in f.sky_fields.iter_mut().enumerate() {
             let direction = slots.slots[i + 1].direction;
-            let same = built.1 == built_for
-                && (0..3).all(|a| (built.0[a] - direction[a]).abs() <= SAME_DIRECTION);
-            if !same {
-                f.transmittance_pass.record(
-                    ctx,
-                    rec,
-                    &f.mips,
-                    direction,
-                    inputs.features.density_scale,
-                    &f.transmittance,
-                    i as u32 + 1,
-                );
-                *built = (direction, built_for);
+            let slot = i as u32 + 1;
+            let same_depths = built.volume == volume
+                && (0..3).all(|a| (built.direction[a] - direction[a]).abs() <= SAME_DIRECTION);
+            if !same_depths {
+                let mips = &f.mips;
+                f.transmittance_pass
+                    .record(ctx, rec, mips, direction, scale, textures, slot);
+                built.direction = direction;
+                rebuilt = true;
+            } else if built.density_scale != scale.to_bits() {
+                f.transmittance_pass
+                    .record_extinction(ctx, rec, scale, textures, slot);
                 rebuilt = true;
             }
+            (built.volume, built.density_scale) = (volume, scale.to_bits());
         }
         lights.set_slots(ctx, &slots);
         f.sky_table_key = Some(table_key);

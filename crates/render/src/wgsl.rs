@@ -30,6 +30,7 @@ pub const FILES: &[(&str, &str)] = &[
     shader_file!("features/lookups_filtered"),
     shader_file!("features/density_mips"),
     shader_file!("features/transmittance_fields"),
+    shader_file!("features/transmittance_extinction"),
     shader_file!("features/phase_lut"),
     shader_file!("mrpnn/frame"),
     shader_file!("mrpnn/track"),

@@ -281,3 +281,37 @@ fn a_render_repeated_after_others_is_the_same() {
     assert_eq!(first.pixels, again.pixels);
     finite(&again, test);
 }
+
+/// A density scale change redoes only the fields' exponentiation (their optical depths are
+/// kept per light slot): the image, sun and sky slots alike, is the one a fresh renderer makes
+/// at that density, bit for bit.
+#[test]
+fn a_density_change_gives_a_fresh_renderers_image() {
+    let test = "a_density_change_gives_a_fresh_renderers_image";
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(test, GpuContext::new()) else {
+        return;
+    };
+    let grid = procedural::cumulus(24, 3);
+    let at = |density: f32| {
+        let mut s = settings(|s| (s.camera.width, s.camera.height) = (16, 16));
+        s.density_scale = density;
+        s.sky = mrpnn_render::Sky::constant([0.4, 0.6, 0.9]);
+        s.sky_directions = 4;
+        s
+    };
+    let run = |r: &mut Renderer, s: &RenderSettings| {
+        let mut p = r.start_mrpnn(&ctx, s, 7).unwrap();
+        r.advance_mrpnn(&ctx, &mut p, 2).unwrap();
+        p.image(&ctx).unwrap()
+    };
+    let mut changed = Renderer::new(&ctx, &weights()).unwrap();
+    changed.set_volume(&ctx, &grid).unwrap();
+    let before = run(&mut changed, &at(40.0));
+    let after = run(&mut changed, &at(90.0));
+    let mut fresh = Renderer::new(&ctx, &weights()).unwrap();
+    fresh.set_volume(&ctx, &grid).unwrap();
+    let expected = run(&mut fresh, &at(90.0));
+    assert_ne!(before.pixels, after.pixels, "the density change shows");
+    assert_eq!(after.pixels, expected.pixels);
+    finite(&after, test);
+}

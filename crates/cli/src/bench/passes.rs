@@ -26,13 +26,21 @@ pub fn varied_inputs(run: u32) -> FeatureInputs {
     }
 }
 
-/// Times each pass `runs` times after a warm-up: (mips, transmittance, LUT) wall times.
+/// The passes [`time_passes`] times, in its order, as the tables name them.
+pub const TIMED_PASSES: [&str; 4] = [
+    "density mips (256^3 .. 1^3)",
+    "transmittance fields (128^3 .. 1^3)",
+    "of which extinction (a density change alone)",
+    "phase LUT (512^2)",
+];
+
+/// Times each pass `runs` times after a warm-up: wall times of [`TIMED_PASSES`].
 pub fn time_passes(
     ctx: &GpuContext,
     scene: &mut GpuScene,
     runs: u32,
     mut tick: impl FnMut(),
-) -> Result<[Vec<Duration>; 3]> {
+) -> Result<[Vec<Duration>; 4]> {
     let times = after_warm_up(runs, |run| {
         scene.invalidate();
         let (_, t) = scene.prepare_timed(ctx, varied_inputs(run), Products::Mrpnn)?;
@@ -42,13 +50,15 @@ pub fn time_passes(
                 .map(|ms| Duration::from_secs_f64(ms * 1e-3))
                 .ok_or_else(|| format!("every pass was invalidated, so {pass} ran"))
         };
+        let extinction = time(transmittance_fields::EXTINCTION_PASS)?;
         Ok([
             time(density_mips::PASS)?,
-            time(transmittance_fields::PASS)?,
+            time(transmittance_fields::PASS)? + extinction,
+            extinction,
             time(phase_lut::PASS)?,
         ])
     })?;
-    Ok([0, 1, 2].map(|p| times.iter().map(|t| t[p]).collect()))
+    Ok([0, 1, 2, 3].map(|p| times.iter().map(|t| t[p]).collect()))
 }
 
 fn ms(d: Duration) -> f64 {
@@ -78,12 +88,7 @@ pub fn run(a: &BenchPassesArgs) -> Result<()> {
         "min",
         "max"
     );
-    let names = [
-        "density mips (256^3 .. 1^3)",
-        "transmittance fields (128^3 .. 1^3)",
-        "phase LUT (512^2)",
-    ];
-    for (name, mut t) in names.iter().zip(times) {
+    for (name, mut t) in TIMED_PASSES.iter().zip(times) {
         t.sort();
         println!(
             "{name:<42} {:>10.2} {:>10.2} {:>10.2}",

@@ -161,14 +161,7 @@ pub fn run(a: &BenchReportArgs) -> Result<()> {
     )?;
     writeln!(md, "## Precomputed passes\n")?;
     writeln!(md, "| pass | ms |\n|---|---|")?;
-    for (name, t) in [
-        "density mips 256^3 .. 1^3",
-        "transmittance fields 128^3 .. 1^3",
-        "phase LUT 512^2",
-    ]
-    .iter()
-    .zip(pass)
-    {
+    for (name, t) in super::passes::TIMED_PASSES.iter().zip(pass) {
         writeln!(md, "| {name} | {:.1} |", median(t))?;
     }
     writeln!(md, "\n## Frames (1 sample per pixel)\n")?;

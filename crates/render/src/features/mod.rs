@@ -108,10 +108,32 @@ impl Rebuilt {
     }
 }
 
+/// What a light slot's transmittance fields were built from: the optical depths from the
+/// light's direction (and the mips), the fields from those and the density scale.
 #[derive(Clone, Copy, PartialEq)]
 pub(crate) struct TransmittanceKey {
-    light: [u32; 3],
-    density_scale: u32,
+    pub(crate) light: [u32; 3],
+    pub(crate) density_scale: u32,
+}
+
+impl TransmittanceKey {
+    pub(crate) fn new(light: [f32; 3], density_scale: f32) -> TransmittanceKey {
+        TransmittanceKey {
+            light: light.map(f32::to_bits),
+            density_scale: density_scale.to_bits(),
+        }
+    }
+}
+
+/// What a sky light slot's transmittance fields were built from.
+#[derive(Clone, Copy)]
+pub(crate) struct SkyFields {
+    /// The slot's direction (its optical depths').
+    pub(crate) direction: [f32; 3],
+    /// The key of the volume (the optical depths').
+    pub(crate) volume: u64,
+    /// The density scale's bits (the fields').
+    pub(crate) density_scale: u32,
 }
 
 /// The feature textures, the passes that fill them and the descriptor bind group over them;
@@ -122,13 +144,14 @@ pub(crate) struct Features {
     pub(crate) slots: u32,
     /// The key of the sky's light slot table last written.
     pub(crate) sky_table_key: Option<u64>,
-    /// Per sky slot (1..), the direction its fields were built for and the (density scale
-    /// bits, volume key) they were built at.
-    pub(crate) sky_fields: Vec<([f32; 3], (u32, u64))>,
+    /// Per sky slot (1..), what its fields were built from.
+    pub(crate) sky_fields: Vec<SkyFields>,
     pub(crate) mips_pass: DensityMips,
     pub(crate) transmittance_pass: TransmittanceFields,
     pub(crate) lut_pass: PhaseLut,
     pub(crate) mips: wgpu::Texture,
+    /// The transmittance fields' optical depths, laid out as `transmittance`.
+    pub(crate) optical_depth: wgpu::Texture,
     pub(crate) transmittance: wgpu::Texture,
     pub(crate) phase_lut: wgpu::Texture,
     /// The stencil's points and the LUT toward the camera at each (see [`camera_phases`]).
@@ -213,21 +236,27 @@ impl Features {
             PhaseLut::new(ctx)?,
         );
         let points = stencil_points(&mrpnn_nn::Stencil::mrpnn());
-        let (mips, transmittance, phase_lut, stencil) =
+        let (mips, (optical_depth, transmittance), phase_lut, stencil) =
             ctx.checked("allocating the feature textures", || {
                 let cube = |label, res, levels| {
                     feature_texture(ctx, label, wgpu::TextureDimension::D3, [res; 3], levels)
                 };
                 let n = sizes::PHASE_LUT_RESOLUTION;
                 let t = sizes::TRANSMITTANCE_RESOLUTION;
-                (
-                    cube("density mips", sizes::MIP0_RESOLUTION, sizes::MIP_LEVELS),
+                let fields = |label| {
                     feature_texture(
                         ctx,
-                        "transmittance fields",
+                        label,
                         wgpu::TextureDimension::D3,
                         [t, t, t * slots],
                         sizes::TRANSMITTANCE_LEVELS,
+                    )
+                };
+                (
+                    cube("density mips", sizes::MIP0_RESOLUTION, sizes::MIP_LEVELS),
+                    (
+                        fields("transmittance optical depths"),
+                        fields("transmittance fields"),
                     ),
                     feature_texture(ctx, "phase LUT", wgpu::TextureDimension::D2, [n, n, 1], 1),
                     {
@@ -265,6 +294,7 @@ impl Features {
             transmittance_pass,
             lut_pass,
             mips,
+            optical_depth,
             transmittance,
             phase_lut,
             points,
@@ -293,23 +323,23 @@ impl Features {
             f.transmittance_key = None;
             rebuilt.density_mips = true;
         }
-        let key = TransmittanceKey {
-            light: light.map(f32::to_bits),
-            density_scale: inputs.density_scale.to_bits(),
-        };
-        if f.transmittance_key != Some(key) {
-            f.transmittance_pass.record(
-                ctx,
-                rec,
-                &f.mips,
-                light,
-                inputs.density_scale,
-                &f.transmittance,
-                0,
-            );
-            f.transmittance_key = Some(key);
-            rebuilt.transmittance_fields = true;
+        let key = TransmittanceKey::new(light, inputs.density_scale);
+        let textures = (&f.optical_depth, &f.transmittance);
+        match f.transmittance_key {
+            Some(built) if built == key => {}
+            Some(built) if built.light == key.light => {
+                f.transmittance_pass
+                    .record_extinction(ctx, rec, inputs.density_scale, textures, 0);
+                rebuilt.transmittance_fields = true;
+            }
+            _ => {
+                let (mips, scale) = (&f.mips, inputs.density_scale);
+                f.transmittance_pass
+                    .record(ctx, rec, mips, light, scale, textures, 0);
+                rebuilt.transmittance_fields = true;
+            }
         }
+        f.transmittance_key = Some(key);
         if f.lut_key != Some(inputs.g.to_bits()) {
             // The Legendre series on the host where it has the orders (|g| to about 0.98),
             // else the quadrature pass.

@@ -2,7 +2,9 @@
 //! level t (128 >> t per side) holds the transmittance toward the light from each voxel centre
 //! through density mip t + 1 at extinction `density_scale / 1.73^(t+1)`. The pass integrates
 //! the optical depth along the columns of a light-aligned grid and resamples it to the voxels
-//! ([`transmittance_level`] is its CPU twin);
+//! ([`optical_depth_level`] is its CPU twin), keeping it in a texture of its own, and then
+//! exponentiates it (`shaders/features/transmittance_extinction.wgsl`; [`transmittance_level`]
+//! is the twin of both), so that a density scale change redoes only the exponentiation;
 //! [`march_voxel`] is the 128-step march the shipped weights were trained with, the definition
 //! the propagation is tested against (`transmittance_propagation_is_within_tolerance_of_the_march`).
 
@@ -18,13 +20,16 @@ use bytemuck::{Pod, Zeroable};
 /// The pass's name (for its time).
 pub const PASS: &str = "transmittance fields";
 
+/// The name of the part a density scale change alone redoes (for its time).
+pub const EXTINCTION_PASS: &str = "transmittance extinction";
+
 bind_group! {
     /// Both entry points' bindings (`features/transmittance_fields.wgsl`).
     pub struct FieldBindings in "features/transmittance_fields" as Pass {
         /// The density mips.
         mips: Texture3d,
-        /// The level written.
-        out_level: StorageTexture3dR32,
+        /// The level's optical depths written.
+        depth_level: StorageTexture3dR32,
         /// [`FieldParams`].
         params: Uniform,
         /// The light-aligned grid's optical depths.
@@ -32,6 +37,54 @@ bind_group! {
         /// Zero outside (the filtered reads, [`super::lookups`]).
         zero_border: Sampler,
     }
+}
+
+bind_group! {
+    /// `features/transmittance_extinction.wgsl`'s bindings.
+    pub struct ExtinctionBindings in "features/transmittance_extinction" as Pass {
+        /// The level's optical depths.
+        depth_level: Texture3d,
+        /// The level's fields written.
+        out_level: StorageTexture3dR32,
+        /// [`ExtinctionParams`].
+        params: Uniform,
+    }
+}
+
+/// Uniforms of `transmittance_extinction.wgsl` for one level of one light slot.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct ExtinctionParams {
+    /// `density_scale / 1.73^(level + 1)`.
+    pub extinction: f32,
+    /// First z texel of the light's fields in the level.
+    pub z_offset: u32,
+    /// Padding.
+    pub _pad: [u32; 2],
+}
+
+crate::gpu_struct!(
+    ExtinctionParams,
+    "features/transmittance_extinction",
+    "ExtinctionParams",
+    [extinction, z_offset]
+);
+
+impl ExtinctionParams {
+    /// Parameters of level `level` of light slot `slot` at a density scale.
+    pub fn new(density_scale: f32, level: u32, slot: u32) -> ExtinctionParams {
+        let res = sizes::level_resolution(sizes::TRANSMITTANCE_RESOLUTION, level);
+        ExtinctionParams {
+            extinction: extinction(density_scale, level),
+            z_offset: slot * res,
+            _pad: [0; 2],
+        }
+    }
+}
+
+/// The extinction of level `level`'s fields, `density_scale / 1.73^(level + 1)`.
+pub fn extinction(density_scale: f32, level: u32) -> f32 {
+    (density_scale as f64 / sizes::BETA_BASE.powi(level as i32 + 1)) as f32
 }
 
 /// Uniforms of `transmittance_fields.wgsl` for one level.
@@ -44,8 +97,8 @@ pub struct FieldParams {
     pub level: u32,
     /// First axis of the light frame.
     pub e1: [f32; 3],
-    /// `density_scale / 1.73^(level + 1)`.
-    pub extinction: f32,
+    /// Padding.
+    pub _pad0: u32,
     /// Second axis of the light frame.
     pub e2: [f32; 3],
     /// Points per axis of the light-aligned grid.
@@ -62,21 +115,12 @@ crate::gpu_struct!(
     FieldParams,
     "features/transmittance_fields",
     "FieldParams",
-    [
-        light,
-        level,
-        e1,
-        extinction,
-        e2,
-        points,
-        z_offset,
-        grid_resolution
-    ]
+    [light, level, e1, e2, points, z_offset, grid_resolution]
 );
 
 impl FieldParams {
-    /// Parameters of level `level` of light slot `slot` for a unit `light` and a density scale.
-    pub fn new(light: [f32; 3], density_scale: f32, level: u32, slot: u32) -> FieldParams {
+    /// Parameters of level `level` of light slot `slot` for a unit `light`.
+    pub fn new(light: [f32; 3], level: u32, slot: u32) -> FieldParams {
         let [e1, e2] = light_frame(light);
         let res = sizes::level_resolution(sizes::TRANSMITTANCE_RESOLUTION, level);
         let grid = grid_resolution(level);
@@ -84,7 +128,7 @@ impl FieldParams {
             light,
             level,
             e1,
-            extinction: (density_scale as f64 / sizes::BETA_BASE.powi(level as i32 + 1)) as f32,
+            _pad0: 0,
             e2,
             points: grid_points(res, grid),
             z_offset: slot * res,
@@ -142,6 +186,7 @@ pub fn light_frame(light: [f32; 3]) -> [[f32; 3]; 2] {
 pub struct TransmittanceFields {
     columns: Kernel,
     resample: Kernel,
+    extinguish: Kernel,
     depth: wgpu::Buffer,
     lookups: FeatureLookups,
 }
@@ -162,9 +207,11 @@ impl TransmittanceFields {
         let lookups = FeatureLookups::new(ctx, true)?;
         let module = wgsl::compose_with("features/transmittance_fields", &[lookups.alias])?;
         let kernel = |entry| ctx.kernel(&module, entry, &[FieldBindings::layout()]);
+        let extinction = wgsl::compose("features/transmittance_extinction")?;
         Ok(TransmittanceFields {
             columns: kernel("columns")?,
             resample: kernel("resample")?,
+            extinguish: ctx.kernel(&extinction, "extinguish", &[ExtinctionBindings::layout()])?,
             lookups,
             depth: ctx.checked("allocating the light-aligned optical depth grid", || {
                 ctx.storage_zeroed(
@@ -175,9 +222,9 @@ impl TransmittanceFields {
         })
     }
 
-    /// Records every level of light slot `slot` of `out` (r32float, 128 x 128 x 128 * slots,
-    /// 8 levels; slot s of level t is its z range [s R, (s + 1) R)) from `mips` for the unit
-    /// `light` direction and the density scale.
+    /// Records every level of light slot `slot` of `depth` (the optical depths; r32float,
+    /// 128 x 128 x 128 * slots, 8 levels; slot s of level t is its z range [s R, (s + 1) R))
+    /// from `mips` for the unit `light` direction, then [`Self::record_extinction`].
     #[allow(clippy::too_many_arguments)]
     pub fn record(
         &self,
@@ -186,17 +233,17 @@ impl TransmittanceFields {
         mips: &wgpu::Texture,
         light: [f32; 3],
         density_scale: f32,
-        out: &wgpu::Texture,
+        (depth, out): (&wgpu::Texture, &wgpu::Texture),
         slot: u32,
     ) {
         let mips_view = mips.create_view(&Default::default());
         for level in 0..sizes::TRANSMITTANCE_LEVELS {
-            let p = FieldParams::new(light, density_scale, level, slot);
+            let p = FieldParams::new(light, level, slot);
             let params = ctx.uniform("transmittance params", &p);
-            let target = level_view(out, level);
+            let target = level_view(depth, level);
             let group = ctx.group(FieldBindings {
                 mips: &mips_view,
-                out_level: &target,
+                depth_level: &target,
                 params: &params,
                 depth: &self.depth,
                 zero_border: &self.lookups.sampler,
@@ -211,20 +258,60 @@ impl TransmittanceFields {
                 Dispatch::Covering([res; 3]),
             );
         }
+        self.record_extinction(ctx, rec, density_scale, (depth, out), slot);
+    }
+
+    /// Records every level of light slot `slot` of `out`, the fields, from the slot's optical
+    /// depths in `depth` (as [`Self::record`] wrote them) at the density scale.
+    pub fn record_extinction(
+        &self,
+        ctx: &GpuContext,
+        rec: &mut Recorder,
+        density_scale: f32,
+        (depth, out): (&wgpu::Texture, &wgpu::Texture),
+        slot: u32,
+    ) {
+        for level in 0..sizes::TRANSMITTANCE_LEVELS {
+            let p = ExtinctionParams::new(density_scale, level, slot);
+            let params = ctx.uniform("transmittance extinction params", &p);
+            let (source, target) = (level_view(depth, level), level_view(out, level));
+            let group = ctx.group(ExtinctionBindings {
+                depth_level: &source,
+                out_level: &target,
+                params: &params,
+            });
+            let res = sizes::level_resolution(sizes::TRANSMITTANCE_RESOLUTION, level);
+            rec.dispatch(
+                EXTINCTION_PASS,
+                &self.extinguish,
+                &[&group],
+                Dispatch::Covering([res; 3]),
+            );
+        }
     }
 }
 
 // ---- CPU twins ----
 
 /// Transmittance level `level` (x fastest) for the unit `light` from the mips (index =
-/// level), as `transmittance_fields.wgsl` computes it.
+/// level), as `transmittance_fields.wgsl` and `transmittance_extinction.wgsl` compute it.
 pub fn transmittance_level(
     mips: &[Vec<f32>],
     light: [f32; 3],
     density_scale: f32,
     level: u32,
 ) -> Vec<f32> {
-    let p = FieldParams::new(light, density_scale, level, 0);
+    let k = extinction(density_scale, level);
+    optical_depth_level(mips, light, level)
+        .into_iter()
+        .map(|d| (-k * d).exp())
+        .collect()
+}
+
+/// Optical depth level `level` (x fastest) for the unit `light` from the mips (index =
+/// level), as `transmittance_fields.wgsl` computes it.
+pub fn optical_depth_level(mips: &[Vec<f32>], light: [f32; 3], level: u32) -> Vec<f32> {
+    let p = FieldParams::new(light, level, 0);
     let res = sizes::level_resolution(sizes::TRANSMITTANCE_RESOLUTION, level) as usize;
     let rf = res as f32;
     let mip = &mips[level as usize + 1];
@@ -290,8 +377,7 @@ pub fn transmittance_level(
                 let v = [x, y, z].map(|k| (k as f32 + 0.5) / rf - 0.5);
                 let dot = |e: [f32; 3]| v[0] * e[0] + v[1] * e[1] + v[2] * e[2];
                 let q = [dot(e1), dot(e2), dot(l)].map(|u| u * g + half);
-                let d = trilinear(q.map(|u| u + 0.5), at);
-                out.push((-p.extinction * d).exp());
+                out.push(trilinear(q.map(|u| u + 0.5), at));
             }
         }
     }
@@ -320,5 +406,5 @@ pub fn march_voxel(
         let q = [0, 1, 2].map(|a| (x[a] + t * l[a] + 0.5) * mip_res as f32);
         sum += trilinear_zero(&mips[mip], mip_res, q);
     }
-    (-FieldParams::new(light, density_scale, level, 0).extinction * delta * sum).exp()
+    (-extinction(density_scale, level) * delta * sum).exp()
 }
