@@ -4,7 +4,7 @@ windows, as ratios to the first batch size.
 
     training/.venv/bin/python -m mrpnn_train.bench --data DATA_DIR [--batches 64 1024]
 
-Pin it to one core (`taskset -c 0`) to compare with the model card's per-core figures. The
+Pin it to one core (`taskset -c 0`) to compare with the per-core figures of training/EXPERIMENTS.md. The
 weights are a random init and nothing is written. `--stream-only` times the batches' making
 alone (stream and upload): the most the loop can reach on any accelerator, since one core
 makes every batch.
@@ -64,7 +64,7 @@ def main(argv=None):
     rng = np.random.default_rng(a.seed)
 
     def stream():
-        # The draws of the model card's H1/I recipes: ~20 samples per labelled point.
+        # The draws of the H1/I recipes (training/EXPERIMENTS.md): ~20 samples per labelled point.
         return train.device_windows(
             data.stream(shards, rng, 16, 4, 0, 0.25, 48, 96, 4, data.ALBEDO_MIN, 0.9), 16,
             shards, configs)

@@ -42,10 +42,10 @@ def draw_albedo(rng, n, at_one=0.0, albedo_min=ALBEDO_MIN, albedo_max=1.0):
     scattering matters: a = max - (max - min) u^2, and a fraction `at_one` of the samples at
     exactly 1 if max is 1 (the default scene and clouds: at high g the target still grows ~40%
     from a = 0.95 to 1, which the network underfit with the plain law). The model card
-    documents this range."""
+    (assets/weights/README.md) documents this range."""
     u = rng.random(n, dtype=np.float32)
     a = (albedo_max - (albedo_max - albedo_min) * u * u).astype(np.float32)
-    # Drawn even when capped: the random numbers stay those the model card's E1-E4 runs used.
+    # Drawn even when capped: the random numbers stay those E1-E4's runs (training/EXPERIMENTS.md) used.
     one = rng.random(n) < at_one
     if albedo_max >= 1.0:
         a[one] = 1.0
@@ -72,7 +72,7 @@ HIGH_ORDER = 0.3
 STEEPEST = 0.05
 # Density scale from which a shard counts as dense (--dense-draws): the quality table renders at
 # 128, and from 64 up every network measured is 2-11% dark at albedo 1 on v7's training split
-# (model card, "Dense media"; three times the draws did not remove it).
+# (training/EXPERIMENTS.md, "Dense media"; three times the draws did not remove it).
 DENSE = 32.0
 
 

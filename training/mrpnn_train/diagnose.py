@@ -5,7 +5,7 @@ view-to-light angle and albedo, on the shards of gen-data directories.
 
 A subgroup the network could tell apart (g, gamma and albedo are its inputs) but whose ratio
 stays far from 1 after training is underfit, not noise: this is how the shipped weights'
-deficit at high g near albedo 1 was found (model card, "Where it stands").
+deficit at high g near albedo 1 was found (training/EXPERIMENTS.md, "Where it stands").
 
 A second table compares, at albedo 1, the loss (MSE of ln(S + 1)) with the part of it that label
 noise alone explains, (standard error / (1 + S))^2 per point: a network far above that floor on

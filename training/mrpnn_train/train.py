@@ -80,7 +80,7 @@ def parse_args(argv):
                         "the export is then the best checkpoint after step 0")
     p.add_argument("--checkpoint-every", type=int, default=0,
                    help="also save the weights every N steps beside --out, as "
-                        "OUT-stepN.safetensors (to choose among them by rendering: model card, "
+                        "OUT-stepN.safetensors (to choose among them by rendering: training/EXPERIMENTS.md, "
                         "\"View points of the validation volumes\"); 0 = none")
     p.add_argument("--report", default=None, help="write a JSON training report here")
     p.add_argument("--parity", default=None,

@@ -11,13 +11,13 @@ when views are off by ~10%; label noise barely moves it (a view averages ~1,000-
 of 256 walks). With it: the (view, albedo) pairs outside [0.9, 1.1], and the point error, the
 RMS error of the points over the mean label per view and albedo, averaged. Label noise puts a
 floor under the point error, the same for every network, so only differences between
-networks count. Neither figure ranks networks as the quality tables do (model card, "View
+networks count. Neither figure ranks networks as the quality tables do (training/EXPERIMENTS.md, "View
 points of the validation volumes"): a screen, not a way to choose a checkpoint.
 
 --by-thickness splits each view's points into quintiles of their descriptor's summed density
 features (thin to thick) and prints r at albedo 1 per quintile, with each quintile's share of
 the view's label: a network that is right on average can still be too bright where the medium
-is thin and too dark where it is thick (model card, "Thin too bright, thick too dark").
+is thin and too dark where it is thick (training/EXPERIMENTS.md, "Thin too bright, thick too dark").
 """
 
 import argparse

@@ -35,8 +35,8 @@ pub struct GenDataArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Comma-separated volume names (default: the 31 training and validation volumes of data
-    /// sets v7 and v8); `first-data-sets`: the 17 volumes the model card's first data sets (v1,
-    /// v2) sampled; `more-seeds`: 26 more training volumes of the same families (v9);
+    /// sets v7 and v8); `first-data-sets`: the 17 volumes the first data sets (v1,
+    /// v2 of training/EXPERIMENTS.md) sampled; `more-seeds`: 26 more training volumes of the same families (v9);
     /// `remapped`: 13 clouds of those families with their density raised to a power (v10);
     /// `new-families`: 20 volumes of four more generators (v11). Names and set names mix, in
     /// order: `more-seeds,new-families` samples both sets.

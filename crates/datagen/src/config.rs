@@ -24,7 +24,7 @@ pub struct Ranges {
     /// Half-width, in unit-cube units, of the central box `[-w, w]^3` that the point-sampling
     /// rays aim at. [`CENTRAL_TARGET`] (data sets v1-v21) seldom sends a ray past the
     /// volume's rim; 0.5 aims them over the whole cube, nearer to how a camera's rays cover a
-    /// cloud's silhouette (model card, "The front-lit error is in the sampling of points").
+    /// cloud's silhouette (training/EXPERIMENTS.md, "The front-lit error is in the sampling of points").
     /// Left out of the fingerprint at [`CENTRAL_TARGET`], so earlier manifests stay valid.
     #[serde(default = "central_target", skip_serializing_if = "is_central_target")]
     pub target_half_width: f32,

@@ -83,7 +83,7 @@ pub const ALL: &[VolumeSpec] = &[
     spec("stratus-9", Split::Test, Kind::Stratus(9)),
     spec("model", Split::Test, Kind::Shape(Shape::Model)),
     // Generators made differently (after the first data sets, which sample the volumes above:
-    // the model card names them).
+    // training/EXPERIMENTS.md names them).
     spec("ridged-601", Split::Train, Kind::Ridged(601)),
     spec("ridged-602", Split::Train, Kind::Ridged(602)),
     spec("deck-701", Split::Train, Kind::Deck(701)),
@@ -105,7 +105,7 @@ pub const ALL: &[VolumeSpec] = &[
     spec("plume-1", Split::Test, Kind::Plume(1)),
     spec("plume-2", Split::Test, Kind::Plume(2)),
     // More seeds of the training families (the `more-seeds` set): sampled only when named, so
-    // the default list, and the model card's data sets made from it, stay what they were.
+    // the default list, and the data sets of training/EXPERIMENTS.md made from it, stay what they were.
     spec("cumulus-105", Split::Train, Kind::Cumulus(105)),
     spec("cumulus-106", Split::Train, Kind::Cumulus(106)),
     spec("cumulus-107", Split::Train, Kind::Cumulus(107)),
@@ -214,7 +214,7 @@ const REMAPPED_FROM: &str = "sharp-cumulus-108";
 const NEW_FAMILIES_FROM: &str = "towers-1001";
 
 /// The `more-seeds` set: three more seeds of every cloud family trained on and two more
-/// augmented clouds (26 training volumes, data set v9 of the model card).
+/// augmented clouds (26 training volumes, data set v9 of training/EXPERIMENTS.md).
 pub fn more_seeds() -> Vec<&'static VolumeSpec> {
     ALL[position(MORE_SEEDS_FROM)..position(REMAPPED_FROM)]
         .iter()
@@ -223,7 +223,7 @@ pub fn more_seeds() -> Vec<&'static VolumeSpec> {
 
 /// The `remapped` set: clouds of the training families with their density raised to a power,
 /// for edge profiles the generators do not make (12 training volumes and 1 validation volume,
-/// data set v10 of the model card).
+/// data set v10 of training/EXPERIMENTS.md).
 pub fn remapped() -> Vec<&'static VolumeSpec> {
     ALL[position(REMAPPED_FROM)..position(NEW_FAMILIES_FROM)]
         .iter()
@@ -232,7 +232,7 @@ pub fn remapped() -> Vec<&'static VolumeSpec> {
 
 /// The `new-families` set: four generator families no other set samples (towering cumulus,
 /// anvils, domain-warped fBm, level-set clouds), 16 training and 4 validation volumes (data
-/// set v11 of the model card).
+/// set v11 of training/EXPERIMENTS.md).
 pub fn new_families() -> Vec<&'static VolumeSpec> {
     ALL[position(NEW_FAMILIES_FROM)..].iter().collect()
 }
@@ -254,7 +254,7 @@ pub fn named_set(name: &str) -> Option<Vec<&'static str>> {
     }
 }
 
-/// The volumes the first data sets (v1, v2 of the model card) sampled, in their order: what
+/// The volumes the first data sets (v1, v2 of training/EXPERIMENTS.md) sampled, in their order: what
 /// `sampled()` gave before the generators made differently were added.
 pub const FIRST_DATA_SETS: &[&str] = &[
     "cumulus-101",

@@ -7,16 +7,16 @@
 //! kernel evaluates the network at). Labels: 128 albedo-1 walks each (algorithm.md section 7; per-label
 //! relative standard error ~30%, so the mean over the ~60-80 lit points is known to ~4%). The
 //! network runs in point mode (the render kernel's own descriptor and network code).
-//! Tolerances are the network's, not the noise's: its mean prediction within [0.75, 1.25] of
+//! Tolerances are the network's, not the noise's: its mean prediction within [0.8, 1.25] of
 //! the mean label (the authors' network gives 1.06 here), and at most 10% of the points with a
 //! clear label (> 0.05) predicted at under a tenth of it. The weights shipped on 2026-12-14
 //! failed both (0.40 over 111 points; exact zeros at most shadowed points, a dead output
 //! ReLU); the stage-5 weights of 2026-12-16 gave 0.49 (an underfit near albedo 1 at high g);
 //! those of that evening (one long run with a decaying rate) gave 0.77; the fine-tune of
-//! 2026-12-17 (high-order points drawn 48 more times per pass) gave 0.84, 1 of 72 missed,
+//! 2026-12-17 (high-order points drawn 48 more times per pass, FG) gave 0.84, 1 of 72 missed,
 //! against labels from the walker before 2026-12-21, which were dark in dense media like these
-//! (density 128); against the fixed walker's labels it gives 0.800 (authors' 1.062), because
-//! it was trained on the dark labels (model card, first section): hence 0.75, not 0.8, for now.
+//! (density 128), and 0.800 against the fixed walker's (authors' 1.062); DW80, trained on the
+//! fixed labels and shipped on 2026-12-25, gives 0.927, none missed.
 
 use glam::Vec3;
 use mrpnn_nn::Weights;
@@ -128,13 +128,11 @@ fn shipped_weights_predict_the_labels_at_the_default_scenes_collisions() {
          prediction / label {ratio:.3}, missed {missed:.3}",
         points.len()
     );
-    // The lower bound was 0.8 until 2026-12-21. The shipped weights learned labels that were
-    // 11% dark at this density (model card, first section) and read 0.80019 against the fixed
-    // walker's labels: a margin below the labels' own noise (~4%), so another machine's
-    // rounding could fail them. 0.75 still rejects the failures this test was written for
-    // (0.40, 0.49); raise it back to 0.8 with weights trained on remade data.
+    // Bounds of 0.8-1.25: 0.75 from 2026-12-21, while FG (trained on labels 11% dark at this
+    // density; training/EXPERIMENTS.md, first section) was shipped and read 0.800 here, a
+    // margin below the labels' own noise; DW80, trained on the remade labels, reads 0.927.
     assert!(
-        (0.75..=1.25).contains(&ratio),
+        (0.8..=1.25).contains(&ratio),
         "mean prediction / mean label = {ratio}"
     );
     assert!(
