@@ -1,8 +1,8 @@
 //! Sky light through the network (algorithm.md section 6) against the path tracer, on a small
 //! cloud at a small size with the shipped weights.
 //!
-//! Tolerances: with the shipped weights the default cloud's sky-only image at 64^2 is 3.6% dark
-//! against 4096 spp (`mrpnn bench-sky`, docs/sky.md); here (a 32^3 cloud, 32^2, 64 frames against
+//! Tolerances: with FG (shipped until 2026-12-25) the default cloud's sky-only image at 64^2
+//! is 3.6% dark against 4096 spp (`mrpnn bench-sky`, docs/sky.md); here (a 32^3 cloud, 32^2, 64 frames against
 //! 256 spp, whose mean is known to ~0.3%) the brightness must be within 15% and the error far
 //! below that of leaving the sky out of the network. Sun and sky together must add up: the
 //! estimator is linear in the lights, so the mean of the combined image equals the sum of the
