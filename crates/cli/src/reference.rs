@@ -8,7 +8,8 @@ use std::path::{Path, PathBuf};
 /// Options of `mrpnn reference`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct ReferenceArgs {
-    /// Scene file (TOML); default: the embedded default scene.
+    /// Scene file (TOML), or a volume file rendered in the default scene (its camera, light and
+    /// medium); default: the embedded default scene.
     pub scene: Option<PathBuf>,
     /// Samples per pixel.
     #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..))]

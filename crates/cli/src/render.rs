@@ -8,7 +8,8 @@ use std::path::PathBuf;
 /// Options of `mrpnn render`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct RenderArgs {
-    /// Scene file (TOML); default: the embedded default scene.
+    /// Scene file (TOML), or a volume file rendered in the default scene (its camera, light and
+    /// medium); default: the embedded default scene.
     pub scene: Option<PathBuf>,
     /// Network weights (safetensors); default: the shipped weights.
     #[arg(long)]

@@ -402,3 +402,31 @@ fn import_weights_writes_the_authors_network_and_states_its_licence() {
     assert!(!other.exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `render` and `reference` take a volume file where a scene goes, as the viewer does: the
+/// volume in the default scene (its camera, light and medium), not a TOML parse error.
+#[test]
+fn render_and_reference_take_a_volume_file() {
+    let test = "render_and_reference_take_a_volume_file";
+    if mrpnn_testkit::gpu_or_skip(test, mrpnn_render::GpuContext::new()).is_none() {
+        return;
+    }
+    let dir = temp_dir("volume-input");
+    let volume = fixture("vdb/fog_blosc.vdb");
+    for command in ["render", "reference"] {
+        let exr = dir
+            .join(format!("{command}.exr"))
+            .to_string_lossy()
+            .into_owned();
+        let (ok, out, err) = mrpnn(&[command, &volume, "--spp", "1", "--out", &exr]);
+        assert!(ok, "{command}: {err}");
+        assert!(out.contains("256 x 256"), "{command}: {out}");
+        let img = mrpnn_imaging::Image::read_exr(Path::new(&exr)).unwrap();
+        assert!(!img.has_non_finite() && img.mean()[1] > 0.0, "{command}");
+    }
+    let missing = dir.join("missing.vdb").to_string_lossy().into_owned();
+    let out = dir.join("x.exr").to_string_lossy().into_owned();
+    let (ok, _, err) = mrpnn(&["render", &missing, "--out", &out]);
+    assert!(!ok && err.contains("missing.vdb"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -251,6 +251,20 @@ impl Scene {
         Ok(scene)
     }
 
+    /// The scene a path names: a scene file (`.toml`), or any other file as a volume placed in
+    /// the default scene (its camera, light and medium), as the viewer opens it. The volume is
+    /// not read here.
+    pub fn load_or_volume(path: &Path) -> Result<Scene, SceneError> {
+        let ext = path.extension().and_then(|e| e.to_str());
+        if ext.is_some_and(|e| e.eq_ignore_ascii_case("toml")) {
+            Scene::load(path)
+        } else {
+            let mut scene = Scene::default_scene();
+            scene.volume.path = path.to_string_lossy().into_owned();
+            Ok(scene)
+        }
+    }
+
     /// Reads and validates a scene file.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
         let text = std::fs::read_to_string(path).map_err(|e| SceneError::Io {
@@ -409,6 +423,21 @@ impl Scene {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_path_is_a_scene_file_or_a_volume_in_the_default_scene() {
+        let v = Scene::load_or_volume(Path::new("clouds/storm.VDB")).unwrap();
+        assert_eq!(v.volume.path, "clouds/storm.VDB");
+        assert_eq!(
+            Scene {
+                volume: Scene::default_scene().volume,
+                ..v
+            },
+            Scene::default_scene()
+        );
+        let e = Scene::load_or_volume(Path::new("no/such/scene.TOML")).unwrap_err();
+        assert!(e.to_string().contains("scene.TOML"), "{e}");
+    }
 
     #[test]
     fn the_documented_example_is_the_default_scene() {

@@ -10,16 +10,10 @@ use std::path::{Path, PathBuf};
 /// The scene a command-line or dropped path stands for: a scene file, or a volume in the
 /// default scene.
 pub fn load_input(input: Option<&Path>) -> Result<Scene, String> {
-    let mut scene = Scene::default_scene();
-    if let Some(p) = input {
-        let is_scene = p.extension().and_then(|e| e.to_str()) == Some("toml");
-        if is_scene {
-            scene = Scene::load(p).map_err(|e| e.to_string())?;
-        } else {
-            scene.volume.path = p.to_string_lossy().into_owned();
-        }
+    match input {
+        Some(p) => Scene::load_or_volume(p).map_err(|e| e.to_string()),
+        None => Ok(Scene::default_scene()),
     }
-    Ok(scene)
 }
 
 /// `base`, or `base-2`, `base-3`...: the first stem with none of `exts` taken (never overwrite).

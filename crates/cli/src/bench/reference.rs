@@ -8,7 +8,7 @@ use std::path::PathBuf;
 /// The command's arguments.
 #[derive(clap::Args, Debug, Clone)]
 pub struct BenchReferenceArgs {
-    /// Scene file; default: the embedded default scene.
+    /// Scene file, or a volume file in the default scene; default: the embedded default scene.
     pub scene: Option<PathBuf>,
     /// Samples per pixel per run.
     #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..))]

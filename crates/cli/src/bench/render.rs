@@ -9,7 +9,7 @@ use std::time::Instant;
 /// The command's arguments.
 #[derive(clap::Args, Debug, Clone)]
 pub struct BenchRenderArgs {
-    /// Scene file; default: the embedded default scene.
+    /// Scene file, or a volume file in the default scene; default: the embedded default scene.
     pub scene: Option<PathBuf>,
     /// Network weights; default: the shipped weights.
     #[arg(long)]

@@ -21,7 +21,8 @@ use std::time::Instant;
 /// The command's arguments.
 #[derive(clap::Args, Debug, Clone)]
 pub struct BenchSetupArgs {
-    /// Scene files (TOML); none: the embedded default scene.
+    /// Scene files (TOML) or volume files (in the default scene); none: the embedded default
+    /// scene.
     pub scenes: Vec<PathBuf>,
     /// Network weights (default: the shipped weights).
     #[arg(long)]
