@@ -11,7 +11,7 @@
 //! log-log slope of its last 4 steps (clamped to [-1, -0.1]; marked as such).
 
 use mrpnn_imaging::{Image, compare};
-use mrpnn_render::{GpuContext, RenderSettings, Renderer};
+use mrpnn_render::{GpuContext, Renderer};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -115,12 +115,7 @@ fn run_scene(
     renderer: &mut Renderer,
     scene_path: Option<&Path>,
 ) -> Result<SceneResult, Box<dyn std::error::Error>> {
-    let (scene, grid) = crate::scene_input::load(scene_path)?;
-    let settings = match a.size {
-        Some(size) => super::square_settings(&scene, size),
-        None => RenderSettings::from_scene(&scene),
-    };
-    let name = scene_name(scene_path);
+    let (scene, grid, settings, name) = super::load_scene(scene_path, a.size)?;
     renderer.set_volume(ctx, &grid)?;
 
     let reference = super::reference_image::cached(
@@ -211,13 +206,6 @@ fn run_scene(
 }
 
 /// A scene's name in the outputs: its file stem, or `default`.
-fn scene_name(scene_path: Option<&Path>) -> String {
-    scene_path
-        .and_then(|p| p.file_stem())
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "default".into())
-}
-
 /// The CSV, plot and markdown files of scene `name`.
 fn output_files(a: &BenchErrorArgs, name: &str) -> [PathBuf; 3] {
     ["csv", "png", "md"].map(|ext| a.out.join(format!("{name}.{ext}")))
@@ -307,7 +295,7 @@ pub fn run(a: &BenchErrorArgs) -> Result<(), Box<dyn std::error::Error>> {
     crate::output::check_dir(&super::reference_image::cache_dir(&a.cache))?;
     let mut names = Vec::new();
     for s in &a.scenes {
-        let name = scene_name(Some(s));
+        let name = super::scene_name(Some(s));
         if names.contains(&name) {
             return Err(
                 format!("two scenes are called {name:?}: their outputs would collide").into(),

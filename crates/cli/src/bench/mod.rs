@@ -60,6 +60,29 @@ pub fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// A benchmark's scene: the scene file or volume at `path` (none: the embedded default scene),
+/// its volume, its settings at a square `size` (or its own size), and its name (the file stem,
+/// or "default"). bench-error and bench-setup size and name scenes alike, so they share
+/// references.
+pub fn load_scene(
+    path: Option<&Path>,
+    size: Option<u32>,
+) -> Result<(Scene, mrpnn_volume::DenseGrid, RenderSettings, String)> {
+    let (scene, grid) = crate::scene_input::load(path)?;
+    let settings = match size {
+        Some(size) => square_settings(&scene, size),
+        None => RenderSettings::from_scene(&scene),
+    };
+    Ok((scene, grid, settings, scene_name(path)))
+}
+
+/// The name of the scene at `path` in file names and tables: its file stem, or "default".
+pub fn scene_name(path: Option<&Path>) -> String {
+    path.and_then(|p| p.file_stem())
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "default".into())
+}
+
 /// The scene's settings for a square `size` x `size` image (camera rebuilt for that aspect).
 pub fn square_settings(scene: &Scene, size: u32) -> RenderSettings {
     let mut s = RenderSettings::from_scene(scene);

@@ -12,7 +12,7 @@
 use super::Result;
 use super::reference_image;
 use mrpnn_imaging::{Image, compare};
-use mrpnn_render::{GpuContext, RenderSettings, Renderer};
+use mrpnn_render::{GpuContext, Renderer};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -115,16 +115,7 @@ fn run_scene(
     scene_path: Option<&Path>,
     work: &Path,
 ) -> Result<Row> {
-    let (scene, grid) = crate::scene_input::load(scene_path)?;
-    // As bench-error sizes them (so that the two share references).
-    let settings = match a.size {
-        Some(size) => super::square_settings(&scene, size),
-        None => RenderSettings::from_scene(&scene),
-    };
-    let name = scene_path
-        .and_then(|p| p.file_stem())
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "default".into());
+    let (scene, grid, settings, name) = super::load_scene(scene_path, a.size)?;
     renderer.set_volume(ctx, &grid)?;
     let reference = reference_image::cached(
         &a.cache,

@@ -33,17 +33,7 @@ impl FeatureLookups {
         } else {
             (wgpu::AddressMode::ClampToEdge, None)
         };
-        let sampler = ctx.device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("feature pass reads"),
-            address_mode_u: address_mode,
-            address_mode_v: address_mode,
-            address_mode_w: address_mode,
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            mipmap_filter: wgpu::MipmapFilterMode::Nearest,
-            border_color,
-            ..Default::default()
-        });
+        let sampler = linear_sampler(ctx, "feature pass reads", address_mode, border_color);
         let module = if filtered {
             "features/lookups_filtered"
         } else {
@@ -54,4 +44,25 @@ impl FeatureLookups {
             sampler,
         })
     }
+}
+
+/// A sampler linear within a level, taking the nearest level, with `address_mode` on every
+/// axis (the feature passes' and the descriptor's filtered reads).
+pub(crate) fn linear_sampler(
+    ctx: &GpuContext,
+    label: &str,
+    address_mode: wgpu::AddressMode,
+    border_color: Option<wgpu::SamplerBorderColor>,
+) -> wgpu::Sampler {
+    ctx.device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some(label),
+        address_mode_u: address_mode,
+        address_mode_v: address_mode,
+        address_mode_w: address_mode,
+        mag_filter: wgpu::FilterMode::Linear,
+        min_filter: wgpu::FilterMode::Linear,
+        mipmap_filter: wgpu::MipmapFilterMode::Nearest,
+        border_color,
+        ..Default::default()
+    })
 }

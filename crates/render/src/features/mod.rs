@@ -195,17 +195,7 @@ fn feature_texture(
 /// gather then refuses to compile) and clamped to the edge.
 fn descriptor_samplers(ctx: &GpuContext) -> (wgpu::Sampler, wgpu::Sampler) {
     let sampler = |label, address_mode, border_color| {
-        ctx.device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some(label),
-            address_mode_u: address_mode,
-            address_mode_v: address_mode,
-            address_mode_w: address_mode,
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            mipmap_filter: wgpu::MipmapFilterMode::Nearest,
-            border_color,
-            ..Default::default()
-        })
+        lookups::linear_sampler(ctx, label, address_mode, border_color)
     };
     let border = ctx
         .device
@@ -352,9 +342,7 @@ impl Features {
                     let camera = camera_phases(&f.points, |i, j| {
                         phase_lut::phase_lut_texel(&params, &nodes, i as u32, j as u32)
                     });
-                    ctx.queue
-                        .write_buffer(&f.camera_phase, 0, bytemuck::cast_slice(&camera));
-                    f.lut_key = Some(inputs.g.to_bits());
+                    f.set_camera_phases(ctx, inputs.g, &camera);
                 }
             }
             rebuilt.phase_lut = true;
@@ -368,8 +356,13 @@ impl Features {
         let n = sizes::PHASE_LUT_RESOLUTION;
         write_r32f(ctx, &self.phase_lut, [n, n, 1], texels);
         let camera = camera_phases(&self.points, |i, j| texels[i + n as usize * j]);
+        self.set_camera_phases(ctx, g, &camera);
+    }
+
+    /// Writes the camera's table of the LUT for `g` (built or being built) and keys the LUT.
+    fn set_camera_phases(&mut self, ctx: &GpuContext, g: f32, camera: &[[f32; 4]]) {
         ctx.queue
-            .write_buffer(&self.camera_phase, 0, bytemuck::cast_slice(&camera));
+            .write_buffer(&self.camera_phase, 0, bytemuck::cast_slice(camera));
         self.lut_key = Some(g.to_bits());
     }
 }

@@ -56,32 +56,13 @@ impl PhaseLutParams {
     }
 }
 
-/// Gauss-Legendre nodes and weights on [0, 1] (weights sum to 1), computed in f64.
+/// Gauss-Legendre nodes and weights on [0, 1] (weights sum to 1): the f64 rule of
+/// [`super::phase_series::gauss_legendre_f64`] rounded to f32.
 pub fn gauss_legendre(n: u32) -> Vec<[f32; 2]> {
-    let n = n as usize;
-    let mut out = Vec::with_capacity(n);
-    for i in 0..n {
-        // Newton iteration on P_n from the Chebyshev-like initial guess.
-        let mut x = (std::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
-        let mut dp = 1.0;
-        for _ in 0..100 {
-            let (mut p0, mut p1) = (1.0f64, x);
-            for k in 2..=n {
-                let p2 = ((2 * k - 1) as f64 * x * p1 - (k - 1) as f64 * p0) / k as f64;
-                p0 = p1;
-                p1 = p2;
-            }
-            dp = n as f64 * (x * p1 - p0) / (x * x - 1.0);
-            let dx = p1 / dp;
-            x -= dx;
-            if dx.abs() < 1e-15 {
-                break;
-            }
-        }
-        let w = 2.0 / ((1.0 - x * x) * dp * dp);
-        out.push([(0.5 * (x + 1.0)) as f32, (0.5 * w) as f32]);
-    }
-    out
+    super::phase_series::gauss_legendre_f64(n as usize)
+        .into_iter()
+        .map(|[x, w]| [x as f32, w as f32])
+        .collect()
 }
 
 /// The phase LUT's node table: polar-angle nodes then azimuth nodes.

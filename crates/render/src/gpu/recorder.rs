@@ -115,18 +115,8 @@ impl<'c> Recorder<'c> {
             Timing::Off => kernel.record(&mut self.encoder, groups, dispatch, None),
             Timing::Wall(current) => {
                 if current.is_none_or(|(name, _)| name != pass) {
-                    if let Some((name, start)) = current.take() {
-                        let done = std::mem::replace(&mut self.encoder, self.ctx.encoder());
-                        if let Err(e) = self
-                            .ctx
-                            .submit("a timed pass", done)
-                            .and_then(|_| self.ctx.wait())
-                        {
-                            self.error.get_or_insert(e);
-                        }
-                        self.times.add(name, start.elapsed().as_secs_f64() * 1e3);
-                    }
-                    *current = Some((pass, Instant::now()));
+                    self.close_wall_pass();
+                    self.timing = Timing::Wall(Some((pass, Instant::now())));
                 }
                 kernel.record(&mut self.encoder, groups, dispatch, None);
             }
@@ -151,9 +141,9 @@ impl<'c> Recorder<'c> {
         }
     }
 
-    /// Runs host work `f` that belongs to pass `pass` (e.g. a table computed on the CPU and
-    /// uploaded); a timed recorder times it, after finishing the GPU pass before it.
-    pub fn host<T>(&mut self, pass: &'static str, f: impl FnOnce() -> T) -> T {
+    /// Under wall-clock timing, submits and waits for the pass being recorded and adds its
+    /// time; nothing otherwise.
+    fn close_wall_pass(&mut self) {
         if let Timing::Wall(current) = &mut self.timing
             && let Some((name, start)) = current.take()
         {
@@ -167,6 +157,12 @@ impl<'c> Recorder<'c> {
             }
             self.times.add(name, start.elapsed().as_secs_f64() * 1e3);
         }
+    }
+
+    /// Runs host work `f` that belongs to pass `pass` (e.g. a table computed on the CPU and
+    /// uploaded); a timed recorder times it, after finishing the GPU pass before it.
+    pub fn host<T>(&mut self, pass: &'static str, f: impl FnOnce() -> T) -> T {
+        self.close_wall_pass();
         let start = Instant::now();
         let out = f();
         if !matches!(self.timing, Timing::Off) {
