@@ -10,9 +10,9 @@ use crate::features::{density_mips, phase_lut, transmittance_fields};
 use crate::gpu::bind::Group;
 use crate::gpu::readback;
 use crate::gpu::recorder::{PassTimes, Recorder};
-use crate::shared::lights::{LightSlots, LightsGpu};
+use crate::shared::lights::LightsGpu;
 use crate::shared::medium::grid_key;
-use crate::shared::sky_directions::{sky_directions, sky_shift, sky_slots};
+use crate::shared::sky_directions::{SkyDraw, sky_directions, sky_shift};
 use crate::{GpuContext, Majorant, RenderError, RenderSettings, VolumeGpu, sizes};
 use mrpnn_sky::Sky;
 use mrpnn_volume::DenseGrid;
@@ -231,9 +231,11 @@ impl GpuScene {
     }
 
     /// Brings the sky's light slots up to date for `inputs` (`k = inputs.sky_directions`
-    /// directions drawn from the lights' environment; none for `k` 0): the slots' table, and
-    /// the transmittance fields of each slot whose direction, density scale or volume changed
-    /// since its fields were built (an intensity alone changes the table, not the fields). Says
+    /// directions drawn from the lights' environment, kept while a daylight sky's sun moves
+    /// within [`REDRAW_DEGREES`](crate::shared::sky_directions::REDRAW_DEGREES); none for `k`
+    /// 0): the slots' table, and the transmittance fields of each slot whose direction, density
+    /// scale or volume changed since its fields were built (an intensity alone changes the
+    /// table, not the fields). Says
     /// whether it rebuilt fields. The features, with room for the slots, and the lights must be
     /// up to date.
     fn record_sky(&mut self, ctx: &GpuContext, rec: &mut Recorder, inputs: &SceneInputs) -> bool {
@@ -256,10 +258,23 @@ impl GpuScene {
         if f.sky_table_key == Some(table_key) && f.sky_fields.iter().all(current) {
             return false;
         }
-        let slots = match k {
-            0 => LightSlots::default(),
-            _ => sky_slots(&lights.environment, k, sky_shift(inputs.sky_seed)),
+        let draw_key = {
+            use std::hash::{Hash, Hasher};
+            let mut h = std::collections::hash_map::DefaultHasher::new();
+            sky_hash(&inputs.sky, &mut h);
+            (k, inputs.sky_seed).hash(&mut h);
+            h.finish()
         };
+        let sun = inputs.sky.follows_sun().then_some(inputs.features.light);
+        if !f.sky_draw.as_ref().is_some_and(|d| d.serves(draw_key, sun)) {
+            let shift = sky_shift(inputs.sky_seed);
+            f.sky_draw = Some(SkyDraw::new(&lights.environment, k, shift, draw_key, sun));
+        }
+        let slots = f
+            .sky_draw
+            .as_ref()
+            .expect("drawn above")
+            .slots(&lights.environment);
         let mut rebuilt = false;
         let unbuilt = SkyFields {
             direction: [f32::NAN; 3],
@@ -277,6 +292,7 @@ impl GpuScene {
                 let mips = &f.mips;
                 f.transmittance_pass
                     .record(ctx, rec, mips, direction, scale, textures, slot);
+                self.counts.sky_optical_depths += 1;
                 built.direction = direction;
                 rebuilt = true;
             } else if built.density_scale != scale.to_bits() {

@@ -124,3 +124,61 @@ fn sun_and_sky_terms_add_up() {
     let rel = (both / (sun + sky_only) - 1.0).abs();
     assert!(rel < 0.02, "sun + sky {both} vs the sum {}", sun + sky_only);
 }
+
+/// A daylight sky's directions stay while its sun moves a little (the sky slots are
+/// reweighted, their optical depths kept) and are drawn again past the limit
+/// (`REDRAW_DEGREES`, algorithm.md section 6); a sky that does not follow the sun keeps them
+/// whatever the sun does.
+#[test]
+fn a_small_sun_move_keeps_the_daylight_skys_directions() {
+    let test = "a_small_sun_move_keeps_the_daylight_skys_directions";
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(test, GpuContext::new()) else {
+        return;
+    };
+    let at = |degrees: f32, sky: &Sky| {
+        let mut s = settings([1.0; 3], [0.0; 3], 4);
+        let a = degrees.to_radians();
+        s.sun_direction = [a.sin(), a.cos(), 0.0];
+        s.sky = sky.clone();
+        s
+    };
+    let daylight = Sky {
+        source: mrpnn_render::SkySource::Daylight { turbidity: 3.0 },
+        intensity: 1.0,
+        rotation_degrees: 0.0,
+    };
+    let mut scene = GpuScene::new(&ctx, &procedural::cumulus(32, 4)).unwrap();
+    let built = |scene: &GpuScene| scene.counts().sky_optical_depths;
+    scene
+        .prepare(&ctx, &at(30.0, &daylight), Products::Mrpnn)
+        .unwrap();
+    assert_eq!(built(&scene), 4);
+    scene
+        .prepare(&ctx, &at(35.0, &daylight), Products::Mrpnn)
+        .unwrap();
+    scene
+        .prepare(&ctx, &at(45.0, &daylight), Products::Mrpnn)
+        .unwrap();
+    assert_eq!(
+        built(&scene),
+        4,
+        "moves within 20 degrees keep the sky's slots"
+    );
+    scene
+        .prepare(&ctx, &at(55.0, &daylight), Products::Mrpnn)
+        .unwrap();
+    assert_eq!(built(&scene), 8, "25 degrees from the drawing: drawn again");
+    let constant = Sky::constant([0.2, 0.3, 0.5]);
+    scene
+        .prepare(&ctx, &at(55.0, &constant), Products::Mrpnn)
+        .unwrap();
+    let after = built(&scene);
+    scene
+        .prepare(&ctx, &at(120.0, &constant), Products::Mrpnn)
+        .unwrap();
+    assert_eq!(
+        built(&scene),
+        after,
+        "a constant sky does not follow the sun"
+    );
+}

@@ -14,6 +14,7 @@ use crate::gpu::bind::Group;
 use crate::gpu::recorder::Recorder;
 use crate::mrpnn::stencil::{FeaturesBindings, StencilPoint, camera_phases, stencil_points};
 use crate::shared::medium::write_r32f;
+use crate::shared::sky_directions::SkyDraw;
 use crate::{GpuContext, RenderError, RenderSettings, VolumeGpu, sizes};
 use density_mips::DensityMips;
 use phase_lut::{PhaseLut, PhaseLutParams, phase_lut_nodes};
@@ -75,6 +76,9 @@ pub struct RebuildCounts {
     pub transmittance_fields: u32,
     /// Phase LUT builds.
     pub phase_lut: u32,
+    /// Sky light slots' optical depths built (one per slot and build; a daylight sun's move
+    /// within its limit builds none, algorithm.md section 6).
+    pub sky_optical_depths: u32,
 }
 
 /// Which features one update rebuilt.
@@ -146,6 +150,8 @@ pub(crate) struct Features {
     pub(crate) sky_table_key: Option<u64>,
     /// Per sky slot (1..), what its fields were built from.
     pub(crate) sky_fields: Vec<SkyFields>,
+    /// The sky's directions as last drawn.
+    pub(crate) sky_draw: Option<SkyDraw>,
     pub(crate) mips_pass: DensityMips,
     pub(crate) transmittance_pass: TransmittanceFields,
     pub(crate) lut_pass: PhaseLut,
@@ -280,6 +286,7 @@ impl Features {
             slots,
             sky_table_key: None,
             sky_fields: Vec::new(),
+            sky_draw: None,
             mips_pass,
             transmittance_pass,
             lut_pass,
