@@ -35,18 +35,26 @@ enum Command {
         #[arg(default_value = "builtin:cloud")]
         volume: String,
     },
-    /// Write a volume as .vol, .bin or .raw/.json, exactly as placed in the unit cube (the .vol
-    /// bounding box is the placement), so other renderers can be given the same medium.
+    /// Write a volume as .vdb (sparse OpenVDB: Blender, Houdini), .vol, .bin or .raw/.json,
+    /// exactly as placed in the unit cube (the .vol bounding box is the placement), so other
+    /// renderers and tools can be given the same medium.
     Convert {
-        /// The input volume: a file, builtin:cloud, builtin:model, or dataset:NAME (one of the
+        /// The input volume: a file, builtin:cloud, builtin:model, dataset:NAME (one of the
         /// training pipeline's volumes, by its name in crates/datagen/src/volumes.rs, at 128^3;
-        /// dataset:NAME@RES at RES^3).
+        /// dataset:NAME@RES at RES^3), or cloudscape:XxYxZ[:SEED] (a field of cumulus clouds
+        /// over X x Y x Z voxels, built sparse, for a .vdb output: large test volumes).
         input: String,
         /// The output file; its extension picks the format.
         output: std::path::PathBuf,
         /// Overwrite the output if it exists.
         #[arg(long)]
         force: bool,
+        /// .vdb only: store values as 16-bit floats.
+        #[arg(long)]
+        half: bool,
+        /// .vdb only: how value blocks are compressed.
+        #[arg(long, default_value = "blosc", value_parser = ["blosc", "zip", "none"])]
+        compression: String,
     },
     /// Read the authors' published network from their CUDA header (`core/NNWeight.cuh`,
     /// GPL-3.0) into a safetensors file for `--weights` (checked against the network's layout).
@@ -121,7 +129,9 @@ fn main() -> ExitCode {
             input,
             output,
             force,
-        } => convert(&input, &output, force),
+            half,
+            compression,
+        } => convert(&input, &output, force, half, &compression),
         Command::BenchPasses(args) => bench::passes::run(&args),
         Command::BenchSky(args) => bench::sky::run(&args),
         Command::GenData(args) => gen_data::run(&args),
@@ -145,16 +155,88 @@ fn convert(
     input: &str,
     output: &std::path::Path,
     force: bool,
+    half: bool,
+    compression: &str,
 ) -> Result<(), Box<dyn std::error::Error>> {
+    use mrpnn_volume::openvdb::{VdbCompression, VdbOptions};
     output::check_file(output, force)?;
-    let grid = match input.strip_prefix("dataset:") {
-        Some(name) => dataset_volume(name)?,
-        None => mrpnn_volume::load_source(input)?,
+    let vdb =
+        mrpnn_volume::VolumeFormat::from_path(output) == Some(mrpnn_volume::VolumeFormat::OpenVdb);
+    if !vdb && (half || compression != "blosc") {
+        return Err("--half and --compression are for a .vdb output".into());
+    }
+    let options = VdbOptions {
+        half,
+        compression: match compression {
+            "zip" => VdbCompression::Zip,
+            "none" => VdbCompression::None,
+            _ => VdbCompression::Blosc,
+        },
     };
-    mrpnn_volume::save(&grid, output)?;
-    let [x, y, z] = grid.dims();
-    println!("wrote {} ({x} x {y} x {z})", output.display());
+    let sparse = if let Some(spec) = input.strip_prefix("cloudscape:") {
+        if !vdb {
+            return Err(format!(
+                "{input} is built sparse and written as OpenVDB: give a .vdb output, not {}",
+                output.display()
+            )
+            .into());
+        }
+        let (extent, seed) = cloudscape_spec(spec)?;
+        let bar = progress::bar(0, "bricks of 64^3 generated");
+        let grid = mrpnn_volume::cloudscape::cloudscape(extent, seed, &|done, total| {
+            bar.set_length(total as u64);
+            bar.set_position(done as u64);
+        })?;
+        bar.finish_and_clear();
+        grid
+    } else {
+        let grid = match input.strip_prefix("dataset:") {
+            Some(name) => dataset_volume(name)?,
+            None => mrpnn_volume::load_source(input)?,
+        };
+        if !vdb {
+            mrpnn_volume::save(&grid, output)?;
+            let [x, y, z] = grid.dims();
+            println!("wrote {} ({x} x {y} x {z})", output.display());
+            return Ok(());
+        }
+        mrpnn_volume::SparseGrid::from_dense(&grid)
+    };
+    let bar = progress::bar(sparse.leaf_count() as u64, "leaves written");
+    mrpnn_volume::openvdb::write_file(&sparse, options, output, &mut |done, _| {
+        bar.set_position(done as u64)
+    })?;
+    bar.finish_and_clear();
+    let bytes = std::fs::metadata(output)?.len();
+    let (lo, hi) = sparse.active_bounds().unwrap_or(([0; 3], [-1; 3]));
+    let active = sparse.active_voxels();
+    println!(
+        "wrote {}: {} active voxels in {} leaves, active box {} x {} x {} from {lo:?}, {:.1} MB ({:.2} bytes per active voxel)",
+        output.display(),
+        active,
+        sparse.leaf_count(),
+        hi[0] - lo[0] + 1,
+        hi[1] - lo[1] + 1,
+        hi[2] - lo[2] + 1,
+        bytes as f64 / 1e6,
+        bytes as f64 / active.max(1) as f64
+    );
     Ok(())
+}
+
+/// `XxYxZ[:SEED]` of a cloudscape input.
+fn cloudscape_spec(spec: &str) -> Result<([usize; 3], u64), Box<dyn std::error::Error>> {
+    let bad = || format!("cloudscape:{spec}: expected cloudscape:XxYxZ or cloudscape:XxYxZ:SEED");
+    let (dims, seed) = match spec.split_once(':') {
+        Some((d, s)) => (d, s.parse::<u64>().map_err(|_| bad())?),
+        None => (spec, 1),
+    };
+    let axes: Vec<usize> = dims
+        .split('x')
+        .map(|v| v.parse::<usize>().map_err(|_| bad()))
+        .collect::<Result<_, _>>()?;
+    let extent: [usize; 3] = axes.try_into().map_err(|_| bad())?;
+    Ok((extent, seed))
 }
 
 /// The training pipeline's volume `NAME` or `NAME@RES` (default 128^3, gen-data's).

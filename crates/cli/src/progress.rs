@@ -50,6 +50,11 @@ impl Progress {
         self.log();
     }
 
+    /// Sets the number of steps (for work that learns it once begun).
+    pub fn set_length(&self, total: u64) {
+        self.bar.set_length(total);
+    }
+
     /// Steps done so far.
     pub fn position(&self) -> u64 {
         self.bar.position()

@@ -56,6 +56,55 @@ fn convert_writes_and_refuses_to_overwrite() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// `.vdb` out: a volume and a cloudscape written as OpenVDB read back with the same voxels;
+/// the .vdb-only options are refused for other formats, a cloudscape for a dense format.
+#[test]
+fn convert_writes_sparse_openvdb() {
+    let dir = temp_dir("convert-vdb");
+    let vdb = dir.join("blob.vdb").to_string_lossy().into_owned();
+    let (ok, out, err) = mrpnn(&["convert", &fixture("vdb/fog_blosc.vdb"), &vdb, "--half"]);
+    assert!(ok, "{err}");
+    assert!(out.contains("1669 active voxels"), "{out}");
+    let (ok, info, _) = mrpnn(&["info", &vdb]);
+    assert!(
+        ok && info.contains("17 x 11 x 15") && info.contains("active voxels: 1669"),
+        "{info}"
+    );
+    let big = dir.join("field.vdb").to_string_lossy().into_owned();
+    let (ok, out, err) = mrpnn(&[
+        "convert",
+        "cloudscape:96x64x96:2",
+        &big,
+        "--compression",
+        "zip",
+    ]);
+    assert!(ok && out.contains("active voxels in"), "{out}{err}");
+    let (ok, info, err) = mrpnn(&["info", &big]);
+    assert!(ok, "{err}");
+    // "wrote PATH: N active voxels in ..." against info's "active voxels: N".
+    let written = out
+        .split(" active voxels in")
+        .next()
+        .unwrap()
+        .rsplit(' ')
+        .next();
+    let read = info
+        .split("active voxels: ")
+        .nth(1)
+        .unwrap()
+        .split_whitespace()
+        .next();
+    assert_eq!(written, read, "{out} / {info}");
+    let vol = dir.join("blob.vol").to_string_lossy().into_owned();
+    let (ok, _, err) = mrpnn(&["convert", &vdb, &vol, "--half"]);
+    assert!(!ok && err.contains("for a .vdb output"), "{err}");
+    let (ok, _, err) = mrpnn(&["convert", "cloudscape:64x64x64", &vol]);
+    assert!(!ok && err.contains("give a .vdb output"), "{err}");
+    let (ok, _, err) = mrpnn(&["convert", "cloudscape:64x64", &big, "--force"]);
+    assert!(!ok && err.contains("cloudscape:XxYxZ"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn reference_renders_a_scene_file_and_compare_reads_it() {
     let test = "reference_renders_a_scene_file_and_compare_reads_it";

@@ -3,7 +3,7 @@
 //! A [`DenseGrid`] is a box of non-negative, finite `f32` densities together with its
 //! [`Placement`] in the renderer's unit cube `[-0.5, 0.5]^3` (y up). Loaders read OpenVDB
 //! `.vdb` fog volumes, Mitsuba `.vol`, the MRPNN authors' `.bin`, and raw `f32` with a JSON
-//! sidecar; writers produce `.vol` and `.bin`. [`procedural`] makes seeded clouds, among them the
+//! sidecar; writers produce `.vdb` (sparse, from a [`SparseGrid`]), `.vol` and `.bin`. [`procedural`] makes seeded clouds, among them the
 //! embedded default scene.
 //!
 //! Every loader validates what it reads: a truncated file, a wrong magic number, NaN, infinite
@@ -12,6 +12,7 @@
 
 pub mod authors_bin;
 mod bytes;
+pub mod cloudscape;
 mod error;
 mod grid;
 mod load;
@@ -19,7 +20,9 @@ pub mod mitsuba_vol;
 pub mod openvdb;
 pub mod procedural;
 pub mod raw_json;
+pub mod sparse;
 
 pub use error::VolumeError;
 pub use grid::{DenseGrid, GridStats, MAX_AXIS, MAX_VOXELS, Placement};
 pub use load::{BUILTIN_VOLUMES, VolumeFormat, load, load_source, save};
+pub use sparse::SparseGrid;

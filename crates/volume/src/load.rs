@@ -46,17 +46,20 @@ pub fn load(path: &Path) -> Result<DenseGrid, VolumeError> {
     }
 }
 
-/// Writes a grid to a `.vol`, `.bin` or `.raw`/`.json` file, picking the format by extension.
+/// Writes a grid to a `.vdb` (its voxels above zero, [`crate::openvdb::VdbOptions::default`]),
+/// `.vol`, `.bin` or `.raw`/`.json` file, picking the format by extension.
 /// Overwrites an existing file: callers that must not do so check first.
 pub fn save(grid: &DenseGrid, path: &Path) -> Result<(), VolumeError> {
     match VolumeFormat::from_path(path).ok_or_else(|| unknown_extension(path))? {
         VolumeFormat::MitsubaVol => mitsuba_vol::write(grid, path),
         VolumeFormat::AuthorsBin => authors_bin::write(grid, path),
         VolumeFormat::RawJson => raw_json::write(grid, path),
-        VolumeFormat::OpenVdb => Err(VolumeError::format(
+        VolumeFormat::OpenVdb => crate::openvdb::write_file(
+            &crate::SparseGrid::from_dense(grid),
+            crate::openvdb::VdbOptions::default(),
             path,
-            "writing OpenVDB is not supported: write .vol, .bin or .raw",
-        )),
+            &mut |_, _| {},
+        ),
     }
 }
 

@@ -18,10 +18,10 @@ pub fn default_cloud() -> DenseGrid {
 }
 
 /// SplitMix64: a small, well-mixed generator for placing blobs.
-struct SplitMix(u64);
+pub(crate) struct SplitMix(pub(crate) u64);
 
 impl SplitMix {
-    fn next_u64(&mut self) -> u64 {
+    pub(crate) fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -30,7 +30,7 @@ impl SplitMix {
     }
 
     /// Uniform in [lo, hi).
-    fn range(&mut self, lo: f32, hi: f32) -> f32 {
+    pub(crate) fn range(&mut self, lo: f32, hi: f32) -> f32 {
         lo + (hi - lo) * ((self.next_u64() >> 40) as f32 / (1u64 << 24) as f32)
     }
 }
@@ -65,7 +65,7 @@ fn value_noise(p: [f32; 3], seed: u64) -> f32 {
 }
 
 /// Fractal sum of `octaves` value-noise octaves, in [0, 1).
-fn fbm(p: [f32; 3], octaves: u32, seed: u64) -> f32 {
+pub(crate) fn fbm(p: [f32; 3], octaves: u32, seed: u64) -> f32 {
     let (mut sum, mut amp, mut norm, mut freq) = (0.0, 0.5, 0.0, 1.0);
     for o in 0..octaves {
         sum += amp * value_noise(p.map(|v| v * freq), seed.wrapping_add(o as u64 * 7919));
@@ -76,7 +76,7 @@ fn fbm(p: [f32; 3], octaves: u32, seed: u64) -> f32 {
     sum / norm
 }
 
-fn smoothstep(e0: f32, e1: f32, x: f32) -> f32 {
+pub(crate) fn smoothstep(e0: f32, e1: f32, x: f32) -> f32 {
     let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
     t * t * (3.0 - 2.0 * t)
 }

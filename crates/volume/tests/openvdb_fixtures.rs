@@ -1,6 +1,6 @@
 //! The OpenVDB reader against files written by the real OpenVDB library
 //! (`tests/fixtures/vdb/make_fixtures.py` and `write_cpp_fixtures.cpp` there), compared with what
-//! that library reads back.
+//! that library reads back; and files our own writer wrote, against the library's reading of them.
 
 use mrpnn_volume::{DenseGrid, load, openvdb};
 use serde_json::Value;
@@ -202,5 +202,20 @@ fn truncated_and_corrupt_files_give_errors_not_panics() {
         let mut b = bytes.clone();
         b[i] ^= 0x5a;
         let _ = openvdb::parse(path, &b);
+    }
+}
+
+/// Files our writer wrote (openvdb_write.rs checks it still writes these bytes, and that our
+/// reader reads back exactly what was written): OpenVDB's library read the same active voxels,
+/// values and sum in each, so the library reads what we wrote.
+#[test]
+fn reads_our_written_files_as_openvdb_does() {
+    for name in [
+        "written_blosc.vdb",
+        "written_zip.vdb",
+        "written_uncompressed.vdb",
+        "written_half.vdb",
+    ] {
+        check(name, &load(&fixture(name)).unwrap());
     }
 }

@@ -1,6 +1,7 @@
 //! A reader of OpenVDB `.vdb` files (file format 222 and later: OpenVDB 3.0 onwards), written
 //! from the format as the OpenVDB library reads it (`io/Archive.cc`, `tree/RootNode.h`,
-//! `tree/InternalNode.h`, `tree/LeafNode.h`, `io/Compression.h`).
+//! `tree/InternalNode.h`, `tree/LeafNode.h`, `io/Compression.h`), and a writer of sparse ones
+//! ([`write`], [`write_file`]; `write.rs` says what it writes).
 //!
 //! What it reads: scalar `float` and `double` trees of the standard `5_4_3` layout, also saved as
 //! half floats (`_HalfFloat`), with no, zlib or Blosc compression and active-mask compression;
@@ -14,12 +15,36 @@ mod codec;
 mod densify;
 mod header;
 mod tree;
+mod write;
 
 pub use header::{GridEntry, VdbFile, read_header};
+pub use write::{VdbCompression, VdbOptions, write};
 
-use crate::{DenseGrid, MAX_VOXELS, VolumeError};
+use crate::{DenseGrid, MAX_VOXELS, SparseGrid, VolumeError};
 use std::path::Path;
 use tree::read_grid;
+
+/// Writes `grid` to the `.vdb` file `path` (through a `.partial` sibling and a rename, so a
+/// failed write leaves no half file), calling `progress(leaves written, leaves)`.
+pub fn write_file(
+    grid: &SparseGrid,
+    options: VdbOptions,
+    path: &Path,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<(), VolumeError> {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".partial");
+    let tmp = std::path::PathBuf::from(tmp);
+    let file = std::fs::File::create(&tmp).map_err(|e| VolumeError::io(&tmp, e))?;
+    let mut out = std::io::BufWriter::with_capacity(1 << 20, file);
+    if let Err(e) = write(grid, options, &mut out, progress) {
+        drop(out);
+        let _ = std::fs::remove_file(&tmp);
+        return Err(VolumeError::io(&tmp, e));
+    }
+    drop(out);
+    std::fs::rename(&tmp, path).map_err(|e| VolumeError::io(path, e))
+}
 
 /// Parses a `.vdb` file's bytes and returns its density grid: the grid named `density`, or else
 /// the only scalar grid.

@@ -1,0 +1,201 @@
+//! A sparse density grid: 8^3 leaves (OpenVDB's leaf nodes) keyed by their origin, each with
+//! the mask of its active voxels, so that a volume costs memory by its active voxels and not
+//! its bounding box. What the OpenVDB writer ([`crate::openvdb::write`]) takes, and what large
+//! procedural volumes are built as.
+
+use crate::{DenseGrid, VolumeError};
+use std::collections::BTreeMap;
+
+/// Voxels along a leaf's side.
+pub const LEAF_SIDE: i32 = 8;
+/// Voxels in a leaf.
+pub const LEAF_VOXELS: usize = 512;
+
+/// One 8^3 block of voxels. Voxel `i` is at `origin + (i >> 6, (i >> 3) & 7, i & 7)`
+/// (x slowest, as OpenVDB orders a leaf).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Leaf {
+    /// Bit `i` set: voxel `i` is active.
+    pub mask: [u64; 8],
+    /// The densities (inactive voxels hold 0, the background).
+    pub values: Box<[f32; LEAF_VOXELS]>,
+}
+
+impl Leaf {
+    /// A leaf of `values` whose active voxels are those above zero; `None` if there are none.
+    pub fn from_values(values: Box<[f32; LEAF_VOXELS]>) -> Option<Leaf> {
+        let mut mask = [0u64; 8];
+        for (i, v) in values.iter().enumerate() {
+            if *v > 0.0 {
+                mask[i >> 6] |= 1 << (i & 63);
+            }
+        }
+        mask.iter()
+            .any(|w| *w != 0)
+            .then_some(Leaf { mask, values })
+    }
+
+    /// Active voxels.
+    pub fn active(&self) -> u64 {
+        self.mask.iter().map(|w| w.count_ones() as u64).sum()
+    }
+}
+
+/// A sparse grid of non-negative, finite densities: leaves by origin (multiples of 8, index
+/// space), the background 0, and the physical size of a voxel per axis.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SparseGrid {
+    voxel_size: [f64; 3],
+    leaves: BTreeMap<[i32; 3], Leaf>,
+}
+
+impl SparseGrid {
+    /// An empty grid whose voxels have the given physical size per axis.
+    pub fn new(voxel_size: [f64; 3]) -> Result<SparseGrid, VolumeError> {
+        if voxel_size.iter().any(|v| !v.is_finite() || *v <= 0.0) {
+            return Err(VolumeError::InvalidGrid {
+                path: None,
+                problem: format!("voxel size {voxel_size:?}: each must be finite and > 0"),
+            });
+        }
+        Ok(SparseGrid {
+            voxel_size,
+            leaves: BTreeMap::new(),
+        })
+    }
+
+    /// The grid of `dense`'s voxels above zero, the dense box at index origin (0, 0, 0).
+    pub fn from_dense(dense: &DenseGrid) -> SparseGrid {
+        let mut out = SparseGrid::new(dense.voxel_size()).expect("a dense grid's voxel size");
+        let [nx, ny, nz] = dense.dims();
+        let side = LEAF_SIDE as usize;
+        for ox in (0..nx).step_by(side) {
+            for oy in (0..ny).step_by(side) {
+                for oz in (0..nz).step_by(side) {
+                    let mut values = Box::new([0f32; LEAF_VOXELS]);
+                    for (i, v) in values.iter_mut().enumerate() {
+                        let (x, y, z) = (ox + (i >> 6), oy + ((i >> 3) & 7), oz + (i & 7));
+                        if x < nx && y < ny && z < nz {
+                            *v = dense.get(x, y, z);
+                        }
+                    }
+                    if let Some(leaf) = Leaf::from_values(values) {
+                        out.leaves.insert([ox, oy, oz].map(|c| c as i32), leaf);
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// Puts `leaf` at `origin` (each a multiple of 8), replacing what was there; its values
+    /// must be finite and non-negative, and zero where inactive.
+    pub fn insert(&mut self, origin: [i32; 3], leaf: Leaf) -> Result<(), VolumeError> {
+        let invalid = |problem: String| VolumeError::InvalidGrid {
+            path: None,
+            problem,
+        };
+        if origin.iter().any(|c| c.rem_euclid(LEAF_SIDE) != 0) {
+            return Err(invalid(format!(
+                "leaf origin {origin:?} is not a multiple of 8"
+            )));
+        }
+        for (i, &v) in leaf.values.iter().enumerate() {
+            let active = leaf.mask[i >> 6] >> (i & 63) & 1 == 1;
+            if !v.is_finite() || v < 0.0 || (!active && v != 0.0) {
+                return Err(invalid(format!(
+                    "leaf at {origin:?}, voxel {i}: {v} ({}); densities must be finite and >= 0, and 0 where inactive",
+                    if active { "active" } else { "inactive" }
+                )));
+            }
+        }
+        self.leaves.insert(origin, leaf);
+        Ok(())
+    }
+
+    /// The physical size of a voxel per axis.
+    pub fn voxel_size(&self) -> [f64; 3] {
+        self.voxel_size
+    }
+
+    /// The leaves in origin order (x, then y, then z).
+    pub fn leaves(&self) -> impl Iterator<Item = (&[i32; 3], &Leaf)> {
+        self.leaves.iter()
+    }
+
+    /// The leaf at `origin`, if any.
+    pub fn leaf(&self, origin: [i32; 3]) -> Option<&Leaf> {
+        self.leaves.get(&origin)
+    }
+
+    /// Number of leaves.
+    pub fn leaf_count(&self) -> usize {
+        self.leaves.len()
+    }
+
+    /// Active voxels over all leaves.
+    pub fn active_voxels(&self) -> u64 {
+        self.leaves.values().map(Leaf::active).sum()
+    }
+
+    /// The inclusive index box of the active voxels; `None` for an empty grid.
+    pub fn active_bounds(&self) -> Option<([i32; 3], [i32; 3])> {
+        let mut lo = [i32::MAX; 3];
+        let mut hi = [i32::MIN; 3];
+        for (origin, leaf) in &self.leaves {
+            for i in 0..LEAF_VOXELS {
+                if leaf.mask[i >> 6] >> (i & 63) & 1 == 1 {
+                    let p = [
+                        origin[0] + (i >> 6) as i32,
+                        origin[1] + ((i >> 3) & 7) as i32,
+                        origin[2] + (i & 7) as i32,
+                    ];
+                    for a in 0..3 {
+                        lo[a] = lo[a].min(p[a]);
+                        hi[a] = hi[a].max(p[a]);
+                    }
+                }
+            }
+        }
+        (lo[0] <= hi[0]).then_some((lo, hi))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_dense_grid_keeps_its_nonzero_voxels_only() {
+        let mut data = vec![0f32; 20 * 9 * 3];
+        data[0] = 0.5;
+        data[19 + 20 * (8 + 9 * 2)] = 2.0;
+        let dense = DenseGrid::new([20, 9, 3], data).unwrap();
+        let sparse = SparseGrid::from_dense(&dense);
+        assert_eq!(sparse.leaf_count(), 2);
+        assert_eq!(sparse.active_voxels(), 2);
+        assert_eq!(sparse.active_bounds(), Some(([0, 0, 0], [19, 8, 2])));
+        let (origin, leaf) = sparse.leaves().last().unwrap();
+        assert_eq!(*origin, [16, 8, 0]);
+        assert_eq!(leaf.values[(3 << 6) | 2], 2.0);
+    }
+
+    #[test]
+    fn bad_leaves_are_refused_with_the_reason() {
+        let mut grid = SparseGrid::new([1.0; 3]).unwrap();
+        let mut values = Box::new([0f32; LEAF_VOXELS]);
+        values[7] = 1.0;
+        let leaf = Leaf::from_values(values).unwrap();
+        let e = grid.insert([4, 0, 0], leaf.clone()).unwrap_err();
+        assert!(e.to_string().contains("multiple of 8"), "{e}");
+        let mut nan = leaf.clone();
+        nan.values[7] = f32::NAN;
+        let e = grid.insert([0, 0, 0], nan).unwrap_err();
+        assert!(e.to_string().contains("voxel 7: NaN"), "{e}");
+        let mut stray = leaf;
+        stray.values[8] = 0.5;
+        let e = grid.insert([0, 0, 0], stray).unwrap_err();
+        assert!(e.to_string().contains("inactive"), "{e}");
+        assert!(SparseGrid::new([1.0, 0.0, 1.0]).is_err());
+    }
+}
