@@ -1,4 +1,5 @@
 #import shared/common
+#import shared/medium
 #import features/lookups_exact
 
 // Density mips (algorithm.md section 2): level 0 is the input grid resampled to 256^3 (each level-0
@@ -22,8 +23,8 @@ struct ResampleParams {
     _pad: f32,
 }
 
-// The level read (the input density for resample_level0, the finer level for reduce) and the
-// level written.
+// The level read (the input's bricks, the medium's atlas, for resample_level0, which finds
+// them through the medium's brick index; the finer level for reduce) and the level written.
 @group(0) @binding(0) var read_level: texture_3d<f32>;
 @group(0) @binding(1) var write_level: texture_storage_3d<r32float, write>;
 @group(0) @binding(2) var<uniform> params: ResampleParams;
@@ -31,13 +32,17 @@ struct ResampleParams {
 @group(0) @binding(3) var clamp_edge: sampler;
 
 // The input's value at unit-cube point p: trilinear with clamp to the edge inside the grid's
-// box (so a constant grid stays constant), zero outside it.
+// box (so a constant grid stays constant), zero outside it; read from the bricks.
 fn input_density(p: vec3<f32>) -> f32 {
     let rel = p - params.grid_min;
     if (any(rel < vec3<f32>(0.0f)) || any(rel > params.grid_size)) {
         return 0.0f;
     }
-    return sample_clamp(read_level, clamp_edge, rel * params.grid_scale);
+    let a = atlas_point(rel * params.grid_scale);
+    if (a.x < 0.0f) {
+        return 0.0f;
+    }
+    return sample_clamp(read_level, clamp_edge, a);
 }
 
 @compute @workgroup_size(4, 4, 4)

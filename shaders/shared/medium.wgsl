@@ -1,10 +1,13 @@
 #import shared/common
 #import shared/random
+#import generated/constants
 
-// The medium of the Monte Carlo passes (Role::Medium, group 1): the full-resolution density, a majorant grid
-// of coarse maxima for empty-space skipping, and free-path sampling (delta tracking) and
-// transmittance estimation (ratio tracking) through it. Host side:
-// crates/render/src/shared/medium.rs (`MediumBindings`, `MediumParams`).
+// The medium of the Monte Carlo passes (Role::Medium, group 1): the full-resolution density,
+// kept sparse as bricks in an atlas (BRICK_SIDE^3 voxels each, stored with a one-voxel apron so
+// that a trilinear read never leaves its brick; a brick whose stored voxels are all zero is not
+// stored), a majorant grid of coarse maxima for empty-space skipping, and free-path sampling
+// (delta tracking) and transmittance estimation (ratio tracking) through it. Host side:
+// crates/render/src/shared/medium.rs (`MediumBindings`, `MediumParams`, `Bricks`).
 
 struct MediumParams {
     // The grid's box in the unit cube.
@@ -20,13 +23,56 @@ struct MediumParams {
     max_track_steps: u32,
     // Majorant cells per axis.
     majorant_dims: vec3<u32>,
-    _pad: u32,
+    _pad0: u32,
+    // Bricks per axis over the grid (the brick index's size).
+    brick_cells: vec3<u32>,
+    _pad1: u32,
+    // Brick slots per axis of the atlas.
+    atlas_bricks: vec3<u32>,
+    _pad2: u32,
+    // 1 / the atlas's texels per axis.
+    inv_atlas_texels: vec3<f32>,
+    _pad3: u32,
 }
 
-@group(1) @binding(0) var density_tex: texture_3d<f32>;
+// The stored bricks, BRICK_STORED^3 texels each.
+@group(1) @binding(0) var atlas: texture_3d<f32>;
 @group(1) @binding(1) var density_sampler: sampler;
 @group(1) @binding(2) var majorant_tex: texture_3d<f32>;
 @group(1) @binding(3) var<uniform> medium: MediumParams;
+// Per brick of the grid: 0 if not stored, else 1 + its slot in the atlas.
+@group(1) @binding(4) var brick_index: texture_3d<u32>;
+
+// The offset from grid point q (voxel-corner coordinates, [0, grid_dims]) to the atlas point
+// (texel corners) whose trilinear read equals the dense grid's clamp-to-edge read at q, for
+// every q in the brick `cell` (and a voxel beyond it); a negative x where that brick is not
+// stored (its density is zero wherever a read in it reaches).
+fn brick_offset(cell: vec3<u32>) -> vec3<f32> {
+    let stored = textureLoad(brick_index, cell, 0i).x;
+    if (stored == 0u) {
+        return vec3<f32>(-1e30f);
+    }
+    let s = stored - 1u;
+    let n = medium.atlas_bricks;
+    let slot = vec3<u32>(s % n.x, (s / n.x) % n.y, s / (n.x * n.y));
+    // The brick's first stored voxel is the grid's cell * BRICK_SIDE - 1.
+    return vec3<f32>(slot * BRICK_STORED) - vec3<f32>(cell * BRICK_SIDE) + vec3<f32>(1.0f);
+}
+
+// The brick holding grid point q.
+fn brick_of(q: vec3<f32>) -> vec3<u32> {
+    return min(vec3<u32>(max(q, vec3<f32>(0.0f)) / f32(BRICK_SIDE)), medium.brick_cells - vec3<u32>(1u));
+}
+
+// The atlas point read for grid point q (see `brick_offset`; negative x: zero density).
+fn atlas_point(q: vec3<f32>) -> vec3<f32> {
+    return brick_offset(brick_of(q)) + q;
+}
+
+// The atlas's trilinear read at atlas point a.
+fn atlas_read(a: vec3<f32>) -> f32 {
+    return textureSampleLevel(atlas, density_sampler, a * medium.inv_atlas_texels, 0.0f).x;
+}
 
 // rho at world point p: trilinear, clamped to the edge voxels inside the grid's box, zero outside.
 fn density_at(p: vec3<f32>) -> f32 {
@@ -34,7 +80,11 @@ fn density_at(p: vec3<f32>) -> f32 {
     if (any(uvw < vec3<f32>(0.0f)) || any(uvw > vec3<f32>(1.0f))) {
         return 0.0f;
     }
-    return textureSampleLevel(density_tex, density_sampler, uvw, 0.0f).x;
+    let a = atlas_point(uvw * medium.grid_dims);
+    if (a.x < 0.0f) {
+        return 0.0f;
+    }
+    return atlas_read(a);
 }
 
 // Entry and exit distances of the ray o + t d through the grid's box (t0 > t1: miss).
@@ -90,11 +140,21 @@ fn track(o: vec3<f32>, d: vec3<f32>, t_max: f32, mode: u32) -> Track {
             t_delta[a] = medium.block / abs(dq[a]);
         }
     }
+    // Majorant cells divide the bricks, so each lies in one brick: its atlas offset is found
+    // once per cell (a cell with a majorant above zero has its brick stored).
+    // Consecutive cells often share a brick: its offset is looked up again only on a change.
+    var brick = vec3<u32>(4294967295u);
+    var offset = vec3<f32>(0.0f);
     var steps = 0u;
     loop {
         let t_cell_end = min(min(min(t_next.x, t_next.y), t_next.z), t_end);
         let sigma_maj = medium.density_scale * textureLoad(majorant_tex, cell, 0i).x;
         if (sigma_maj > 0.0f) {
+            let b = vec3<u32>(cell) * u32(medium.block) / BRICK_SIDE;
+            if (any(b != brick)) {
+                brick = b;
+                offset = brick_offset(b);
+            }
             loop {
                 t = t - log(1.0f - rand()) / sigma_maj;
                 steps = steps + 1u;
@@ -102,7 +162,7 @@ fn track(o: vec3<f32>, d: vec3<f32>, t_max: f32, mode: u32) -> Track {
                     break;
                 }
                 result.lookups = result.lookups + 1u;
-                let sigma = medium.density_scale * density_at(o + t * d);
+                let sigma = medium.density_scale * atlas_read(offset + q0 + t * dq);
                 if (mode == 0u) {
                     if (rand() * sigma_maj < sigma) {
                         result.t = t;

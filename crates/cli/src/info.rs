@@ -55,13 +55,26 @@ pub fn run(source: &str) -> Result<(), Box<dyn std::error::Error>> {
         "placement in the unit cube: [{:.4}, {:.4}, {:.4}] .. [{:.4}, {:.4}, {:.4}]",
         p.min[0], p.min[1], p.min[2], p.max[0], p.max[1], p.max[2]
     );
-    let full = (nx * ny * nz) as u64 * 4;
-    let total = sizes::gpu_memory_bytes(grid.dims());
+    let bricks = mrpnn_render::Bricks::of_dense(&grid);
+    // wgpu's default 3D texture limit, which the renderer requests.
+    let medium = bricks.gpu_bytes(8, 2048).ok_or_else(|| {
+        format!(
+            "its {} non-empty bricks of {}^3 voxels do not fit a GPU's 2048^3 texture atlas",
+            bricks.count(),
+            mrpnn_render::BRICK_SIDE
+        )
+    })?;
+    let total = sizes::gpu_memory_bytes(medium);
+    let dense = (nx * ny * nz) as u64 * 4;
     println!(
-        "GPU memory: {} (density {} + mips, transmittance fields and phase LUT {})",
+        "GPU memory: {} (density {} in {} bricks of {}^3, {:.2} bytes per active voxel, against {} dense; + mips, transmittance fields and phase LUT {})",
         mib(total),
-        mib(full),
-        mib(total - full)
+        mib(medium),
+        bricks.count(),
+        mrpnn_render::BRICK_SIDE,
+        medium as f64 / grid.active_voxels().max(1) as f64,
+        mib(dense),
+        mib(total - medium)
     );
     Ok(())
 }

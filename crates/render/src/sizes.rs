@@ -33,14 +33,13 @@ fn chain_voxels(base: u32, levels: u32) -> u64 {
         .sum()
 }
 
-/// GPU memory the renderer needs for a grid of `dims` voxels, bytes: the full-resolution
-/// density texture plus the mips, the sun's transmittance fields and their optical depths, and
-/// the phase LUT (all f32).
-pub fn gpu_memory_bytes(dims: [usize; 3]) -> u64 {
-    let full = dims.iter().map(|&d| d as u64).product::<u64>();
-    size_of::<f32>() as u64
-        * (full
-            + chain_voxels(MIP0_RESOLUTION, MIP_LEVELS)
-            + 2 * chain_voxels(TRANSMITTANCE_RESOLUTION, TRANSMITTANCE_LEVELS)
-            + (PHASE_LUT_RESOLUTION as u64).pow(2))
+/// GPU memory the renderer needs for a medium of `medium_bytes` (its bricks, brick index and
+/// majorant grid, `Bricks::gpu_bytes`), bytes: the medium plus the mips, the sun's
+/// transmittance fields and their optical depths, and the phase LUT (all f32).
+pub fn gpu_memory_bytes(medium_bytes: u64) -> u64 {
+    medium_bytes
+        + size_of::<f32>() as u64
+            * (chain_voxels(MIP0_RESOLUTION, MIP_LEVELS)
+                + 2 * chain_voxels(TRANSMITTANCE_RESOLUTION, TRANSMITTANCE_LEVELS)
+                + (PHASE_LUT_RESOLUTION as u64).pow(2))
 }

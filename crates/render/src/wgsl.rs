@@ -130,13 +130,19 @@ pub fn constants() -> String {
          // The density feature is ln(1 + eps rho / DENSITY_NORMALISER) (crates/nn).\n\
          const DENSITY_NORMALISER: f32 = {};\n\
          // Light slots of the frame's table (crates/render/src/shared/lights.rs).\n\
-         const MAX_LIGHT_SLOTS: u32 = {}u;\n\n\
+         const MAX_LIGHT_SLOTS: u32 = {}u;\n\
+         // The sparse medium's bricks (crates/render/src/shared/medium.rs): voxels per side,\n\
+         // and texels stored per side (a one-voxel apron each way).\n\
+         const BRICK_SIDE: u32 = {}u;\n\
+         const BRICK_STORED: u32 = {}u;\n\n\
          {}",
         crate::mrpnn::layout::wgsl(),
         sizes::PHASE_LUT_RESOLUTION,
         f32_literal(sizes::PHASE_LUT_MAX_HALF_ANGLE),
         f32_literal(mrpnn_nn::DENSITY_NORMALISER),
         crate::shared::lights::MAX_LIGHT_SLOTS,
+        crate::shared::medium::BRICK_SIDE,
+        crate::shared::medium::BRICK_STORED,
         crate::shared::counters::wgsl(),
     )
 }

@@ -138,6 +138,29 @@ impl SparseGrid {
         self.leaves.values().map(Leaf::active).sum()
     }
 
+    /// Voxels per axis of the active box ([`Self::active_bounds`]; 1 x 1 x 1 when empty).
+    pub fn dims(&self) -> [usize; 3] {
+        match self.active_bounds() {
+            Some((lo, hi)) => [0, 1, 2].map(|a| (hi[a] - lo[a] + 1) as usize),
+            None => [1; 3],
+        }
+    }
+
+    /// Where the active box sits in the renderer's unit cube (as a dense grid of that box).
+    pub fn placement(&self) -> crate::Placement {
+        let d = self.dims();
+        crate::Placement::fit([0, 1, 2].map(|a| d[a] as f64 * self.voxel_size[a]))
+    }
+
+    /// The density of voxel `p` (index space; 0 where no leaf is).
+    pub fn get(&self, p: [i32; 3]) -> f32 {
+        self.leaves
+            .get(&p.map(|v| v & !(LEAF_SIDE - 1)))
+            .map_or(0.0, |l| {
+                l.values[(((p[0] & 7) << 6) | ((p[1] & 7) << 3) | (p[2] & 7)) as usize]
+            })
+    }
+
     /// The inclusive index box of the active voxels; `None` for an empty grid.
     pub fn active_bounds(&self) -> Option<([i32; 3], [i32; 3])> {
         let mut lo = [i32::MAX; 3];

@@ -6,6 +6,7 @@ use super::lookups::FeatureLookups;
 use crate::gpu::bind::{Bindings, bind_group};
 use crate::gpu::kernel::{Dispatch, Kernel};
 use crate::gpu::recorder::Recorder;
+use crate::shared::medium::MediumBindings;
 use crate::twin::trilinear_clamp;
 use crate::{GpuContext, RenderError, VolumeGpu, sizes, wgsl};
 use bytemuck::{Pod, Zeroable};
@@ -17,7 +18,8 @@ pub const PASS: &str = "density mips";
 bind_group! {
     /// Both entry points' bindings (`features/density_mips.wgsl`).
     pub struct DensityMipsBindings in "features/density_mips" as Pass {
-        /// The level read: the input density (resample_level0) or the finer level (reduce).
+        /// The level read: the input's bricks (resample_level0, the medium's atlas, found
+        /// through the medium group's brick index) or the finer level (reduce).
         read_level: Texture3d,
         /// The level written.
         write_level: StorageTexture3dR32,
@@ -103,8 +105,9 @@ impl DensityMips {
         let lookups = FeatureLookups::new(ctx, false)?;
         let module = wgsl::compose_with("features/density_mips", &[lookups.alias])?;
         let layouts = [DensityMipsBindings::layout()];
+        let with_medium = [DensityMipsBindings::layout(), MediumBindings::layout()];
         Ok(DensityMips {
-            resample: ctx.kernel(&module, "resample_level0", &layouts)?,
+            resample: ctx.kernel(&module, "resample_level0", &with_medium)?,
             reduce: ctx.kernel(&module, "reduce", &layouts)?,
             lookups,
         })
@@ -121,13 +124,19 @@ impl DensityMips {
         let params = ctx.uniform("resample params", &ResampleParams::for_volume(volume));
         let level0 = level_view(mips, 0);
         let group = ctx.group(DensityMipsBindings {
-            read_level: &volume.density_view,
+            read_level: volume.atlas(),
             write_level: &level0,
             params: &params,
             clamp_edge: &self.lookups.sampler,
         });
+        let medium = volume.medium_group(ctx, 0.0);
         let n = sizes::MIP0_RESOLUTION;
-        rec.dispatch(PASS, &self.resample, &[&group], Dispatch::Covering([n; 3]));
+        rec.dispatch(
+            PASS,
+            &self.resample,
+            &[&group, &medium],
+            Dispatch::Covering([n; 3]),
+        );
         for level in 1..sizes::MIP_LEVELS {
             let finer = level_view(mips, level - 1);
             let coarser = level_view(mips, level);

@@ -19,6 +19,8 @@ pub enum Slot {
     Texture1d,
     /// `texture_3d<f32>` (filterable).
     Texture3d,
+    /// `texture_3d<u32>`.
+    Texture3dUint,
     /// `texture_2d<f32>` (filterable).
     Texture2d,
     /// A filtering `sampler`.
@@ -124,6 +126,11 @@ impl Slot {
         match self {
             Slot::Texture1d => texture(TextureViewDimension::D1),
             Slot::Texture3d => texture(TextureViewDimension::D3),
+            Slot::Texture3dUint => B::Texture {
+                sample_type: wgpu::TextureSampleType::Uint,
+                view_dimension: TextureViewDimension::D3,
+                multisampled: false,
+            },
             Slot::Texture2d => texture(TextureViewDimension::D2),
             Slot::Sampler => B::Sampler(wgpu::SamplerBindingType::Filtering),
             Slot::StorageTexture3dR32 => {
@@ -308,6 +315,9 @@ pub fn declared_bindings(module: &naga::Module) -> Result<Vec<Declared>, String>
                 use naga::{ImageClass as C, ImageDimension as D, StorageFormat as F};
                 match (dim, class) {
                     (D::D1, C::Sampled { .. }) => Slot::Texture1d,
+                    (D::D3, C::Sampled { kind, .. }) if *kind == naga::ScalarKind::Uint => {
+                        Slot::Texture3dUint
+                    }
                     (D::D3, C::Sampled { .. }) => Slot::Texture3d,
                     (D::D2, C::Sampled { .. }) => Slot::Texture2d,
                     (D::D3, C::Storage { format, .. }) if *format == F::R32Float => {

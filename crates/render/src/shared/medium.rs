@@ -1,24 +1,28 @@
-//! A density grid on the GPU: the full-resolution density texture with its sampler, and the
-//! majorant grid that Monte Carlo passes use to skip empty space; together the medium of
-//! `shaders/shared/medium.wgsl` ([`MediumBindings`]).
+//! A density grid on the GPU, sparse: its non-empty bricks in an atlas with their index
+//! ([`Bricks`]), read through a trilinear sampler, and the majorant grid that Monte Carlo passes
+//! use to skip empty space; together the medium of `shaders/shared/medium.wgsl`
+//! ([`MediumBindings`]). GPU memory grows with the bricks holding density, not the grid's box.
 
 use crate::gpu::bind::{Group, bind_group};
 use crate::{GpuContext, RenderError};
 use bytemuck::{Pod, Zeroable};
-use mrpnn_volume::DenseGrid;
+use mrpnn_volume::sparse::Leaf;
+use mrpnn_volume::{DenseGrid, SparseGrid};
 use std::hash::{Hash, Hasher};
 
 bind_group! {
     /// The medium every Monte Carlo pass tracks through (`shared/medium.wgsl`).
     pub struct MediumBindings in "shared/medium" as Medium {
-        /// The full-resolution density.
-        density_tex: Texture3d,
+        /// The stored bricks (r32float).
+        atlas: Texture3d,
         /// Its trilinear, clamp-to-edge sampler.
         density_sampler: Sampler,
         /// The majorant grid (maxima of coarse cells).
         majorant_tex: Texture3d,
         /// [`MediumParams`].
         medium: Uniform,
+        /// Per brick: 0, or 1 + its atlas slot (r32uint).
+        brick_index: Texture3dUint,
     }
 }
 
@@ -41,7 +45,19 @@ pub struct MediumParams {
     /// Majorant cells per axis.
     pub majorant_dims: [u32; 3],
     /// Padding.
-    pub _pad: u32,
+    pub _pad0: u32,
+    /// Bricks per axis over the grid.
+    pub brick_cells: [u32; 3],
+    /// Padding.
+    pub _pad1: u32,
+    /// Brick slots per axis of the atlas.
+    pub atlas_bricks: [u32; 3],
+    /// Padding.
+    pub _pad2: u32,
+    /// 1 / the atlas's texels per axis.
+    pub inv_atlas_texels: [f32; 3],
+    /// Padding.
+    pub _pad3: u32,
 }
 
 crate::gpu_struct!(
@@ -55,7 +71,10 @@ crate::gpu_struct!(
         block,
         grid_dims,
         max_track_steps,
-        majorant_dims
+        majorant_dims,
+        brick_cells,
+        atlas_bricks,
+        inv_atlas_texels
     ]
 );
 
@@ -77,40 +96,332 @@ impl Default for Majorant {
 /// Caps every tracked ray's work: majorant-cell steps plus tentative collisions.
 pub const MAX_TRACK_STEPS: u32 = 1 << 20;
 
-/// The density texture, sampler and majorant grid of one volume.
+/// Voxels per side of a brick of the sparse medium.
+pub const BRICK_SIDE: u32 = 16;
+/// Texels stored per side of a brick: its voxels and a one-voxel apron each way (clamped to
+/// the grid's edge), so that a trilinear read anywhere in the brick stays in it.
+pub const BRICK_STORED: u32 = BRICK_SIDE + 2;
+const STORED: usize = BRICK_STORED as usize;
+const STORED_TEXELS: usize = STORED * STORED * STORED;
+
+/// A grid cut into bricks of [`BRICK_SIDE`]^3 voxels, the ones whose stored texels are not all
+/// zero kept (a brick left out is zero everywhere a trilinear read in it reaches).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Bricks {
+    /// Grid voxels per axis.
+    pub dims: [u32; 3],
+    /// Bricks per axis over the grid.
+    pub cells: [u32; 3],
+    /// Per brick (x fastest): 0, or 1 + its slot among the stored ones.
+    pub index: Vec<u32>,
+    /// The stored bricks' texels, [`BRICK_STORED`]^3 each (x fastest), in slot order.
+    pub stored: Vec<f32>,
+}
+
+impl Bricks {
+    /// The bricks of a dense grid.
+    pub fn of_dense(grid: &DenseGrid) -> Bricks {
+        let dims = grid.dims();
+        let side = BRICK_SIDE as usize;
+        let cells = dims.map(|d| d.div_ceil(side));
+        let mut index = vec![0u32; cells[0] * cells[1] * cells[2]];
+        let mut stored = Vec::new();
+        let mut brick = vec![0f32; STORED_TEXELS];
+        let clamp = |v: i64, n: usize| v.clamp(0, n as i64 - 1) as usize;
+        for cz in 0..cells[2] {
+            for cy in 0..cells[1] {
+                for cx in 0..cells[0] {
+                    let first = [cx, cy, cz].map(|c| (c * side) as i64 - 1);
+                    let mut any = false;
+                    for (t, v) in brick.iter_mut().enumerate() {
+                        let (x, y, z) = (t % STORED, (t / STORED) % STORED, t / (STORED * STORED));
+                        *v = grid.get(
+                            clamp(first[0] + x as i64, dims[0]),
+                            clamp(first[1] + y as i64, dims[1]),
+                            clamp(first[2] + z as i64, dims[2]),
+                        );
+                        any |= *v != 0.0;
+                    }
+                    if any {
+                        stored.extend_from_slice(&brick);
+                        index[cx + cells[0] * (cy + cells[1] * cz)] =
+                            (stored.len() / STORED_TEXELS) as u32;
+                    }
+                }
+            }
+        }
+        Bricks {
+            dims: dims.map(|d| d as u32),
+            cells: cells.map(|c| c as u32),
+            index,
+            stored,
+        }
+    }
+
+    /// The bricks of a sparse grid's active box (as [`Self::of_dense`] of that box densified,
+    /// without densifying it): only bricks within a voxel of a leaf are looked at.
+    pub fn of_sparse(grid: &SparseGrid) -> Bricks {
+        let Some((lo, hi)) = grid.active_bounds() else {
+            return Bricks::of_dense(&DenseGrid::new([1; 3], vec![0.0]).expect("one voxel"));
+        };
+        let dims = [0, 1, 2].map(|a| (hi[a] - lo[a] + 1) as u32);
+        let side = BRICK_SIDE as i32;
+        let cells = dims.map(|d| d.div_ceil(BRICK_SIDE));
+        // Bricks whose stored texels (a voxel beyond each face) meet a leaf.
+        let mut candidates = std::collections::BTreeSet::new();
+        for (origin, _) in grid.leaves() {
+            let first = [0, 1, 2].map(|a| ((origin[a] - 1 - lo[a]).max(0) / side) as u32);
+            let last = [0, 1, 2]
+                .map(|a| (((origin[a] + 8 - lo[a]).max(0) / side) as u32).min(cells[a] - 1));
+            for z in first[2]..=last[2] {
+                for y in first[1]..=last[1] {
+                    for x in first[0]..=last[0] {
+                        candidates.insert([z, y, x]);
+                    }
+                }
+            }
+        }
+        let mut index = vec![0u32; cells.iter().map(|c| *c as usize).product()];
+        let mut stored = Vec::new();
+        let mut brick = vec![0f32; STORED_TEXELS];
+        for [cz, cy, cx] in candidates {
+            let first = [cx, cy, cz].map(|c| c as i32 * side - 1);
+            // The leaves the brick's texels lie in, 4 per axis at most.
+            let base = [0, 1, 2].map(|a| (first[a] + lo[a]).clamp(lo[a], hi[a]) >> 3);
+            let mut near: [Option<&Leaf>; 64] = [None; 64];
+            for (i, slot) in near.iter_mut().enumerate() {
+                let o = [i % 4, (i / 4) % 4, i / 16].map(|v| v as i32);
+                *slot = grid.leaf([0, 1, 2].map(|a| (base[a] + o[a]) << 3));
+            }
+            let mut any = false;
+            for (t, v) in brick.iter_mut().enumerate() {
+                let local = [t % STORED, (t / STORED) % STORED, t / (STORED * STORED)];
+                let g = [0, 1, 2].map(|a| (first[a] + local[a] as i32 + lo[a]).clamp(lo[a], hi[a]));
+                let l = [0, 1, 2].map(|a| ((g[a] >> 3) - base[a]) as usize);
+                *v = near[l[0] + 4 * (l[1] + 4 * l[2])].map_or(0.0, |leaf| {
+                    leaf.values[(((g[0] & 7) << 6) | ((g[1] & 7) << 3) | (g[2] & 7)) as usize]
+                });
+                any |= *v != 0.0;
+            }
+            if any {
+                stored.extend_from_slice(&brick);
+                let c = cx + cells[0] * (cy + cells[1] * cz);
+                index[c as usize] = (stored.len() / STORED_TEXELS) as u32;
+            }
+        }
+        Bricks {
+            dims,
+            cells,
+            index,
+            stored,
+        }
+    }
+
+    /// Stored bricks.
+    pub fn count(&self) -> usize {
+        self.stored.len() / STORED_TEXELS
+    }
+
+    /// Bytes of GPU memory the medium of these bricks takes (atlas, index and the majorant
+    /// grid of cells of `block` voxels) on an adapter whose 3D textures are at most `max_side`
+    /// texels per axis; `None` if the atlas cannot hold them there.
+    pub fn gpu_bytes(&self, block: u32, max_side: u32) -> Option<u64> {
+        let slots = atlas_layout(self.count(), max_side)?;
+        let texels = |d: [u32; 3]| d.iter().map(|v| *v as u64).product::<u64>();
+        let majorants = texels(self.dims.map(|d| d.div_ceil(block)));
+        Some(4 * (texels(slots.map(|s| s * BRICK_STORED)) + texels(self.cells) + majorants))
+    }
+
+    fn brick(&self, slot: usize) -> &[f32] {
+        &self.stored[slot * STORED_TEXELS..(slot + 1) * STORED_TEXELS]
+    }
+
+    /// The trilinear, clamp-to-edge density at grid point `q` (voxel-corner coordinates, as
+    /// `uvw * dims`): `shared/medium.wgsl`'s `density_at` through `atlas_point`, equal to the
+    /// dense grid's read there.
+    pub fn trilinear(&self, q: [f32; 3]) -> f32 {
+        let side = BRICK_SIDE as f32;
+        let cell = [0, 1, 2].map(|a| ((q[a].max(0.0) / side) as u32).min(self.cells[a] - 1));
+        let c = cell[0] + self.cells[0] * (cell[1] + self.cells[1] * cell[2]);
+        let stored = self.index[c as usize];
+        if stored == 0 {
+            return 0.0;
+        }
+        let brick = self.brick(stored as usize - 1);
+        let local = [0, 1, 2].map(|a| q[a] - (cell[a] * BRICK_SIDE) as f32 + 1.0 - 0.5);
+        let base = local.map(|v| v.floor());
+        let w = [0, 1, 2].map(|a| local[a] - base[a]);
+        let at = |x: usize, y: usize, z: usize| brick[x + STORED * (y + STORED * z)];
+        let b = base.map(|v| (v as usize).min(STORED - 2));
+        let mut sum = 0.0;
+        for corner in 0..8usize {
+            let d = [corner & 1, (corner >> 1) & 1, corner >> 2];
+            let weight = (0..3)
+                .map(|a| if d[a] == 1 { w[a] } else { 1.0 - w[a] })
+                .product::<f32>();
+            sum += weight * at(b[0] + d[0], b[1] + d[1], b[2] + d[2]);
+        }
+        sum
+    }
+
+    /// The majorant grid for cells of `block` voxels (a divisor of [`BRICK_SIDE`], or the
+    /// longest axis for one global cell), as [`majorant_grid`] computes it from the dense grid:
+    /// each cell's maximum over its voxels and their one-voxel neighbourhood, which are its
+    /// brick's stored texels. Returns the cell counts per axis and the maxima, x fastest.
+    pub fn majorants(&self, block: u32) -> ([u32; 3], Vec<f32>) {
+        let cells = self.dims.map(|d| d.div_ceil(block));
+        let mut out = vec![0f32; cells.iter().map(|c| *c as usize).product()];
+        if cells == [1; 3] {
+            out[0] = self.stored.iter().fold(0.0f32, |m, v| m.max(*v));
+            return (cells, out);
+        }
+        assert!(
+            BRICK_SIDE.is_multiple_of(block),
+            "majorant cells divide bricks"
+        );
+        let per = BRICK_SIDE / block;
+        let b = block as usize;
+        for (c, stored) in self.index.iter().enumerate() {
+            if *stored == 0 {
+                continue;
+            }
+            let brick = self.brick(*stored as usize - 1);
+            let c = c as u32;
+            let cell = [
+                c % self.cells[0],
+                (c / self.cells[0]) % self.cells[1],
+                c / (self.cells[0] * self.cells[1]),
+            ];
+            for k in 0..per * per * per {
+                let sub = [k % per, (k / per) % per, k / (per * per)];
+                let m = [0, 1, 2].map(|a| cell[a] * per + sub[a]);
+                if (0..3).any(|a| m[a] >= cells[a]) {
+                    continue;
+                }
+                // Cell m spans voxels [m b - 1, m b + b] of the grid: texels [sub b, sub b + b + 1].
+                let lo = sub.map(|s| s as usize * b);
+                let mut max = 0f32;
+                for z in lo[2]..=lo[2] + b + 1 {
+                    for y in lo[1]..=lo[1] + b + 1 {
+                        for x in lo[0]..=lo[0] + b + 1 {
+                            max = max.max(brick[x + STORED * (y + STORED * z)]);
+                        }
+                    }
+                }
+                let i = m[0] + cells[0] * (m[1] + cells[1] * m[2]);
+                out[i as usize] = max;
+            }
+        }
+        (cells, out)
+    }
+}
+
+/// The bricks, sampler and majorant grid of one volume on the GPU.
 pub struct VolumeGpu {
-    density: wgpu::Texture,
-    pub(crate) density_view: wgpu::TextureView,
+    atlas_view: wgpu::TextureView,
+    index_view: wgpu::TextureView,
     sampler: wgpu::Sampler,
     majorant_view: wgpu::TextureView,
     key: u64,
     medium: MediumParams,
     majorant: Majorant,
+    bytes: u64,
+    bricks: usize,
 }
 
-fn r32f_3d(ctx: &GpuContext, label: &str, dims: [u32; 3], data: &[f32]) -> wgpu::Texture {
-    let size = wgpu::Extent3d {
-        width: dims[0],
-        height: dims[1],
-        depth_or_array_layers: dims[2],
-    };
-    let t = ctx.device.create_texture(&wgpu::TextureDescriptor {
+fn texture_3d(
+    ctx: &GpuContext,
+    label: &str,
+    dims: [u32; 3],
+    format: wgpu::TextureFormat,
+) -> wgpu::Texture {
+    ctx.device.create_texture(&wgpu::TextureDescriptor {
         label: Some(label),
-        size,
+        size: wgpu::Extent3d {
+            width: dims[0],
+            height: dims[1],
+            depth_or_array_layers: dims[2],
+        },
         mip_level_count: 1,
         sample_count: 1,
         dimension: wgpu::TextureDimension::D3,
-        format: wgpu::TextureFormat::R32Float,
+        format,
         usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
         view_formats: &[],
-    });
+    })
+}
+
+fn r32f_3d(ctx: &GpuContext, label: &str, dims: [u32; 3], data: &[f32]) -> wgpu::Texture {
+    let t = texture_3d(ctx, label, dims, wgpu::TextureFormat::R32Float);
     write_r32f(ctx, &t, dims, data);
     t
+}
+
+/// Brick slots per axis of an atlas for `count` bricks within `max_side` texels per axis, or
+/// `None` if they do not fit.
+fn atlas_layout(count: usize, max_side: u32) -> Option<[u32; 3]> {
+    let m = (max_side / BRICK_STORED) as usize;
+    let n = count.max(1);
+    let x = (n as f64).cbrt().ceil() as usize;
+    let x = x.clamp(1, m);
+    let y = (n.div_ceil(x) as f64).sqrt().ceil() as usize;
+    let y = y.clamp(1, m);
+    let z = n.div_ceil(x * y);
+    (z <= m).then_some([x as u32, y as u32, z as u32])
 }
 
 /// Writes `data` (x fastest, then y, then z) into level 0 of the R32Float `texture` of `dims`
 /// texels (depth 1 for a 2D texture); the texture needs `COPY_DST`.
 pub(crate) fn write_r32f(ctx: &GpuContext, texture: &wgpu::Texture, dims: [u32; 3], data: &[f32]) {
+    write_texels(ctx, texture, dims, bytemuck::cast_slice(data));
+}
+
+/// The stored bricks into their atlas slots, one z layer of slots per write.
+fn write_bricks(ctx: &GpuContext, atlas: &wgpu::Texture, bricks: &Bricks, slots: [u32; 3]) {
+    let [sx, sy, sz] = slots.map(|s| s as usize);
+    let layer_dims = [sx * STORED, sy * STORED, STORED];
+    let mut layer = vec![0f32; layer_dims[0] * layer_dims[1] * STORED];
+    for lz in 0..sz {
+        layer.fill(0.0);
+        for s in lz * sx * sy..((lz + 1) * sx * sy).min(bricks.count()) {
+            let (bx, by) = (s % sx, (s / sx) % sy);
+            let brick = bricks.brick(s);
+            for z in 0..STORED {
+                for y in 0..STORED {
+                    let row = &brick[STORED * (y + STORED * z)..][..STORED];
+                    let at = bx * STORED + layer_dims[0] * (by * STORED + y + layer_dims[1] * z);
+                    layer[at..at + STORED].copy_from_slice(row);
+                }
+            }
+        }
+        ctx.queue.write_texture(
+            wgpu::TexelCopyTextureInfo {
+                texture: atlas,
+                mip_level: 0,
+                origin: wgpu::Origin3d {
+                    x: 0,
+                    y: 0,
+                    z: (lz * STORED) as u32,
+                },
+                aspect: wgpu::TextureAspect::All,
+            },
+            bytemuck::cast_slice(&layer),
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some((layer_dims[0] * 4) as u32),
+                rows_per_image: Some(layer_dims[1] as u32),
+            },
+            wgpu::Extent3d {
+                width: layer_dims[0] as u32,
+                height: layer_dims[1] as u32,
+                depth_or_array_layers: STORED as u32,
+            },
+        );
+    }
+}
+
+/// Writes `data` (4-byte texels, x fastest) into level 0 of `texture` of `dims` texels.
+fn write_texels(ctx: &GpuContext, texture: &wgpu::Texture, dims: [u32; 3], data: &[u8]) {
     ctx.queue.write_texture(
         wgpu::TexelCopyTextureInfo {
             texture,
@@ -118,10 +429,10 @@ pub(crate) fn write_r32f(ctx: &GpuContext, texture: &wgpu::Texture, dims: [u32; 
             origin: wgpu::Origin3d::ZERO,
             aspect: wgpu::TextureAspect::All,
         },
-        bytemuck::cast_slice(data),
+        data,
         wgpu::TexelCopyBufferLayout {
             offset: 0,
-            bytes_per_row: Some(dims[0] * size_of::<f32>() as u32),
+            bytes_per_row: Some(dims[0] * 4),
             rows_per_image: Some(dims[1]),
         },
         wgpu::Extent3d {
@@ -142,35 +453,64 @@ pub fn grid_key(grid: &DenseGrid) -> u64 {
 }
 
 impl VolumeGpu {
-    /// Uploads `grid` and builds its majorant grid.
+    /// Cuts `grid` into bricks, uploads the non-empty ones and builds its majorant grid.
     pub fn upload(
         ctx: &GpuContext,
         grid: &DenseGrid,
         majorant: Majorant,
     ) -> Result<VolumeGpu, RenderError> {
-        let dims = grid.dims();
+        let dims = grid.dims().map(|d| d as u32);
         let block = match majorant {
-            Majorant::Grid(n) if n >= 1 => n as usize,
-            Majorant::Grid(_) => {
-                return Err(RenderError::InvalidParameter(
-                    "majorant cell size must be >= 1".into(),
-                ));
+            Majorant::Grid(n) if n >= 1 && BRICK_SIDE.is_multiple_of(n) => n,
+            Majorant::Grid(n) => {
+                return Err(RenderError::InvalidParameter(format!(
+                    "majorant cells of {n} voxels: the size must divide the medium's bricks of {BRICK_SIDE} (1, 2, 4, 8 or 16)"
+                )));
             }
-            Majorant::Global => *dims.iter().max().expect("3 axes"),
+            // Brick-sized cells all holding the global maximum: tracking samples as with one
+            // cell, and each cell lies in one brick as the tracker needs.
+            Majorant::Global => BRICK_SIDE,
         };
-        let (cells, maxima) = majorant_grid(grid, block);
+        let bricks = Bricks::of_dense(grid);
+        let max_side = ctx.device.limits().max_texture_dimension_3d;
+        let slots = atlas_layout(bricks.count(), max_side).ok_or_else(|| {
+            RenderError::InvalidParameter(format!(
+                "the volume's {} non-empty bricks of {BRICK_SIDE}^3 voxels need {:.2} GB of GPU memory; \
+                 this adapter's 3D textures ({max_side} texels per axis) hold at most {} bricks",
+                bricks.count(),
+                (bricks.count() * STORED_TEXELS * 4) as f64 / 1e9,
+                ((max_side / BRICK_STORED) as u64).pow(3)
+            ))
+        })?;
+        let (cells, mut maxima) = bricks.majorants(block);
+        if majorant == Majorant::Global {
+            let max = maxima.iter().fold(0.0f32, |m, v| m.max(*v));
+            maxima.fill(max);
+        }
         let key = grid_key(grid);
         let p = grid.placement();
-        let (density, majorant_tex) = ctx.checked("uploading the volume", || {
-            (
-                r32f_3d(
-                    ctx,
-                    "density (full resolution)",
-                    dims.map(|d| d as u32),
-                    grid.data(),
-                ),
-                r32f_3d(ctx, "majorant grid", cells, &maxima),
-            )
+        let atlas_dims = slots.map(|s| s * BRICK_STORED);
+        let (atlas, index, majorant_tex) = ctx.checked("uploading the volume", || {
+            let atlas = texture_3d(
+                ctx,
+                "density bricks",
+                atlas_dims,
+                wgpu::TextureFormat::R32Float,
+            );
+            write_bricks(ctx, &atlas, &bricks, slots);
+            let index = texture_3d(
+                ctx,
+                "density brick index",
+                bricks.cells,
+                wgpu::TextureFormat::R32Uint,
+            );
+            write_texels(
+                ctx,
+                &index,
+                bricks.cells,
+                bytemuck::cast_slice(&bricks.index),
+            );
+            (atlas, index, r32f_3d(ctx, "majorant grid", cells, &maxima))
         })?;
         let sampler = ctx.device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("density (trilinear, clamp)"),
@@ -182,13 +522,16 @@ impl VolumeGpu {
             mipmap_filter: wgpu::MipmapFilterMode::Nearest,
             ..Default::default()
         });
+        let bytes = bricks.gpu_bytes(block, max_side).expect("the layout fits");
         Ok(VolumeGpu {
-            density_view: density.create_view(&Default::default()),
-            density,
+            atlas_view: atlas.create_view(&Default::default()),
+            index_view: index.create_view(&Default::default()),
             sampler,
             majorant_view: majorant_tex.create_view(&Default::default()),
             key,
             majorant,
+            bytes,
+            bricks: bricks.count(),
             medium: MediumParams {
                 box_min: p.min,
                 density_scale: 0.0,
@@ -197,7 +540,13 @@ impl VolumeGpu {
                 grid_dims: dims.map(|d| d as f32),
                 max_track_steps: MAX_TRACK_STEPS,
                 majorant_dims: cells,
-                _pad: 0,
+                _pad0: 0,
+                brick_cells: bricks.cells,
+                _pad1: 0,
+                atlas_bricks: slots,
+                _pad2: 0,
+                inv_atlas_texels: atlas_dims.map(|d| 1.0 / d as f32),
+                _pad3: 0,
             },
         })
     }
@@ -207,10 +556,11 @@ impl VolumeGpu {
     pub fn medium_group(&self, ctx: &GpuContext, density_scale: f32) -> Group {
         let params = ctx.uniform("medium params", &self.medium_params(density_scale));
         ctx.group(MediumBindings {
-            density_tex: &self.density_view,
+            atlas: &self.atlas_view,
             density_sampler: &self.sampler,
             majorant_tex: &self.majorant_view,
             medium: &params,
+            brick_index: &self.index_view,
         })
     }
 
@@ -237,9 +587,19 @@ impl VolumeGpu {
         self.medium.grid_dims.map(|d| d as u32)
     }
 
-    /// The full-resolution density texture (r32float).
-    pub fn density_texture(&self) -> &wgpu::Texture {
-        &self.density
+    /// The atlas of stored bricks (r32float).
+    pub(crate) fn atlas(&self) -> &wgpu::TextureView {
+        &self.atlas_view
+    }
+
+    /// Bytes of GPU memory it holds (atlas, brick index, majorant grid).
+    pub fn gpu_bytes(&self) -> u64 {
+        self.bytes
+    }
+
+    /// Bricks stored in the atlas.
+    pub fn stored_bricks(&self) -> usize {
+        self.bricks
     }
 }
 
@@ -284,4 +644,141 @@ pub fn majorant_grid(grid: &DenseGrid, block: usize) -> ([u32; 3], Vec<f32>) {
         }
     }
     (cells.map(|c| c as u32), out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::twin::trilinear_clamp;
+
+    /// A grid with empty bricks, a partial last brick on every axis and density at its faces.
+    fn grid() -> DenseGrid {
+        let dims = [37, 20, 50];
+        let mut data = vec![0f32; dims[0] * dims[1] * dims[2]];
+        for z in 0..dims[2] {
+            for y in 0..dims[1] {
+                for x in 0..dims[0] {
+                    let blob = (x as f32 - 9.0).powi(2)
+                        + (y as f32 - 6.0).powi(2)
+                        + (z as f32 - 40.0).powi(2);
+                    let v = (1.0 - blob / 60.0).max(0.0) + if x == 36 && z < 3 { 0.5 } else { 0.0 };
+                    data[x + dims[0] * (y + dims[1] * z)] = v;
+                }
+            }
+        }
+        DenseGrid::new(dims, data).unwrap()
+    }
+
+    /// The bricks read as the dense grid does (trilinear, clamped to the edge), at voxel
+    /// centres, corners, faces and random points; and they leave out the empty bricks.
+    #[test]
+    fn bricks_read_as_the_dense_grid() {
+        let g = grid();
+        let b = Bricks::of_dense(&g);
+        assert!(
+            b.count() < b.index.len(),
+            "{} of {} stored",
+            b.count(),
+            b.index.len()
+        );
+        let dims = g.dims().map(|d| d as f32);
+        let mut rng = mrpnn_testkit::Lcg(5);
+        let mut points: Vec<[f32; 3]> = (0..20000)
+            .map(|_| [0, 1, 2].map(|a| dims[a] * (rng.bits() % 10_000) as f32 / 9_999.0))
+            .collect();
+        points.extend([
+            [0.0; 3],
+            dims,
+            [36.5, 0.2, 1.0],
+            [16.0, 16.0, 32.0],
+            [15.99, 4.0, 47.0],
+        ]);
+        for q in points {
+            let (want, got) = (trilinear_clamp(&g, q), b.trilinear(q));
+            assert!(
+                (want - got).abs() <= 1e-6,
+                "at {q:?}: dense {want}, bricks {got}"
+            );
+        }
+    }
+
+    /// Majorants from the bricks equal those from the dense grid, for every cell size the
+    /// bricks allow and the global one.
+    #[test]
+    fn brick_majorants_are_the_dense_ones() {
+        let g = grid();
+        let b = Bricks::of_dense(&g);
+        for block in [1u32, 2, 4, 8, 16, 50] {
+            assert_eq!(
+                b.majorants(block),
+                majorant_grid(&g, block as usize),
+                "block {block}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_sparse_grid_has_the_bricks_of_its_active_box() {
+        let g = grid();
+        let mut sparse = SparseGrid::from_dense(&g);
+        // Moved off the leaf lattice's origin: the active box starts at (-13, 5, 100).
+        let mut moved = SparseGrid::new([1.0; 3]).unwrap();
+        let shift = [-13, 5, 100];
+        for (o, leaf) in sparse.leaves() {
+            for (i, v) in leaf.values.iter().enumerate() {
+                if *v > 0.0 {
+                    let p = [
+                        o[0] + (i >> 6) as i32,
+                        o[1] + ((i >> 3) & 7) as i32,
+                        o[2] + (i & 7) as i32,
+                    ];
+                    let q = [0, 1, 2].map(|a| p[a] + shift[a]);
+                    let origin = q.map(|c| c & !7);
+                    let mut l = moved.leaf(origin).cloned().unwrap_or(Leaf {
+                        mask: [0; 8],
+                        values: Box::new([0.0; 512]),
+                    });
+                    let j = (((q[0] & 7) << 6) | ((q[1] & 7) << 3) | (q[2] & 7)) as usize;
+                    l.values[j] = *v;
+                    l.mask[j >> 6] |= 1 << (j & 63);
+                    moved.insert(origin, l).unwrap();
+                }
+            }
+        }
+        sparse = moved;
+        // The dense grid cropped to its active box, where the sparse one's box lies.
+        let (lo, hi) = SparseGrid::from_dense(&g).active_bounds().unwrap();
+        let dims = [0, 1, 2].map(|a| (hi[a] - lo[a] + 1) as usize);
+        let mut data = Vec::new();
+        for z in 0..dims[2] {
+            for y in 0..dims[1] {
+                for x in 0..dims[0] {
+                    let p = [x, y, z].map(|v| v as i32);
+                    data.push(g.get(
+                        (p[0] + lo[0]) as usize,
+                        (p[1] + lo[1]) as usize,
+                        (p[2] + lo[2]) as usize,
+                    ));
+                }
+            }
+        }
+        let cropped = DenseGrid::new(dims, data).unwrap();
+        let (a, b) = (Bricks::of_sparse(&sparse), Bricks::of_dense(&cropped));
+        assert_eq!((a.dims, a.cells, &a.index), (b.dims, b.cells, &b.index));
+        assert!(a.stored == b.stored, "the stored texels differ");
+        assert!(a.count() > 1);
+    }
+
+    #[test]
+    fn atlas_layouts_hold_their_bricks_or_say_they_cannot() {
+        for n in [0usize, 1, 7, 8, 9, 1000, 123_457] {
+            let s = atlas_layout(n, 2048).unwrap();
+            let cap = s.iter().map(|v| *v as usize).product::<usize>();
+            assert!(
+                cap >= n.max(1) && s.iter().all(|v| *v * BRICK_STORED <= 2048),
+                "{n}: {s:?}"
+            );
+        }
+        assert!(atlas_layout(114 * 113 * 113, 2048).is_none());
+    }
 }
