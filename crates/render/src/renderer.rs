@@ -23,12 +23,12 @@ use crate::mrpnn::frame::{
 use crate::mrpnn::network::NetworkWeights;
 use crate::mrpnn::points::PointResult;
 use crate::reference::path_trace::{PathTraceProgress, PathTracer, ReferenceEstimate, Sampling};
+use crate::shared::medium::MediumSource;
 use crate::{
     GpuContext, GpuScene, PointQuery, Products, RebuildCounts, Rebuilt, RenderError, RenderSettings,
 };
 use mrpnn_imaging::Image;
 use mrpnn_nn::Weights;
-use mrpnn_volume::DenseGrid;
 
 /// One scene with the MRPNN kernel, its weights and the reference path tracer.
 pub struct Renderer {
@@ -69,7 +69,7 @@ impl Renderer {
         ctx: &GpuContext,
         weights: &Weights,
         options: KernelOptions,
-        grid: &DenseGrid,
+        grid: &(impl MediumSource + Sync),
         settings: &RenderSettings,
     ) -> Result<Renderer, RenderError> {
         let (renderer, scene) = std::thread::scope(|s| {
@@ -90,7 +90,11 @@ impl Renderer {
 
     /// Uploads a volume (nothing if it is the same grid); its features are built by the next
     /// render.
-    pub fn set_volume(&mut self, ctx: &GpuContext, grid: &DenseGrid) -> Result<(), RenderError> {
+    pub fn set_volume(
+        &mut self,
+        ctx: &GpuContext,
+        grid: &impl MediumSource,
+    ) -> Result<(), RenderError> {
         match &mut self.scene {
             Some(scene) => {
                 scene.set_volume(ctx, grid)?;

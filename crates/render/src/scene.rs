@@ -11,11 +11,10 @@ use crate::gpu::bind::Group;
 use crate::gpu::readback;
 use crate::gpu::recorder::{PassTimes, Recorder};
 use crate::shared::lights::LightsGpu;
-use crate::shared::medium::grid_key;
+use crate::shared::medium::MediumSource;
 use crate::shared::sky_directions::{SkyDraw, sky_directions, sky_shift};
 use crate::{GpuContext, Majorant, RenderError, RenderSettings, VolumeGpu, sizes};
 use mrpnn_sky::Sky;
-use mrpnn_volume::DenseGrid;
 
 /// Everything the scene's GPU products depend on besides the volume.
 #[derive(Clone, Debug, PartialEq)]
@@ -81,14 +80,14 @@ pub struct GpuScene {
 
 impl GpuScene {
     /// Uploads `grid` with the default majorant grid; no feature is built yet.
-    pub fn new(ctx: &GpuContext, grid: &DenseGrid) -> Result<GpuScene, RenderError> {
+    pub fn new(ctx: &GpuContext, grid: &impl MediumSource) -> Result<GpuScene, RenderError> {
         Self::with_majorant(ctx, grid, Majorant::default())
     }
 
     /// Uploads `grid` with the given majorant.
     pub fn with_majorant(
         ctx: &GpuContext,
-        grid: &DenseGrid,
+        grid: &impl MediumSource,
         majorant: Majorant,
     ) -> Result<GpuScene, RenderError> {
         Ok(GpuScene {
@@ -101,8 +100,12 @@ impl GpuScene {
 
     /// Replaces the volume (nothing if it is the same grid); the features follow at the next
     /// preparation. Returns whether it changed.
-    pub fn set_volume(&mut self, ctx: &GpuContext, grid: &DenseGrid) -> Result<bool, RenderError> {
-        if self.volume.key() == grid_key(grid) {
+    pub fn set_volume(
+        &mut self,
+        ctx: &GpuContext,
+        grid: &impl MediumSource,
+    ) -> Result<bool, RenderError> {
+        if self.volume.key() == grid.key() {
             return Ok(false);
         }
         self.volume = VolumeGpu::upload(ctx, grid, self.volume.majorant())?;

@@ -9,8 +9,8 @@
 use mrpnn_imaging::Image;
 use mrpnn_render::settings::Camera;
 use mrpnn_render::{
-    EnvMap, EnvironmentSampling, GpuContext, GpuScene, Majorant, PathTracer, ReferenceEstimate,
-    RenderSettings, Sampling, Sky, SkySource,
+    EnvMap, EnvironmentSampling, GpuContext, GpuScene, Majorant, MediumSource, PathTracer,
+    ReferenceEstimate, RenderSettings, Sampling, Sky, SkySource,
 };
 use mrpnn_scene::Scene;
 use mrpnn_volume::{DenseGrid, procedural};
@@ -31,7 +31,7 @@ fn settings(f: impl FnOnce(&mut Scene)) -> RenderSettings {
 
 fn render(
     ctx: &GpuContext,
-    grid: &DenseGrid,
+    grid: &impl MediumSource,
     s: &RenderSettings,
     spp: u32,
     seed: u32,
@@ -50,7 +50,7 @@ fn render(
 
 fn render_with(
     ctx: &GpuContext,
-    grid: &DenseGrid,
+    grid: &impl MediumSource,
     s: &RenderSettings,
     spp: u32,
     seed: u32,
@@ -581,6 +581,38 @@ fn majorant_grid_changes_speed_not_the_image() {
     );
     assert!((0.7..1.4).contains(&z2) && zmax < 6.0, "{z2} {zmax}");
     assert!(a.stats.lookups < b.stats.lookups, "the grid must skip work");
+}
+
+/// A grid handed over sparse (its leaves, placed at another index origin) is the same medium
+/// on the GPU as the dense box: the same bricks, so the same image at the same seed, bit for
+/// bit.
+#[test]
+fn a_sparse_grid_renders_as_its_dense_box() {
+    let Some(ctx) =
+        mrpnn_testkit::gpu_or_skip("a_sparse_grid_renders_as_its_dense_box", GpuContext::new())
+    else {
+        return;
+    };
+    let grid = procedural::cumulus(32, 5);
+    let sparse = mrpnn_volume::SparseGrid::from_dense(&grid);
+    // The dense box is the sparse grid's active box (the cumulus is zero at its faces).
+    let (lo, hi) = sparse.active_bounds().unwrap();
+    let dims = [0, 1, 2].map(|a| (hi[a] - lo[a] + 1) as usize);
+    let mut data = Vec::new();
+    for z in 0..dims[2] {
+        for y in 0..dims[1] {
+            for x in 0..dims[0] {
+                let p = [x, y, z].map(|v| v as i32);
+                data.push(sparse.get([p[0] + lo[0], p[1] + lo[1], p[2] + lo[2]]));
+            }
+        }
+    }
+    let boxed = DenseGrid::new(dims, data).unwrap();
+    let s = cloud_settings();
+    let a = render(&ctx, &boxed, &s, 32, 31, Majorant::default());
+    let b = render(&ctx, &sparse, &s, 32, 31, Majorant::default());
+    assert!(a.image.pixels.iter().any(|p| mrpnn_imaging::luminance(*p) > 0.01));
+    assert_eq!(a.image, b.image, "sparse and dense media differ");
 }
 
 #[test]

@@ -24,5 +24,7 @@ pub mod sparse;
 
 pub use error::VolumeError;
 pub use grid::{DenseGrid, GridStats, MAX_AXIS, MAX_VOXELS, Placement};
-pub use load::{BUILTIN_VOLUMES, VolumeFormat, load, load_source, save};
+pub use load::{
+    BUILTIN_VOLUMES, DENSE_LOAD_VOXELS, Volume, VolumeFormat, load, load_source, load_volume, save,
+};
 pub use sparse::SparseGrid;

@@ -63,6 +63,67 @@ pub fn save(grid: &DenseGrid, path: &Path) -> Result<(), VolumeError> {
     }
 }
 
+/// A loaded volume: dense, or sparse where its box is too big to hold dense.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Volume {
+    /// The box of voxels.
+    Dense(DenseGrid),
+    /// The leaves of a `.vdb` grid whose active box holds more than [`DENSE_LOAD_VOXELS`].
+    Sparse(crate::SparseGrid),
+}
+
+impl Volume {
+    /// Voxels per axis of its box (a sparse grid's active box).
+    pub fn dims(&self) -> [usize; 3] {
+        match self {
+            Volume::Dense(g) => g.dims(),
+            Volume::Sparse(g) => g.dims(),
+        }
+    }
+
+    /// The dense grid, or an error naming the size for a sparse one (for the tools that need
+    /// every voxel at hand).
+    pub fn into_dense(self) -> Result<DenseGrid, VolumeError> {
+        match self {
+            Volume::Dense(g) => Ok(g),
+            Volume::Sparse(g) => {
+                let [x, y, z] = g.dims();
+                Err(VolumeError::InvalidGrid {
+                    path: None,
+                    problem: format!(
+                        "the volume's active box of {x} x {y} x {z} voxels is held sparse; this tool needs a dense one of at most {DENSE_LOAD_VOXELS} voxels"
+                    ),
+                })
+            }
+        }
+    }
+}
+
+/// Active boxes of up to this many voxels (512 MiB of f32) load dense; a bigger `.vdb` grid
+/// loads sparse, as its leaves.
+pub const DENSE_LOAD_VOXELS: usize = 1 << 27;
+
+/// Loads a volume as [`load_source`] does, but a `.vdb` grid whose active box is bigger than
+/// [`DENSE_LOAD_VOXELS`] (or than a dense grid may be) as its leaves, never densified.
+pub fn load_volume(source: &str) -> Result<Volume, VolumeError> {
+    let path = Path::new(source);
+    if source.starts_with("builtin:")
+        || VolumeFormat::from_path(path) != Some(VolumeFormat::OpenVdb)
+    {
+        return load_source(source).map(Volume::Dense);
+    }
+    let bytes = read_file(path)?;
+    let sparse = openvdb::parse_sparse(path, &bytes, crate::MAX_VOXELS)?;
+    let dims = sparse.dims();
+    if dims.iter().product::<usize>() <= DENSE_LOAD_VOXELS
+        && dims.iter().all(|d| *d <= crate::MAX_AXIS)
+    {
+        openvdb::parse(path, &bytes).map(Volume::Dense)
+    } else {
+        Ok(Volume::Sparse(sparse))
+    }
+}
+
 /// Names of the built-in volumes accepted by [`load_source`] after `builtin:`.
 pub const BUILTIN_VOLUMES: &[&str] = &["cloud", "model"];
 

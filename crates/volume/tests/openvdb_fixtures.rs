@@ -219,3 +219,50 @@ fn reads_our_written_files_as_openvdb_does() {
         check(name, &load(&fixture(name)).unwrap());
     }
 }
+
+/// The sparse reading of every readable fixture holds the dense reading's values at their
+/// places (the dense box starts at the library's active-box minimum), and nothing elsewhere.
+#[test]
+fn sparse_reading_holds_the_dense_values() {
+    for name in [
+        "fog_blosc.vdb",
+        "fog_half.vdb",
+        "tiles.vdb",
+        "multi_grid.vdb",
+        "anisotropic.vdb",
+        "fog_zip.vdb",
+        "written_blosc.vdb",
+        "written_half.vdb",
+    ] {
+        let bytes = std::fs::read(fixture(name)).unwrap();
+        let dense = openvdb::parse(&fixture(name), &bytes).unwrap();
+        let sparse = openvdb::parse_sparse(&fixture(name), &bytes, 1 << 30).unwrap();
+        let lo: Vec<i32> = expected(name)["bbox_min"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_i64().unwrap() as i32)
+            .collect();
+        let [nx, ny, nz] = dense.dims();
+        let mut sum = 0.0f64;
+        for z in 0..nz {
+            for y in 0..ny {
+                for x in 0..nx {
+                    let p = [x as i32 + lo[0], y as i32 + lo[1], z as i32 + lo[2]];
+                    assert_eq!(sparse.get(p), dense.get(x, y, z), "{name}: voxel {p:?}");
+                    sum += dense.get(x, y, z) as f64;
+                }
+            }
+        }
+        let held: f64 = sparse
+            .leaves()
+            .flat_map(|(_, l)| l.values.iter())
+            .map(|v| *v as f64)
+            .sum();
+        assert!(
+            (held - sum).abs() <= 1e-6 * sum.max(1.0),
+            "{name}: {held} vs {sum}"
+        );
+        assert_eq!(sparse.voxel_size(), dense.voxel_size(), "{name}");
+    }
+}

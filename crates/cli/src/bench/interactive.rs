@@ -86,7 +86,7 @@ pub fn run(a: &BenchInteractiveArgs) -> Result<()> {
             scene.sky.map = Some(mrpnn_scene::DAYLIGHT_MAP.into());
             scene.sky.intensity = 0.25;
             scene.sun.direction = [0.866, 0.5, 0.0];
-            let grid = mrpnn_volume::load_source(&scene.volume.path)?;
+            let grid = mrpnn_volume::load_volume(&scene.volume.path)?;
             (scene, grid)
         }
     };

@@ -69,6 +69,7 @@ pub fn load_scene(
     size: Option<u32>,
 ) -> Result<(Scene, mrpnn_volume::DenseGrid, RenderSettings, String)> {
     let (scene, grid) = crate::scene_input::load(path)?;
+    let grid = grid.into_dense()?;
     let settings = match size {
         Some(size) => square_settings(&scene, size),
         None => RenderSettings::from_scene(&scene),

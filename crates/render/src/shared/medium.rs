@@ -7,7 +7,7 @@ use crate::gpu::bind::{Group, bind_group};
 use crate::{GpuContext, RenderError};
 use bytemuck::{Pod, Zeroable};
 use mrpnn_volume::sparse::Leaf;
-use mrpnn_volume::{DenseGrid, SparseGrid};
+use mrpnn_volume::{DenseGrid, Placement, SparseGrid, Volume};
 use std::hash::{Hash, Hasher};
 
 bind_group! {
@@ -443,6 +443,67 @@ fn write_texels(ctx: &GpuContext, texture: &wgpu::Texture, dims: [u32; 3], data:
     );
 }
 
+/// A density grid the GPU medium is made from: dense, sparse, or a loaded volume of either.
+pub trait MediumSource {
+    /// Its bricks.
+    fn bricks(&self) -> Bricks;
+    /// Where its box sits in the unit cube.
+    fn placement(&self) -> Placement;
+    /// A hash of its voxels: equal grids, equal keys.
+    fn key(&self) -> u64;
+}
+
+impl MediumSource for DenseGrid {
+    fn bricks(&self) -> Bricks {
+        Bricks::of_dense(self)
+    }
+    fn placement(&self) -> Placement {
+        DenseGrid::placement(self)
+    }
+    fn key(&self) -> u64 {
+        grid_key(self)
+    }
+}
+
+impl MediumSource for SparseGrid {
+    fn bricks(&self) -> Bricks {
+        Bricks::of_sparse(self)
+    }
+    fn placement(&self) -> Placement {
+        SparseGrid::placement(self)
+    }
+    fn key(&self) -> u64 {
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        self.voxel_size().map(f64::to_bits).hash(&mut h);
+        for (origin, leaf) in self.leaves() {
+            origin.hash(&mut h);
+            bytemuck::cast_slice::<f32, u8>(&leaf.values[..]).hash(&mut h);
+        }
+        h.finish()
+    }
+}
+
+impl MediumSource for Volume {
+    fn bricks(&self) -> Bricks {
+        match self {
+            Volume::Dense(g) => g.bricks(),
+            Volume::Sparse(g) => g.bricks(),
+        }
+    }
+    fn placement(&self) -> Placement {
+        match self {
+            Volume::Dense(g) => MediumSource::placement(g),
+            Volume::Sparse(g) => MediumSource::placement(g),
+        }
+    }
+    fn key(&self) -> u64 {
+        match self {
+            Volume::Dense(g) => MediumSource::key(g),
+            Volume::Sparse(g) => MediumSource::key(g),
+        }
+    }
+}
+
 /// A hash of a grid's dimensions, voxel size and values: equal grids, equal keys.
 pub fn grid_key(grid: &DenseGrid) -> u64 {
     let mut h = std::collections::hash_map::DefaultHasher::new();
@@ -456,10 +517,11 @@ impl VolumeGpu {
     /// Cuts `grid` into bricks, uploads the non-empty ones and builds its majorant grid.
     pub fn upload(
         ctx: &GpuContext,
-        grid: &DenseGrid,
+        grid: &(impl MediumSource + ?Sized),
         majorant: Majorant,
     ) -> Result<VolumeGpu, RenderError> {
-        let dims = grid.dims().map(|d| d as u32);
+        let bricks = grid.bricks();
+        let dims = bricks.dims;
         let block = match majorant {
             Majorant::Grid(n) if n >= 1 && BRICK_SIDE.is_multiple_of(n) => n,
             Majorant::Grid(n) => {
@@ -471,7 +533,6 @@ impl VolumeGpu {
             // cell, and each cell lies in one brick as the tracker needs.
             Majorant::Global => BRICK_SIDE,
         };
-        let bricks = Bricks::of_dense(grid);
         let max_side = ctx.device.limits().max_texture_dimension_3d;
         let slots = atlas_layout(bricks.count(), max_side).ok_or_else(|| {
             RenderError::InvalidParameter(format!(
@@ -487,7 +548,7 @@ impl VolumeGpu {
             let max = maxima.iter().fold(0.0f32, |m, v| m.max(*v));
             maxima.fill(max);
         }
-        let key = grid_key(grid);
+        let key = grid.key();
         let p = grid.placement();
         let atlas_dims = slots.map(|s| s * BRICK_STORED);
         let (atlas, index, majorant_tex) = ctx.checked("uploading the volume", || {

@@ -5,7 +5,9 @@ use crate::{DenseGrid, VolumeError};
 use std::path::Path;
 
 use super::codec::bit;
-use super::tree::{Leaf, Tree};
+use super::tree::{Leaf as TreeLeaf, Tile, Tree};
+use crate::SparseGrid;
+use crate::sparse::{LEAF_VOXELS, Leaf};
 
 /// Dense voxels always accepted (256^3, 64 MiB of f32), whatever the active count.
 const DENSE_FLOOR: u64 = 1 << 24;
@@ -46,7 +48,7 @@ fn leaf_voxel(origin: [i32; 3], i: usize) -> [i64; 3] {
 
 /// The leaf's values inside the box `lo..=hi`, each with its position relative to `lo`.
 fn leaf_values_in_box(
-    leaf: &Leaf,
+    leaf: &TreeLeaf,
     lo: [i64; 3],
     hi: [i64; 3],
 ) -> impl Iterator<Item = ([usize; 3], f32)> + '_ {
@@ -181,5 +183,118 @@ pub(super) fn densify(
     }
     let mut grid = DenseGrid::with_voxel_size(dims, voxel_size, data).map_err(in_grid)?;
     grid.set_active_voxels(active);
+    Ok(grid)
+}
+
+/// The tree as a sparse grid of its active box (what [`densify`] would hold there, every value
+/// active or not, without the dense box): leaves as read, tiles with a nonzero value split into
+/// leaves; refused before allocating when its leaves would hold more than `max_voxels` voxels.
+pub(super) fn sparsify(
+    path: &Path,
+    name: &str,
+    tree: &Tree,
+    voxel_size: [f64; 3],
+    max_voxels: usize,
+) -> Result<SparseGrid, VolumeError> {
+    let mut lo = [i64::MAX; 3];
+    let mut hi = [i64::MIN; 3];
+    let mut grow = |p: [i64; 3], size: i64| {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a] + size - 1);
+        }
+    };
+    for t in tree.tiles.iter().filter(|t| t.active) {
+        grow(t.origin.map(i64::from), t.size as i64);
+    }
+    for leaf in &tree.leaves {
+        for i in 0..512 {
+            if bit(&leaf.mask, i) {
+                grow(leaf_voxel(leaf.origin, i), 1);
+            }
+        }
+    }
+    if lo[0] > hi[0] {
+        return Err(VolumeError::format(
+            path,
+            format!("grid {name:?} has no active voxels"),
+        ));
+    }
+    let in_grid = |e: VolumeError| match e {
+        VolumeError::InvalidGrid { problem, .. } => VolumeError::InvalidGrid {
+            path: Some(path.to_path_buf()),
+            problem: format!("grid {name:?} (active bounding box from {lo:?}): {problem}"),
+        },
+        e => e,
+    };
+    // The leaves the tiles add, counted (and their values checked) before any is made.
+    let tiles: Vec<(&Tile, [(usize, usize); 3])> = tree
+        .tiles
+        .iter()
+        .filter(|t| t.value != 0.0)
+        .filter_map(|t| clip_to_box(t.origin, t.size, lo, hi).map(|r| (t, r)))
+        .collect();
+    let mut leaves = tree.leaves.len() as u64;
+    for (t, r) in &tiles {
+        check_density([r[0].0, r[1].0, r[2].0], t.value).map_err(in_grid)?;
+        leaves += (0..3)
+            .map(|a| {
+                let (s, e) = (r[a].0 as i64 + lo[a], r[a].1 as i64 + lo[a]);
+                (e.div_euclid(8) - s.div_euclid(8) + 1) as u64
+            })
+            .product::<u64>();
+    }
+    if leaves.saturating_mul(512) > max_voxels as u64 {
+        return Err(VolumeError::format(
+            path,
+            format!(
+                "grid {name:?}: {leaves} leaves of 8^3 voxels ({:.1} GiB) exceed the limit of {max_voxels} voxels",
+                leaves as f64 * 2048.0 / (1u64 << 30) as f64
+            ),
+        ));
+    }
+    for leaf in &tree.leaves {
+        for (at, v) in leaf_values_in_box(leaf, lo, hi) {
+            check_density(at, v).map_err(in_grid)?;
+        }
+    }
+    let mut grid = SparseGrid::new(voxel_size).map_err(in_grid)?;
+    let inside = |p: [i64; 3]| (0..3).all(|a| p[a] >= lo[a] && p[a] <= hi[a]);
+    let mut values: std::collections::BTreeMap<[i32; 3], Box<[f32; LEAF_VOXELS]>> =
+        std::collections::BTreeMap::new();
+    for (t, r) in &tiles {
+        let first = [0, 1, 2].map(|a| (r[a].0 as i64 + lo[a]) as i32);
+        let last = [0, 1, 2].map(|a| (r[a].1 as i64 + lo[a]) as i32);
+        for oz in (first[2] & !7..=last[2]).step_by(8) {
+            for oy in (first[1] & !7..=last[1]).step_by(8) {
+                for ox in (first[0] & !7..=last[0]).step_by(8) {
+                    let leaf = values
+                        .entry([ox, oy, oz])
+                        .or_insert_with(|| Box::new([0.0; LEAF_VOXELS]));
+                    for (i, v) in leaf.iter_mut().enumerate() {
+                        let p = leaf_voxel([ox, oy, oz], i);
+                        if (0..3).all(|a| p[a] >= first[a] as i64 && p[a] <= last[a] as i64) {
+                            *v = t.value;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    for leaf in &tree.leaves {
+        let values = values
+            .entry(leaf.origin)
+            .or_insert_with(|| Box::new([0.0; LEAF_VOXELS]));
+        for (i, v) in leaf.values.iter().enumerate() {
+            if inside(leaf_voxel(leaf.origin, i)) {
+                values[i] = *v;
+            }
+        }
+    }
+    for (origin, v) in values {
+        if let Some(leaf) = Leaf::from_values(v) {
+            grid.insert(origin, leaf).map_err(in_grid)?;
+        }
+    }
     Ok(grid)
 }

@@ -22,7 +22,7 @@ pub use write::{VdbCompression, VdbOptions, write};
 
 use crate::{DenseGrid, MAX_VOXELS, SparseGrid, VolumeError};
 use std::path::Path;
-use tree::read_grid;
+use tree::{read_grid, read_sparse_grid};
 
 /// Writes `grid` to the `.vdb` file `path` (through a `.partial` sibling and a rename, so a
 /// failed write leaves no half file), calling `progress(leaves written, leaves)`.
@@ -64,6 +64,19 @@ pub fn parse_within(
     let file = read_header(path, bytes)?;
     let entry = choose_grid(path, &file)?;
     read_grid(path, bytes, &file, entry, max_voxels)
+}
+
+/// Parses a `.vdb` file's bytes and returns its density grid ([`parse`]'s choice) as a sparse
+/// grid of its active box, never densified: for volumes whose box is too big to hold dense.
+/// Refuses, before allocating, a grid whose leaves would hold more than `max_voxels` voxels.
+pub fn parse_sparse(
+    path: &Path,
+    bytes: &[u8],
+    max_voxels: usize,
+) -> Result<SparseGrid, VolumeError> {
+    let file = read_header(path, bytes)?;
+    let entry = choose_grid(path, &file)?;
+    read_sparse_grid(path, bytes, &file, entry, max_voxels)
 }
 
 /// Parses a `.vdb` file's bytes and returns the named grid.

@@ -2,11 +2,11 @@
 //! transform; reads one grid's tree and hands it to the densifier.
 
 use crate::bytes::ByteReader;
-use crate::{DenseGrid, VolumeError};
+use crate::{DenseGrid, SparseGrid, VolumeError};
 use std::path::Path;
 
 use super::codec::{Codec, bit, read_mask};
-use super::densify::densify;
+use super::densify::{densify, sparsify};
 use super::header::{GridEntry, VdbFile, read_metadata, read_string};
 
 /// A constant region of the tree: `size^3` voxels from `origin`.
@@ -245,6 +245,28 @@ pub(super) fn read_grid(
     entry: &GridEntry,
     max_voxels: usize,
 ) -> Result<DenseGrid, VolumeError> {
+    let (tree, voxel_size) = read_grid_tree(path, bytes, file, entry)?;
+    densify(path, &entry.name, &tree, voxel_size, max_voxels)
+}
+
+/// [`read_grid`] as a sparse grid of its active box, within `max_voxels` voxels of leaves.
+pub(super) fn read_sparse_grid(
+    path: &Path,
+    bytes: &[u8],
+    file: &VdbFile,
+    entry: &GridEntry,
+    max_voxels: usize,
+) -> Result<SparseGrid, VolumeError> {
+    let (tree, voxel_size) = read_grid_tree(path, bytes, file, entry)?;
+    sparsify(path, &entry.name, &tree, voxel_size, max_voxels)
+}
+
+fn read_grid_tree(
+    path: &Path,
+    bytes: &[u8],
+    file: &VdbFile,
+    entry: &GridEntry,
+) -> Result<(Tree, [f64; 3]), VolumeError> {
     let mut r = ByteReader::new(path, bytes);
     r.seek(entry.grid_pos, "the grid offset")?;
     let compression = r.u32("the grid compression")?;
@@ -282,5 +304,5 @@ pub(super) fn read_grid(
             })?
     };
     let tree = read_tree(path, bytes, tree_entry, compression)?;
-    densify(path, &entry.name, &tree, voxel_size, max_voxels)
+    Ok((tree, voxel_size))
 }
