@@ -57,13 +57,15 @@ pub fn run(source: &str) -> Result<(), Box<dyn std::error::Error>> {
     );
     let bricks = mrpnn_render::Bricks::of_dense(&grid);
     // wgpu's default 3D texture limit, which the renderer requests.
-    let medium = bricks.gpu_bytes(8, 2048).ok_or_else(|| {
-        format!(
-            "its {} non-empty bricks of {}^3 voxels do not fit a GPU's 2048^3 texture atlas",
-            bricks.count(),
-            mrpnn_render::BRICK_SIDE
-        )
-    })?;
+    let medium = bricks
+        .gpu_bytes(8, 2048, mrpnn_render::AtlasFormat::F32)
+        .ok_or_else(|| {
+            format!(
+                "its {} non-empty bricks of {}^3 voxels do not fit a GPU's 2048^3 texture atlas",
+                bricks.count(),
+                mrpnn_render::BRICK_SIDE
+            )
+        })?;
     let total = sizes::gpu_memory_bytes(medium);
     let dense = (nx * ny * nz) as u64 * 4;
     println!(

@@ -611,7 +611,12 @@ fn a_sparse_grid_renders_as_its_dense_box() {
     let s = cloud_settings();
     let a = render(&ctx, &boxed, &s, 32, 31, Majorant::default());
     let b = render(&ctx, &sparse, &s, 32, 31, Majorant::default());
-    assert!(a.image.pixels.iter().any(|p| mrpnn_imaging::luminance(*p) > 0.01));
+    assert!(
+        a.image
+            .pixels
+            .iter()
+            .any(|p| mrpnn_imaging::luminance(*p) > 0.01)
+    );
     assert_eq!(a.image, b.image, "sparse and dense media differ");
 }
 

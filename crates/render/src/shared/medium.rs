@@ -222,14 +222,15 @@ impl Bricks {
         self.stored.len() / STORED_TEXELS
     }
 
-    /// Bytes of GPU memory the medium of these bricks takes (atlas, index and the majorant
-    /// grid of cells of `block` voxels) on an adapter whose 3D textures are at most `max_side`
-    /// texels per axis; `None` if the atlas cannot hold them there.
-    pub fn gpu_bytes(&self, block: u32, max_side: u32) -> Option<u64> {
+    /// Bytes of GPU memory the medium of these bricks takes (atlas in `format`, index and the
+    /// majorant grid of cells of `block` voxels) on an adapter whose 3D textures are at most
+    /// `max_side` texels per axis; `None` if the atlas cannot hold them there.
+    pub fn gpu_bytes(&self, block: u32, max_side: u32, format: AtlasFormat) -> Option<u64> {
         let slots = atlas_layout(self.count(), max_side)?;
         let texels = |d: [u32; 3]| d.iter().map(|v| *v as u64).product::<u64>();
         let majorants = texels(self.dims.map(|d| d.div_ceil(block)));
-        Some(4 * (texels(slots.map(|s| s * BRICK_STORED)) + texels(self.cells) + majorants))
+        let atlas = texels(slots.map(|s| s * BRICK_STORED));
+        Some(format.bytes() * atlas + 4 * (texels(self.cells) + majorants))
     }
 
     fn brick(&self, slot: usize) -> &[f32] {
@@ -327,6 +328,7 @@ pub struct VolumeGpu {
     majorant: Majorant,
     bytes: u64,
     bricks: usize,
+    format: AtlasFormat,
 }
 
 fn texture_3d(
@@ -357,6 +359,70 @@ fn r32f_3d(ctx: &GpuContext, label: &str, dims: [u32; 3], data: &[f32]) -> wgpu:
     t
 }
 
+/// The largest texture llvmpipe (lavapipe) makes, bytes (Mesa's `LP_MAX_TEXTURE_SIZE`, 1 GiB
+/// in 22.3); wgpu does not report it. Other adapters are held to their dimension limits.
+const CPU_ADAPTER_TEXTURE_BYTES: u64 = 1 << 30;
+
+/// How the atlas stores densities: f32, or f16 where the f32 atlas would exceed the
+/// adapter's texture size (each density rounded to 11 significant bits, a relative error of
+/// at most 2^-11 = 0.05%).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AtlasFormat {
+    /// 4 bytes a texel, the dense grid's values exactly.
+    F32,
+    /// 2 bytes a texel.
+    F16,
+}
+
+impl AtlasFormat {
+    fn bytes(self) -> u64 {
+        match self {
+            AtlasFormat::F32 => 4,
+            AtlasFormat::F16 => 2,
+        }
+    }
+
+    fn texture(self) -> wgpu::TextureFormat {
+        match self {
+            AtlasFormat::F32 => wgpu::TextureFormat::R32Float,
+            AtlasFormat::F16 => wgpu::TextureFormat::R16Float,
+        }
+    }
+}
+
+/// The atlas's slots and format for `bricks` on an adapter with 3D textures of `max_side`
+/// texels per axis and at most `max_bytes` each: f32 where it fits, else f16; an error naming
+/// the bricks, the bytes they need and what the adapter offers where neither fits.
+pub fn atlas_for(
+    bricks: &Bricks,
+    max_side: u32,
+    max_bytes: u64,
+) -> Result<([u32; 3], AtlasFormat), RenderError> {
+    let slots = atlas_layout(bricks.count(), max_side);
+    let texels = slots.map(|s| {
+        s.iter()
+            .map(|v| (*v * BRICK_STORED) as u64)
+            .product::<u64>()
+    });
+    for format in [AtlasFormat::F32, AtlasFormat::F16] {
+        if let (Some(s), Some(t)) = (slots, texels) {
+            if t * format.bytes() <= max_bytes {
+                return Ok((s, format));
+            }
+        }
+    }
+    let active: u64 = bricks.count() as u64 * (BRICK_SIDE as u64).pow(3);
+    Err(RenderError::InvalidParameter(format!(
+        "the volume's {} non-empty bricks of {BRICK_SIDE}^3 voxels (up to {active} voxels, {:.2} GB \
+         as f16 with their aprons) do not fit this adapter: its 3D textures hold at most {} bricks \
+         ({max_side} texels per axis) and {:.2} GB",
+        bricks.count(),
+        (bricks.count() * STORED_TEXELS * 2) as f64 / 1e9,
+        ((max_side / BRICK_STORED) as u64).pow(3),
+        max_bytes as f64 / 1e9
+    )))
+}
+
 /// Brick slots per axis of an atlas for `count` bricks within `max_side` texels per axis, or
 /// `None` if they do not fit.
 fn atlas_layout(count: usize, max_side: u32) -> Option<[u32; 3]> {
@@ -377,7 +443,13 @@ pub(crate) fn write_r32f(ctx: &GpuContext, texture: &wgpu::Texture, dims: [u32; 
 }
 
 /// The stored bricks into their atlas slots, one z layer of slots per write.
-fn write_bricks(ctx: &GpuContext, atlas: &wgpu::Texture, bricks: &Bricks, slots: [u32; 3]) {
+fn write_bricks(
+    ctx: &GpuContext,
+    atlas: &wgpu::Texture,
+    bricks: &Bricks,
+    slots: [u32; 3],
+    format: AtlasFormat,
+) {
     let [sx, sy, sz] = slots.map(|s| s as usize);
     let layer_dims = [sx * STORED, sy * STORED, STORED];
     let mut layer = vec![0f32; layer_dims[0] * layer_dims[1] * STORED];
@@ -394,6 +466,17 @@ fn write_bricks(ctx: &GpuContext, atlas: &wgpu::Texture, bricks: &Bricks, slots:
                 }
             }
         }
+        let halves: Vec<u16>;
+        let bytes: &[u8] = match format {
+            AtlasFormat::F32 => bytemuck::cast_slice(&layer),
+            AtlasFormat::F16 => {
+                halves = layer
+                    .iter()
+                    .map(|v| half::f16::from_f32(*v).to_bits())
+                    .collect();
+                bytemuck::cast_slice(&halves)
+            }
+        };
         ctx.queue.write_texture(
             wgpu::TexelCopyTextureInfo {
                 texture: atlas,
@@ -405,10 +488,10 @@ fn write_bricks(ctx: &GpuContext, atlas: &wgpu::Texture, bricks: &Bricks, slots:
                 },
                 aspect: wgpu::TextureAspect::All,
             },
-            bytemuck::cast_slice(&layer),
+            bytes,
             wgpu::TexelCopyBufferLayout {
                 offset: 0,
-                bytes_per_row: Some((layer_dims[0] * 4) as u32),
+                bytes_per_row: Some(layer_dims[0] as u32 * format.bytes() as u32),
                 rows_per_image: Some(layer_dims[1] as u32),
             },
             wgpu::Extent3d {
@@ -534,15 +617,11 @@ impl VolumeGpu {
             Majorant::Global => BRICK_SIDE,
         };
         let max_side = ctx.device.limits().max_texture_dimension_3d;
-        let slots = atlas_layout(bricks.count(), max_side).ok_or_else(|| {
-            RenderError::InvalidParameter(format!(
-                "the volume's {} non-empty bricks of {BRICK_SIDE}^3 voxels need {:.2} GB of GPU memory; \
-                 this adapter's 3D textures ({max_side} texels per axis) hold at most {} bricks",
-                bricks.count(),
-                (bricks.count() * STORED_TEXELS * 4) as f64 / 1e9,
-                ((max_side / BRICK_STORED) as u64).pow(3)
-            ))
-        })?;
+        let max_bytes = match ctx.adapter_info.device_type {
+            wgpu::DeviceType::Cpu => CPU_ADAPTER_TEXTURE_BYTES,
+            _ => u64::MAX,
+        };
+        let (slots, format) = atlas_for(&bricks, max_side, max_bytes)?;
         let (cells, mut maxima) = bricks.majorants(block);
         if majorant == Majorant::Global {
             let max = maxima.iter().fold(0.0f32, |m, v| m.max(*v));
@@ -552,13 +631,8 @@ impl VolumeGpu {
         let p = grid.placement();
         let atlas_dims = slots.map(|s| s * BRICK_STORED);
         let (atlas, index, majorant_tex) = ctx.checked("uploading the volume", || {
-            let atlas = texture_3d(
-                ctx,
-                "density bricks",
-                atlas_dims,
-                wgpu::TextureFormat::R32Float,
-            );
-            write_bricks(ctx, &atlas, &bricks, slots);
+            let atlas = texture_3d(ctx, "density bricks", atlas_dims, format.texture());
+            write_bricks(ctx, &atlas, &bricks, slots, format);
             let index = texture_3d(
                 ctx,
                 "density brick index",
@@ -583,7 +657,9 @@ impl VolumeGpu {
             mipmap_filter: wgpu::MipmapFilterMode::Nearest,
             ..Default::default()
         });
-        let bytes = bricks.gpu_bytes(block, max_side).expect("the layout fits");
+        let bytes = bricks
+            .gpu_bytes(block, max_side, format)
+            .expect("the layout fits");
         Ok(VolumeGpu {
             atlas_view: atlas.create_view(&Default::default()),
             index_view: index.create_view(&Default::default()),
@@ -593,6 +669,7 @@ impl VolumeGpu {
             majorant,
             bytes,
             bricks: bricks.count(),
+            format,
             medium: MediumParams {
                 box_min: p.min,
                 density_scale: 0.0,
@@ -661,6 +738,11 @@ impl VolumeGpu {
     /// Bricks stored in the atlas.
     pub fn stored_bricks(&self) -> usize {
         self.bricks
+    }
+
+    /// How the atlas stores densities.
+    pub fn atlas_format(&self) -> AtlasFormat {
+        self.format
     }
 }
 
@@ -828,6 +910,35 @@ mod tests {
         assert_eq!((a.dims, a.cells, &a.index), (b.dims, b.cells, &b.index));
         assert!(a.stored == b.stored, "the stored texels differ");
         assert!(a.count() > 1);
+    }
+
+    /// The atlas is f32 where it fits the adapter, f16 where only that fits, and otherwise an
+    /// error that names the bricks, the bytes and the adapter's limits.
+    #[test]
+    fn the_atlas_is_f32_then_f16_then_a_clear_error() {
+        let b = Bricks::of_dense(&grid());
+        let f32_bytes = (atlas_layout(b.count(), 2048)
+            .unwrap()
+            .iter()
+            .product::<u32>() as u64)
+            * STORED_TEXELS as u64
+            * 4;
+        assert_eq!(atlas_for(&b, 2048, f32_bytes).unwrap().1, AtlasFormat::F32);
+        assert_eq!(
+            atlas_for(&b, 2048, f32_bytes - 1).unwrap().1,
+            AtlasFormat::F16
+        );
+        let e = atlas_for(&b, 2048, f32_bytes / 2 - 1)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains(&format!("{} non-empty bricks", b.count())) && e.contains("GB"),
+            "{e}"
+        );
+        let e = atlas_for(&b, BRICK_STORED, u64::MAX)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("at most 1 bricks"), "{e}");
     }
 
     #[test]
