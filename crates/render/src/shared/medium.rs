@@ -405,10 +405,10 @@ pub fn atlas_for(
             .product::<u64>()
     });
     for format in [AtlasFormat::F32, AtlasFormat::F16] {
-        if let (Some(s), Some(t)) = (slots, texels) {
-            if t * format.bytes() <= max_bytes {
-                return Ok((s, format));
-            }
+        if let (Some(s), Some(t)) = (slots, texels)
+            && t * format.bytes() <= max_bytes
+        {
+            return Ok((s, format));
         }
     }
     let active: u64 = bricks.count() as u64 * (BRICK_SIDE as u64).pow(3);
