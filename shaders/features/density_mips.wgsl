@@ -51,6 +51,25 @@ fn resample_level0(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let s = params.supersample;
+    // A voxel whose samples all lie in bricks that are not stored is zero (its sum would be
+    // of zeros): the brick index says so without the samples. Large sparse grids are mostly
+    // such voxels.
+    let first = (vec3<f32>(id * s) + vec3<f32>(0.5f)) / params.fine_res - vec3<f32>(0.5f);
+    let last = (vec3<f32>(id * s + vec3<u32>(s - 1u)) + vec3<f32>(0.5f)) / params.fine_res - vec3<f32>(0.5f);
+    let b0 = brick_of((first - params.grid_min) * params.grid_scale);
+    let b1 = brick_of((last - params.grid_min) * params.grid_scale);
+    var stored = 0u;
+    for (var z = b0.z; z <= b1.z; z = z + 1u) {
+        for (var y = b0.y; y <= b1.y; y = y + 1u) {
+            for (var x = b0.x; x <= b1.x; x = x + 1u) {
+                stored = stored + textureLoad(brick_index, vec3<u32>(x, y, z), 0i).x;
+            }
+        }
+    }
+    if (stored == 0u) {
+        textureStore(write_level, id, vec4<f32>(0.0f));
+        return;
+    }
     var sum = 0.0f;
     for (var c = 0u; c < s; c = c + 1u) {
         for (var b = 0u; b < s; b = b + 1u) {

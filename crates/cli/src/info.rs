@@ -1,7 +1,8 @@
 //! `mrpnn info`: what a volume file holds and what it costs on the GPU.
 
 use mrpnn_render::sizes;
-use mrpnn_volume::{VolumeFormat, load_source, openvdb};
+use mrpnn_render::{AtlasFormat, Bricks};
+use mrpnn_volume::{Volume, VolumeFormat, load_volume, openvdb};
 use std::path::Path;
 
 fn mib(bytes: u64) -> String {
@@ -10,7 +11,7 @@ fn mib(bytes: u64) -> String {
 
 /// Prints the summary of `source` (a path or `builtin:NAME`).
 pub fn run(source: &str) -> Result<(), Box<dyn std::error::Error>> {
-    let grid = load_source(source)?;
+    let volume = load_volume(source)?;
     println!("volume: {source}");
     let path = Path::new(source);
     if VolumeFormat::from_path(path) == Some(VolumeFormat::OpenVdb) {
@@ -35,6 +36,22 @@ pub fn run(source: &str) -> Result<(), Box<dyn std::error::Error>> {
             names.join(", ")
         );
     }
+    let grid = match volume {
+        Volume::Dense(grid) => grid,
+        Volume::Sparse(sparse) => {
+            let [nx, ny, nz] = sparse.dims();
+            println!("dimensions: {nx} x {ny} x {nz} (active-voxel bounding box, held sparse)");
+            let v = sparse.voxel_size();
+            println!("voxel size: {} x {} x {}", v[0], v[1], v[2]);
+            println!(
+                "voxels above zero: {} in {} leaves of 8^3",
+                sparse.active_voxels(),
+                sparse.leaf_count()
+            );
+            let bricks = mrpnn_render::MediumSource::bricks(&sparse);
+            return print_gpu_memory(&bricks, sparse.active_voxels(), (nx * ny * nz) as u64);
+        }
+    };
     let [nx, ny, nz] = grid.dims();
     let what = if VolumeFormat::from_path(path) == Some(VolumeFormat::OpenVdb) {
         " (active-voxel bounding box)"
@@ -55,10 +72,29 @@ pub fn run(source: &str) -> Result<(), Box<dyn std::error::Error>> {
         "placement in the unit cube: [{:.4}, {:.4}, {:.4}] .. [{:.4}, {:.4}, {:.4}]",
         p.min[0], p.min[1], p.min[2], p.max[0], p.max[1], p.max[2]
     );
-    let bricks = mrpnn_render::Bricks::of_dense(&grid);
+    print_gpu_memory(
+        &Bricks::of_dense(&grid),
+        grid.active_voxels(),
+        (nx * ny * nz) as u64,
+    )
+}
+
+/// The GPU memory line: the medium's bricks (f32, or f16 where f32 would not fit a 1 GiB
+/// texture as on lavapipe) beside the dense box, and the features.
+fn print_gpu_memory(
+    bricks: &Bricks,
+    active: u64,
+    dense_voxels: u64,
+) -> Result<(), Box<dyn std::error::Error>> {
     // wgpu's default 3D texture limit, which the renderer requests.
-    let medium = bricks
-        .gpu_bytes(8, 2048, mrpnn_render::AtlasFormat::F32)
+    let (format, medium) = [AtlasFormat::F32, AtlasFormat::F16]
+        .into_iter()
+        .find_map(|f| {
+            bricks
+                .gpu_bytes(8, 2048, f)
+                .filter(|b| f == AtlasFormat::F16 || *b <= 1 << 30)
+                .map(|b| (f, b))
+        })
         .ok_or_else(|| {
             format!(
                 "its {} non-empty bricks of {}^3 voxels do not fit a GPU's 2048^3 texture atlas",
@@ -67,15 +103,14 @@ pub fn run(source: &str) -> Result<(), Box<dyn std::error::Error>> {
             )
         })?;
     let total = sizes::gpu_memory_bytes(medium);
-    let dense = (nx * ny * nz) as u64 * 4;
     println!(
-        "GPU memory: {} (density {} in {} bricks of {}^3, {:.2} bytes per active voxel, against {} dense; + mips, transmittance fields and phase LUT {})",
+        "GPU memory: {} (density {} in {} bricks of {}^3 as {format:?}, {:.2} bytes per active voxel, against {} dense f32; + mips, transmittance fields and phase LUT {})",
         mib(total),
         mib(medium),
         bricks.count(),
         mrpnn_render::BRICK_SIDE,
-        medium as f64 / grid.active_voxels().max(1) as f64,
-        mib(dense),
+        medium as f64 / active.max(1) as f64,
+        mib(dense_voxels * 4),
         mib(total - medium)
     );
     Ok(())

@@ -26,7 +26,9 @@ pub struct ReferenceArgs {
 
 pub fn run(a: &ReferenceArgs) -> Result<(), Box<dyn std::error::Error>> {
     a.output.check()?;
+    let launch = std::time::Instant::now();
     let (scene, grid) = crate::scene_input::load(a.scene.as_deref())?;
+    crate::scene_input::say_loaded(&grid, launch);
     let ctx = GpuContext::new()?;
     eprintln!("adapter: {}", ctx.describe());
     let mut settings = RenderSettings::from_scene(&scene);

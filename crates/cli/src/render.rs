@@ -37,7 +37,9 @@ pub fn run(a: &RenderArgs) -> Result<(), Box<dyn std::error::Error>> {
     a.output.check()?;
     let weights_path = mrpnn_nn::resolve_weights_path(a.weights.as_deref())?;
     let weights = mrpnn_nn::Weights::load(&weights_path)?;
+    let launch = std::time::Instant::now();
     let (scene, grid) = crate::scene_input::load(a.scene.as_deref())?;
+    crate::scene_input::say_loaded(&grid, launch);
     let ctx = GpuContext::new()?;
     eprintln!("adapter: {}", ctx.describe());
     let settings = RenderSettings {
@@ -46,6 +48,10 @@ pub fn run(a: &RenderArgs) -> Result<(), Box<dyn std::error::Error>> {
     };
     let t0 = std::time::Instant::now();
     let mut renderer = Renderer::with_volume(&ctx, &weights, a.kernel.options(), &grid, &settings)?;
+    eprintln!(
+        "volume uploaded, kernels compiled and features built in {:.1} s",
+        t0.elapsed().as_secs_f64()
+    );
     let mode = if a.single_scatter_only {
         NetworkMode::SingleScatterOnly
     } else {

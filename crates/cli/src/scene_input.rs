@@ -15,3 +15,17 @@ pub fn load(path: Option<&Path>) -> Result<(Scene, Volume), Box<dyn std::error::
     let grid = mrpnn_volume::load_volume(&scene.volume.path)?;
     Ok((scene, grid))
 }
+
+/// Says on stderr how the volume was loaded and how long it took (big volumes take a while
+/// before the first frame's progress shows).
+pub fn say_loaded(volume: &Volume, since: std::time::Instant) {
+    let [x, y, z] = volume.dims();
+    let how = match volume {
+        Volume::Dense(_) => "dense".to_string(),
+        Volume::Sparse(s) => format!("sparse, {} voxels above zero", s.active_voxels()),
+    };
+    eprintln!(
+        "volume loaded ({x} x {y} x {z}, {how}) in {:.1} s",
+        since.elapsed().as_secs_f64()
+    );
+}

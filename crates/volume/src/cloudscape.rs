@@ -23,7 +23,7 @@ const REACH: f32 = 1.265;
 /// Bricks (in leaves per side) for which the balls in reach are listed once.
 const BRICK_LEAVES: i32 = 8;
 /// Horizontal area per cloud, voxels^2 (sets how many clouds an extent holds).
-const AREA_PER_CLOUD: f32 = 240.0 * 240.0;
+const AREA_PER_CLOUD: f32 = 270.0 * 270.0;
 
 fn balls(extent: [usize; 3], seed: u64) -> Vec<Ball> {
     let mut rng = SplitMix(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0xC10D);
