@@ -31,9 +31,25 @@ pub struct RenderArgs {
     pub sky_directions: u32,
     #[command(flatten)]
     pub kernel: crate::kernel_args::KernelArgs,
+    /// Render a sequence: frames FIRST-LAST of a volume path with a frame pattern
+    /// (cloud.####.vdb or cloud.%04d.vdb, in the scene or as the volume argument), one image
+    /// per frame to an --out (and --png) with a pattern too (out.####.exr). Frames whose image
+    /// exists are skipped (an interrupted sequence resumes), unless --force.
+    #[arg(long)]
+    pub frames: Option<String>,
 }
 
 pub fn run(a: &RenderArgs) -> Result<(), Box<dyn std::error::Error>> {
+    if let Some(frames) = &a.frames {
+        return run_sequence(a, crate::sequence::parse_frames(frames)?);
+    }
+    if crate::sequence::has_pattern(&a.output.out.to_string_lossy()) {
+        return Err(format!(
+            "--out {} has a frame pattern: give --frames FIRST-LAST to render a sequence",
+            a.output.out.display()
+        )
+        .into());
+    }
     a.output.check()?;
     let weights_path = mrpnn_nn::resolve_weights_path(a.weights.as_deref())?;
     let weights = mrpnn_nn::Weights::load(&weights_path)?;
@@ -79,5 +95,134 @@ pub fn run(a: &RenderArgs) -> Result<(), Box<dyn std::error::Error>> {
         t0.elapsed().as_secs_f64(),
         mrpnn_imaging::luminance(image.mean().map(|v| v as f32))
     );
+    Ok(())
+}
+
+/// `mrpnn render --frames`: one image per frame of a volume sequence, the kernels compiled
+/// once, each frame's volume loaded on a second thread while the one before renders (two
+/// volumes in memory at most), progress and ETA over the sequence.
+fn run_sequence(
+    a: &RenderArgs,
+    frames: std::ops::RangeInclusive<u32>,
+) -> Result<(), Box<dyn std::error::Error>> {
+    use crate::sequence::{frame_path, has_pattern};
+    let scene = crate::scene_input::scene(a.scene.as_deref())?;
+    let volumes = scene.volume.path.clone();
+    if !has_pattern(&volumes) {
+        return Err(format!(
+            "--frames needs a volume path with a frame pattern (cloud.####.vdb or cloud.%04d.vdb); {volumes} has none"
+        )
+        .into());
+    }
+    let out = a.output.out.to_string_lossy().into_owned();
+    let png = a
+        .output
+        .png
+        .as_ref()
+        .map(|p| p.to_string_lossy().into_owned());
+    if !has_pattern(&out) || png.as_deref().is_some_and(|p| !has_pattern(p)) {
+        return Err(
+            "--frames needs --out (and --png) with a frame pattern, e.g. out.####.exr".into(),
+        );
+    }
+    let total = frames.clone().count();
+    let todo: Vec<u32> = frames
+        .filter(|f| {
+            a.output.force
+                || !std::path::Path::new(&frame_path(&out, *f)).exists()
+                || png
+                    .as_deref()
+                    .is_some_and(|p| !std::path::Path::new(&frame_path(p, *f)).exists())
+        })
+        .collect();
+    if todo.len() < total {
+        eprintln!(
+            "resuming: {} of {total} frames already written, {} to render (--force renders them all)",
+            total - todo.len(),
+            todo.len()
+        );
+    }
+    let Some(&first) = todo.first() else {
+        println!("all {total} frames are written");
+        return Ok(());
+    };
+    let weights_path = mrpnn_nn::resolve_weights_path(a.weights.as_deref())?;
+    let weights = mrpnn_nn::Weights::load(&weights_path)?;
+    let ctx = GpuContext::new()?;
+    eprintln!("adapter: {}", ctx.describe());
+    let settings = RenderSettings {
+        sky_directions: a.sky_directions,
+        ..RenderSettings::from_scene(&scene)
+    };
+    let mode = if a.single_scatter_only {
+        NetworkMode::SingleScatterOnly
+    } else {
+        NetworkMode::Enabled
+    };
+    let load = |f: u32| {
+        let path = frame_path(&volumes, f);
+        std::thread::spawn(move || mrpnn_volume::load_volume(&path))
+    };
+    let t0 = std::time::Instant::now();
+    let bar = progress::bar(todo.len() as u64, "sequence frames");
+    let mut next = Some(load(first));
+    let mut renderer: Option<Renderer> = None;
+    for (i, &f) in todo.iter().enumerate() {
+        let volume = next
+            .take()
+            .expect("loaded before")
+            .join()
+            .map_err(|_| "loading a frame's volume panicked")?
+            .map_err(|e| format!("frame {f}: {e}"))?;
+        next = todo.get(i + 1).map(|&after| load(after));
+        match &mut renderer {
+            None => {
+                renderer = Some(Renderer::with_volume(
+                    &ctx,
+                    &weights,
+                    a.kernel.options(),
+                    &volume,
+                    &settings,
+                )?)
+            }
+            Some(r) => r.set_volume(&ctx, &volume)?,
+        }
+        drop(volume);
+        let r = renderer.as_mut().expect("made above");
+        let image = r.render_mode(&ctx, &settings, a.spp, a.seed, mode, |_, _| {})?;
+        if image.has_non_finite() {
+            return Err(format!("frame {f}: the render produced non-finite pixels").into());
+        }
+        write_atomically(&frame_path(&out, f), |p| Ok(image.write_exr(p)?))?;
+        if let Some(png) = &png {
+            write_atomically(&frame_path(png, f), |p| {
+                Ok(image.write_png(p, a.output.tonemap, a.output.exposure)?)
+            })?;
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let seconds = t0.elapsed().as_secs_f64();
+    println!(
+        "wrote {} frames ({}) in {seconds:.2} s: {:.0} ms per frame, its volume's upload and features included",
+        todo.len(),
+        frame_path(&out, first),
+        1000.0 * seconds / todo.len() as f64
+    );
+    Ok(())
+}
+
+/// Writes through `dir/NAME.partial.EXT` and a rename, so an interrupted sequence never leaves
+/// a half image under a frame's name (which a resume would skip).
+fn write_atomically(
+    path: &str,
+    write: impl FnOnce(&std::path::Path) -> Result<(), Box<dyn std::error::Error>>,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let path = std::path::Path::new(path);
+    let stem = path.file_stem().unwrap_or_default().to_string_lossy();
+    let ext = path.extension().unwrap_or_default().to_string_lossy();
+    let partial = path.with_file_name(format!("{stem}.partial.{ext}"));
+    write(&partial)?;
+    std::fs::rename(&partial, path)?;
     Ok(())
 }

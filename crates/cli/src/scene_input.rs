@@ -8,12 +8,17 @@ use std::path::Path;
 /// default scene) and its loaded volume (sparse for a `.vdb` too big to hold dense,
 /// `mrpnn_volume::load_volume`).
 pub fn load(path: Option<&Path>) -> Result<(Scene, Volume), Box<dyn std::error::Error>> {
-    let scene = match path {
-        Some(p) => Scene::load_or_volume(p)?,
-        None => Scene::default_scene(),
-    };
+    let scene = scene(path)?;
     let grid = mrpnn_volume::load_volume(&scene.volume.path)?;
     Ok((scene, grid))
+}
+
+/// The scene at `path` (as [`load`]) without loading its volume.
+pub fn scene(path: Option<&Path>) -> Result<Scene, Box<dyn std::error::Error>> {
+    Ok(match path {
+        Some(p) => Scene::load_or_volume(p)?,
+        None => Scene::default_scene(),
+    })
 }
 
 /// Says on stderr how the volume was loaded and how long it took (big volumes take a while

@@ -105,6 +105,66 @@ fn convert_writes_sparse_openvdb() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A sequence by one command: every frame's image, and after one is lost (an interrupt) the
+/// same command renders only that one; patterns and ranges are checked before any work.
+#[test]
+fn render_writes_a_sequence_and_resumes_it() {
+    let test = "render_writes_a_sequence_and_resumes_it";
+    if mrpnn_testkit::gpu_or_skip(test, mrpnn_render::GpuContext::new()).is_none() {
+        return;
+    }
+    let dir = temp_dir("sequence");
+    for f in 1..=3 {
+        let v = dir
+            .join(format!("cloud.{f:04}.vdb"))
+            .to_string_lossy()
+            .into_owned();
+        let (ok, _, err) = mrpnn(&["convert", &format!("cloudscape:48x32x48:{f}"), &v]);
+        assert!(ok, "{err}");
+    }
+    let scene = dir.join("seq.toml");
+    std::fs::write(
+        &scene,
+        "[volume]\npath = \"cloud.%04d.vdb\"\ndensity_scale = 20.0\n[camera]\nwidth = 12\nheight = 10\n",
+    )
+    .unwrap();
+    let scene = scene.to_string_lossy().into_owned();
+    let out = dir.join("frame.####.exr").to_string_lossy().into_owned();
+    let frame = |f: u32| dir.join(format!("frame.{f:04}.exr"));
+    let args = [
+        "render", &scene, "--frames", "1-3", "--spp", "2", "--out", &out,
+    ];
+    let (ok, stdout, err) = mrpnn(&args);
+    assert!(ok, "{err}");
+    assert!(stdout.contains("wrote 3 frames"), "{stdout}");
+    assert!((1..=3).all(|f| frame(f).exists()));
+    let before = std::fs::read(frame(1)).unwrap();
+    std::fs::remove_file(frame(2)).unwrap();
+    let (ok, stdout, err) = mrpnn(&args);
+    assert!(ok, "{err}");
+    assert!(
+        err.contains("2 of 3 frames already written, 1 to render"),
+        "{err}"
+    );
+    assert!(
+        stdout.contains("wrote 1 frames") && frame(2).exists(),
+        "{stdout}"
+    );
+    assert_eq!(
+        std::fs::read(frame(1)).unwrap(),
+        before,
+        "a written frame was redone"
+    );
+    let (ok, _, err) = mrpnn(&["render", &scene, "--spp", "1", "--out", &out]);
+    assert!(!ok && err.contains("give --frames"), "{err}");
+    let still = dir.join("still.exr").to_string_lossy().into_owned();
+    let (ok, _, err) = mrpnn(&["render", &scene, "--frames", "1-3", "--out", &still]);
+    assert!(!ok && err.contains("frame pattern"), "{err}");
+    let (ok, _, err) = mrpnn(&["render", &scene, "--frames", "3-1", "--out", &out]);
+    assert!(!ok && err.contains("after the last"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn reference_renders_a_scene_file_and_compare_reads_it() {
     let test = "reference_renders_a_scene_file_and_compare_reads_it";
