@@ -84,7 +84,7 @@ pub fn run(args: Args) -> Result<std::process::ExitCode, String> {
         mrpnn_nn::Weights::load(&mrpnn_nn::resolve_weights_path(args.weights.as_deref())?)
             .map_err(|e| e.to_string())?;
     let scene = crate::files::load_input(args.input.as_deref())?;
-    let grid = mrpnn_volume::load_source(&scene.volume.path).map_err(|e| e.to_string())?;
+    let grid = mrpnn_volume::load_volume(&scene.volume.path).map_err(|e| e.to_string())?;
 
     let mut wgpu_options = eframe::egui_wgpu::WgpuConfiguration::default();
     if let eframe::egui_wgpu::WgpuSetup::CreateNew(ref mut cn) = wgpu_options.wgpu_setup {
@@ -140,7 +140,7 @@ impl App {
         cc: &eframe::CreationContext,
         args: Args,
         mut scene: Scene,
-        grid: mrpnn_volume::DenseGrid,
+        grid: mrpnn_volume::Volume,
         weights: mrpnn_nn::Weights,
         exit_code: Arc<Mutex<u8>>,
     ) -> Result<App, String> {

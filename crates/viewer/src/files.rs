@@ -58,7 +58,7 @@ impl App {
             scene = self.look.current_scene();
             scene.volume.path = volume;
         }
-        let grid = mrpnn_volume::load_source(&scene.volume.path).map_err(|e| e.to_string())?;
+        let grid = mrpnn_volume::load_volume(&scene.volume.path).map_err(|e| e.to_string())?;
         self.session
             .renderer
             .set_volume(&self.session.ctx, &grid)
