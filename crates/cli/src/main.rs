@@ -11,7 +11,6 @@ mod quality;
 mod reference;
 mod render;
 mod scene_input;
-mod sequence;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;

@@ -41,9 +41,9 @@ pub struct RenderArgs {
 
 pub fn run(a: &RenderArgs) -> Result<(), Box<dyn std::error::Error>> {
     if let Some(frames) = &a.frames {
-        return run_sequence(a, crate::sequence::parse_frames(frames)?);
+        return run_sequence(a, mrpnn_volume::sequence::parse_frames(frames)?);
     }
-    if crate::sequence::has_pattern(&a.output.out.to_string_lossy()) {
+    if mrpnn_volume::sequence::has_pattern(&a.output.out.to_string_lossy()) {
         return Err(format!(
             "--out {} has a frame pattern: give --frames FIRST-LAST to render a sequence",
             a.output.out.display()
@@ -105,7 +105,7 @@ fn run_sequence(
     a: &RenderArgs,
     frames: std::ops::RangeInclusive<u32>,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    use crate::sequence::{frame_path, has_pattern};
+    use mrpnn_volume::sequence::{frame_path, has_pattern};
     let scene = crate::scene_input::scene(a.scene.as_deref())?;
     let volumes = scene.volume.path.clone();
     if !has_pattern(&volumes) {

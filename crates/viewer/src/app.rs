@@ -3,6 +3,7 @@
 
 use crate::Args;
 use crate::controls::Look;
+use crate::playback::Playback;
 use crate::session::{Display, Mode, Session};
 use eframe::egui;
 use eframe::egui_wgpu::wgpu;
@@ -72,6 +73,8 @@ pub(crate) struct App {
     pub(crate) status: String,
     /// The render restarts at the next refresh.
     pub(crate) dirty: bool,
+    /// The volume sequence being shown, if the volume path has a frame pattern.
+    pub(crate) playback: Option<Playback>,
     /// The in-app file browser: open while Some, showing this folder.
     pub(crate) browsing: Option<PathBuf>,
     screenshot: Screenshot,
@@ -84,7 +87,14 @@ pub fn run(args: Args) -> Result<std::process::ExitCode, String> {
         mrpnn_nn::Weights::load(&mrpnn_nn::resolve_weights_path(args.weights.as_deref())?)
             .map_err(|e| e.to_string())?;
     let scene = crate::files::load_input(args.input.as_deref())?;
-    let grid = mrpnn_volume::load_volume(&scene.volume.path).map_err(|e| e.to_string())?;
+    let mut playback = Playback::detect(&scene.volume.path)?;
+    let first = playback
+        .as_ref()
+        .map_or(scene.volume.path.clone(), Playback::first_path);
+    let grid = mrpnn_volume::load_volume(&first).map_err(|e| e.to_string())?;
+    if let Some(p) = &mut playback {
+        p.playing = args.play;
+    }
 
     let mut wgpu_options = eframe::egui_wgpu::WgpuConfiguration::default();
     if let eframe::egui_wgpu::WgpuSetup::CreateNew(ref mut cn) = wgpu_options.wgpu_setup {
@@ -115,7 +125,7 @@ pub fn run(args: Args) -> Result<std::process::ExitCode, String> {
         "mrpnn viewer",
         options,
         Box::new(
-            move |cc| match App::new(cc, args, scene, grid, weights, code) {
+            move |cc| match App::new(cc, args, scene, grid, playback, weights, code) {
                 Ok(app) => Ok(Box::new(app) as Box<dyn eframe::App>),
                 Err(e) => {
                     *init_error2.lock().unwrap() = Some(e.clone());
@@ -141,6 +151,7 @@ impl App {
         args: Args,
         mut scene: Scene,
         grid: mrpnn_volume::Volume,
+        playback: Option<Playback>,
         weights: mrpnn_nn::Weights,
         exit_code: Arc<Mutex<u8>>,
     ) -> Result<App, String> {
@@ -188,6 +199,7 @@ impl App {
             texture_id,
             status: String::new(),
             dirty: true,
+            playback,
             browsing: None,
             screenshot: Screenshot {
                 requested: false,
@@ -214,6 +226,26 @@ impl App {
             );
         }
         self.dirty = true;
+    }
+
+    /// Shows the sequence's next (or scrubbed-to) frame when it is due: its volume replaces
+    /// the current one and the render restarts.
+    fn play(&mut self) {
+        let target = self.target_frames();
+        let Some(p) = &mut self.playback else { return };
+        if let Some(loaded) = p.poll(self.session.samples(), target) {
+            let shown = loaded.and_then(|v| {
+                let ctx = &self.session.ctx;
+                self.session
+                    .renderer
+                    .set_volume(ctx, &v)
+                    .map_err(|e| e.to_string())
+            });
+            match shown {
+                Ok(()) => self.dirty = true,
+                Err(e) => self.status = format!("error: {e}"),
+            }
+        }
     }
 
     /// Restarts the accumulation if anything changed, then renders this refresh's share.
@@ -246,7 +278,11 @@ impl App {
             return;
         };
         let frames = self.session.samples();
-        if !self.screenshot.requested && frames >= self.target_frames() {
+        let ready = match &self.playback {
+            Some(p) if self.args.play => p.played >= self.args.frames,
+            _ => frames >= self.target_frames(),
+        };
+        if !self.screenshot.requested && ready {
             self.screenshot.requested = true;
             if let Some(stem) = self.args.save_as.clone() {
                 match self.save_to(&stem.to_string_lossy()) {
@@ -277,6 +313,13 @@ impl App {
                 Ok(()) => {
                     eprintln!("screenshot saved after {frames} frames");
                     eprintln!("{}", self.frame_summary());
+                    if let Some(p) = &self.playback {
+                        eprintln!(
+                            "sequence: {} frames played, {} ms per frame with its rebuilds",
+                            p.played,
+                            p.ms_per_frame.map_or("-".into(), |ms| format!("{ms:.0}"))
+                        );
+                    }
                 }
                 Err(e) => {
                     eprintln!("error: screenshot: {e}");
@@ -395,6 +438,7 @@ impl eframe::App for App {
             };
         }
         self.follow_panel(frame);
+        self.play();
         if let Err(e) = self.render_step() {
             self.status = format!("error: {e}");
         }
@@ -430,7 +474,8 @@ impl eframe::App for App {
         self.file_browser(&ui.ctx().clone());
         self.screenshot_flow(ui);
         let accumulating = self.session.samples() < self.target_frames();
-        if accumulating || self.dirty || self.args.screenshot.is_some() {
+        let playing = self.playback.as_ref().is_some_and(|p| p.playing);
+        if accumulating || playing || self.dirty || self.args.screenshot.is_some() {
             ui.ctx().request_repaint();
         }
     }

@@ -96,6 +96,10 @@ impl Look {
 impl App {
     /// The controls panel; a change marks the render dirty.
     pub(crate) fn controls(&mut self, ui: &mut egui::Ui) {
+        if let Some(p) = &mut self.playback {
+            p.ui(ui);
+            ui.separator();
+        }
         let look = &mut self.look;
         let mut changed = false;
         ui.heading("Medium");

@@ -58,12 +58,18 @@ impl App {
             scene = self.look.current_scene();
             scene.volume.path = volume;
         }
-        let grid = mrpnn_volume::load_volume(&scene.volume.path).map_err(|e| e.to_string())?;
+        let playback = crate::playback::Playback::detect(&scene.volume.path)?;
+        let first = playback.as_ref().map_or(
+            scene.volume.path.clone(),
+            crate::playback::Playback::first_path,
+        );
+        let grid = mrpnn_volume::load_volume(&first).map_err(|e| e.to_string())?;
         self.session
             .renderer
             .set_volume(&self.session.ctx, &grid)
             .map_err(|e| e.to_string())?;
         (scene.camera.width, scene.camera.height) = self.session.size();
+        self.playback = playback;
         self.look = Look::new(scene);
         self.dirty = true;
         Ok(())

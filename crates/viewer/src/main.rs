@@ -5,6 +5,7 @@ mod app;
 mod controls;
 mod files;
 mod pacing;
+mod playback;
 mod session;
 
 use clap::Parser;
@@ -14,7 +15,8 @@ use std::path::PathBuf;
 #[derive(Parser, Debug, Clone)]
 #[command(name = "mrpnn-viewer", version, about = "Real-time MRPNN viewer")]
 pub struct Args {
-    /// A scene file (.toml) or a volume (.vdb, .vol, .bin, .raw/.json); default: the embedded cloud.
+    /// A scene file (.toml) or a volume (.vdb, .vol, .bin, .raw/.json, or a sequence of them:
+    /// cloud.####.vdb); default: the embedded cloud.
     pub input: Option<PathBuf>,
     /// Network weights (safetensors); default: the shipped weights.
     #[arg(long)]
@@ -38,6 +40,10 @@ pub struct Args {
     /// At --frames frames, also save the image (STEM.exr, STEM.png) and the scene (STEM.toml).
     #[arg(long)]
     pub save_as: Option<PathBuf>,
+    /// Play a volume sequence (a volume path with a frame pattern, cloud.####.vdb) from its
+    /// first frame; with --screenshot, the screenshot waits for --frames of its frames.
+    #[arg(long)]
+    pub play: bool,
     /// After the screenshot, change g and check that only the phase LUT is rebuilt (exit 1 if not).
     #[arg(long)]
     pub check_rebuilds: bool,

@@ -89,3 +89,47 @@ fn viewer_shows_the_cloud_and_g_rebuilds_only_the_lut() {
     assert!(m.relative_rmse < 1e-3, "{m:?}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A volume sequence plays: the viewer opens `cloud.####.vdb`, shows its frames one after the
+/// other (each loaded while the one before renders) and says how long a frame took with its
+/// rebuilds.
+#[test]
+fn viewer_plays_a_volume_sequence() {
+    let test = "viewer_plays_a_volume_sequence";
+    if Command::new("xvfb-run").arg("--help").output().is_err() {
+        let why = "xvfb-run is not installed (apt-get install xvfb xauth)";
+        return mrpnn_testkit::skip(test, why, "MRPNN_REQUIRE_GPU");
+    }
+    let dir = std::env::temp_dir().join(format!("mrpnn-viewer-seq-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for f in 1..=3u64 {
+        let grid = mrpnn_volume::procedural::cumulus(24, f);
+        mrpnn_volume::save(&grid, &dir.join(format!("cloud.{f:04}.vdb"))).unwrap();
+    }
+    // A stuck playback fails the test in 5 minutes instead of hanging it.
+    let out = Command::new("timeout")
+        .args(["300", "xvfb-run", "-a", "-s", "-screen 0 1024x768x24"])
+        .arg(env!("CARGO_BIN_EXE_mrpnn-viewer"))
+        .arg(dir.join("cloud.####.vdb"))
+        .arg("--weights")
+        .arg(mrpnn_testkit::shipped_weights())
+        .args(["--size", "32", "--play", "--frames", "3", "--screenshot"])
+        .arg(dir.join("shot.png"))
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "viewer failed: {stderr}");
+    eprintln!("viewer: {stderr}");
+    let played = stderr
+        .split("sequence: ")
+        .nth(1)
+        .and_then(|s| s.split(' ').next())
+        .and_then(|n| n.parse::<u32>().ok());
+    assert!(played.is_some_and(|n| n >= 3), "{stderr}");
+    assert!(
+        stderr.contains("ms per frame with its rebuilds"),
+        "{stderr}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -20,6 +20,7 @@ pub mod mitsuba_vol;
 pub mod openvdb;
 pub mod procedural;
 pub mod raw_json;
+pub mod sequence;
 pub mod sparse;
 
 pub use error::VolumeError;

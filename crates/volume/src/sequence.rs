@@ -1,5 +1,6 @@
-//! Frame sequences: a path with a frame pattern (`####`, one `#` per digit, or printf's `%04d`)
-//! and a frame range (`--frames 1-24`), as Houdini, EmberGen and Blender number their caches.
+//! Volume sequences: a path with a frame pattern (`####`, one `#` per digit, or printf's
+//! `%04d`) and a frame range (`--frames 1-24`), as Houdini, EmberGen and Blender number their
+//! caches.
 
 use std::ops::RangeInclusive;
 
@@ -34,6 +35,37 @@ pub fn frame_path(s: &str, n: u32) -> String {
     }
 }
 
+/// The frame numbers of the files on disk that `s`'s pattern names (any number of digits,
+/// at least the pattern's width), sorted; none for a path without a pattern.
+pub fn frames_on_disk(s: &str) -> Vec<u32> {
+    let Some((start, len, width)) = pattern(s) else {
+        return Vec::new();
+    };
+    let path = std::path::Path::new(s);
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    let name_start = s.len() - path.file_name().map_or(0, |n| n.len());
+    if start < name_start {
+        return Vec::new();
+    }
+    let (prefix, suffix) = (&s[name_start..start], &s[start + len..]);
+    let mut frames: Vec<u32> = std::fs::read_dir(&dir)
+        .into_iter()
+        .flatten()
+        .filter_map(|e| {
+            let name = e.ok()?.file_name().into_string().ok()?;
+            let digits = name.strip_prefix(prefix)?.strip_suffix(suffix)?;
+            (digits.len() >= width && digits.bytes().all(|b| b.is_ascii_digit()))
+                .then(|| digits.parse().ok())
+                .flatten()
+        })
+        .collect();
+    frames.sort_unstable();
+    frames
+}
+
 /// `A-B` (inclusive) or `A`.
 pub fn parse_frames(s: &str) -> Result<RangeInclusive<u32>, String> {
     let bad = || format!("--frames {s}: expected FIRST-LAST (e.g. 1-24) or one frame number");
@@ -66,5 +98,25 @@ mod tests {
         assert_eq!(parse_frames("1-24").unwrap(), 1..=24);
         assert_eq!(parse_frames("5").unwrap(), 5..=5);
         assert!(parse_frames("9-2").is_err() && parse_frames("x").is_err());
+    }
+
+    #[test]
+    fn the_frames_on_disk_are_found() {
+        let dir = std::env::temp_dir().join(format!("mrpnn-seq-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for name in [
+            "c.0003.vdb",
+            "c.0001.vdb",
+            "c.0012.vdb",
+            "c.01.vdb",
+            "c.0002.vol",
+            "d.0004.vdb",
+        ] {
+            std::fs::write(dir.join(name), b"").unwrap();
+        }
+        let pattern = dir.join("c.####.vdb").to_string_lossy().into_owned();
+        assert_eq!(frames_on_disk(&pattern), vec![1, 3, 12]);
+        assert!(frames_on_disk(&dir.join("c.0001.vdb").to_string_lossy()).is_empty());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
