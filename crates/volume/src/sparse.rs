@@ -10,6 +10,9 @@ use std::collections::BTreeMap;
 pub const LEAF_SIDE: i32 = 8;
 /// Voxels in a leaf.
 pub const LEAF_VOXELS: usize = 512;
+/// Largest axis of a sparse grid's active box, voxels: the renderer's brick index holds at
+/// most 2048 bricks of 16 voxels per axis (a GPU's 3D texture limit).
+pub const MAX_SPARSE_AXIS: usize = 1 << 15;
 
 /// One 8^3 block of voxels. Voxel `i` is at `origin + (i >> 6, (i >> 3) & 7, i & 7)`
 /// (x slowest, as OpenVDB orders a leaf).

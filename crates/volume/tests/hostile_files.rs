@@ -73,6 +73,7 @@ fn read_all(bytes: &[u8]) -> usize {
     let p = Path::new("hostile");
     [
         openvdb::parse(p, bytes).is_ok(),
+        openvdb::parse_sparse(p, bytes, 1 << 26).is_ok(),
         mitsuba_vol::parse(p, bytes).is_ok(),
         authors_bin::parse(p, bytes).is_ok(),
     ]
@@ -171,6 +172,44 @@ fn vdb_over_the_callers_voxel_budget_is_refused() {
     eprintln!("{e}");
     assert!(
         e.contains(&format!("exceeds the limit of {} voxels", voxels - 1)),
+        "{e}"
+    );
+}
+
+/// The same hostile files through the sparse reader: whatever it makes of them (a sparse grid
+/// of their few voxels, or an error naming the problem), it allocates within the bound, since
+/// it never makes the dense box.
+#[test]
+fn the_sparse_reader_stays_within_memory_on_hostile_files() {
+    for name in [
+        "openvdb-sparse-far-apart.vdb",
+        "openvdb-empty-active-tiles.vdb",
+        "openvdb-negative-tile.vdb",
+    ] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../tests/fixtures/hostile")
+            .join(name);
+        let bytes = std::fs::read(&path).unwrap();
+        LARGEST.store(0, Ordering::Relaxed);
+        let what = match openvdb::parse_sparse(&path, &bytes, 1 << 26) {
+            Ok(g) => format!("{} leaves, box {:?}", g.leaf_count(), g.dims()),
+            Err(e) => e.to_string(),
+        };
+        let largest = LARGEST.load(Ordering::Relaxed);
+        eprintln!("{name}: {what} (largest allocation {largest} bytes)");
+        assert!(
+            largest < ALLOCATION_BOUND,
+            "{name}: {largest} bytes allocated"
+        );
+    }
+    let bytes = std::fs::read(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../tests/fixtures/hostile/openvdb-negative-tile.vdb"),
+    )
+    .unwrap();
+    let e = openvdb::parse_sparse(Path::new("n.vdb"), &bytes, 1 << 26).unwrap_err();
+    assert!(
+        e.to_string().contains("densities must be finite and >= 0"),
         "{e}"
     );
 }

@@ -528,6 +528,8 @@ fn write_texels(ctx: &GpuContext, texture: &wgpu::Texture, dims: [u32; 3], data:
 
 /// A density grid the GPU medium is made from: dense, sparse, or a loaded volume of either.
 pub trait MediumSource {
+    /// Voxels per axis of its box.
+    fn dims(&self) -> [usize; 3];
     /// Its bricks.
     fn bricks(&self) -> Bricks;
     /// Where its box sits in the unit cube.
@@ -537,6 +539,9 @@ pub trait MediumSource {
 }
 
 impl MediumSource for DenseGrid {
+    fn dims(&self) -> [usize; 3] {
+        DenseGrid::dims(self)
+    }
     fn bricks(&self) -> Bricks {
         Bricks::of_dense(self)
     }
@@ -549,6 +554,9 @@ impl MediumSource for DenseGrid {
 }
 
 impl MediumSource for SparseGrid {
+    fn dims(&self) -> [usize; 3] {
+        SparseGrid::dims(self)
+    }
     fn bricks(&self) -> Bricks {
         Bricks::of_sparse(self)
     }
@@ -567,6 +575,9 @@ impl MediumSource for SparseGrid {
 }
 
 impl MediumSource for Volume {
+    fn dims(&self) -> [usize; 3] {
+        Volume::dims(self)
+    }
     fn bricks(&self) -> Bricks {
         match self {
             Volume::Dense(g) => g.bricks(),
@@ -603,6 +614,17 @@ impl VolumeGpu {
         grid: &(impl MediumSource + ?Sized),
         majorant: Majorant,
     ) -> Result<VolumeGpu, RenderError> {
+        let dims = grid.dims();
+        let max_side = ctx.device.limits().max_texture_dimension_3d;
+        if dims
+            .iter()
+            .any(|d| d.div_ceil(BRICK_SIDE as usize) > max_side as usize)
+        {
+            return Err(RenderError::InvalidParameter(format!(
+                "the volume's box of {} x {} x {} voxels needs more than this adapter's {max_side} bricks of {BRICK_SIDE} per axis",
+                dims[0], dims[1], dims[2]
+            )));
+        }
         let bricks = grid.bricks();
         let dims = bricks.dims;
         let block = match majorant {
@@ -616,7 +638,6 @@ impl VolumeGpu {
             // cell, and each cell lies in one brick as the tracker needs.
             Majorant::Global => BRICK_SIDE,
         };
-        let max_side = ctx.device.limits().max_texture_dimension_3d;
         let max_bytes = match ctx.adapter_info.device_type {
             wgpu::DeviceType::Cpu => CPU_ADAPTER_TEXTURE_BYTES,
             _ => u64::MAX,

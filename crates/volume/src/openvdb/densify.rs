@@ -220,6 +220,22 @@ pub(super) fn sparsify(
             format!("grid {name:?} has no active voxels"),
         ));
     }
+    let extent = [0, 1, 2].map(|a| hi[a] - lo[a] + 1);
+    if extent
+        .iter()
+        .any(|e| *e > crate::sparse::MAX_SPARSE_AXIS as i64)
+    {
+        return Err(VolumeError::format(
+            path,
+            format!(
+                "grid {name:?}: its active bounding box of {} x {} x {} voxels has an axis over {} (voxels or tiles far from the medium; crop the grid before loading)",
+                extent[0],
+                extent[1],
+                extent[2],
+                crate::sparse::MAX_SPARSE_AXIS
+            ),
+        ));
+    }
     let in_grid = |e: VolumeError| match e {
         VolumeError::InvalidGrid { problem, .. } => VolumeError::InvalidGrid {
             path: Some(path.to_path_buf()),
