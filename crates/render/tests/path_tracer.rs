@@ -13,7 +13,7 @@ use mrpnn_render::{
     ReferenceEstimate, RenderSettings, Sampling, Sky, SkySource,
 };
 use mrpnn_scene::Scene;
-use mrpnn_volume::{DenseGrid, procedural};
+use mrpnn_volume::procedural;
 use std::sync::Arc;
 
 fn settings(f: impl FnOnce(&mut Scene)) -> RenderSettings {
@@ -596,18 +596,7 @@ fn a_sparse_grid_renders_as_its_dense_box() {
     let grid = procedural::cumulus(32, 5);
     let sparse = mrpnn_volume::SparseGrid::from_dense(&grid);
     // The dense box is the sparse grid's active box (the cumulus is zero at its faces).
-    let (lo, hi) = sparse.active_bounds().unwrap();
-    let dims = [0, 1, 2].map(|a| (hi[a] - lo[a] + 1) as usize);
-    let mut data = Vec::new();
-    for z in 0..dims[2] {
-        for y in 0..dims[1] {
-            for x in 0..dims[0] {
-                let p = [x, y, z].map(|v| v as i32);
-                data.push(sparse.get([p[0] + lo[0], p[1] + lo[1], p[2] + lo[2]]));
-            }
-        }
-    }
-    let boxed = DenseGrid::new(dims, data).unwrap();
+    let boxed = sparse.to_dense().unwrap();
     let s = cloud_settings();
     let a = render(&ctx, &boxed, &s, 32, 31, Majorant::default());
     let b = render(&ctx, &sparse, &s, 32, 31, Majorant::default());

@@ -164,6 +164,26 @@ impl SparseGrid {
             })
     }
 
+    /// The active box as a dense grid (what the dense readers would hold there), refused over
+    /// the dense grids' limits.
+    pub fn to_dense(&self) -> Result<DenseGrid, VolumeError> {
+        let Some((lo, _)) = self.active_bounds() else {
+            return DenseGrid::new([1; 3], vec![0.0]);
+        };
+        let dims = self.dims();
+        crate::grid::check_dims(dims)?;
+        let mut data = Vec::with_capacity(dims[0] * dims[1] * dims[2]);
+        for z in 0..dims[2] {
+            for y in 0..dims[1] {
+                for x in 0..dims[0] {
+                    let p = [x, y, z].map(|v| v as i32);
+                    data.push(self.get([p[0] + lo[0], p[1] + lo[1], p[2] + lo[2]]));
+                }
+            }
+        }
+        DenseGrid::with_voxel_size(dims, self.voxel_size, data)
+    }
+
     /// The inclusive index box of the active voxels; `None` for an empty grid.
     pub fn active_bounds(&self) -> Option<([i32; 3], [i32; 3])> {
         let mut lo = [i32::MAX; 3];

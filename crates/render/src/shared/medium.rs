@@ -911,22 +911,7 @@ mod tests {
         }
         sparse = moved;
         // The dense grid cropped to its active box, where the sparse one's box lies.
-        let (lo, hi) = SparseGrid::from_dense(&g).active_bounds().unwrap();
-        let dims = [0, 1, 2].map(|a| (hi[a] - lo[a] + 1) as usize);
-        let mut data = Vec::new();
-        for z in 0..dims[2] {
-            for y in 0..dims[1] {
-                for x in 0..dims[0] {
-                    let p = [x, y, z].map(|v| v as i32);
-                    data.push(g.get(
-                        (p[0] + lo[0]) as usize,
-                        (p[1] + lo[1]) as usize,
-                        (p[2] + lo[2]) as usize,
-                    ));
-                }
-            }
-        }
-        let cropped = DenseGrid::new(dims, data).unwrap();
+        let cropped = SparseGrid::from_dense(&g).to_dense().unwrap();
         let (a, b) = (Bricks::of_sparse(&sparse), Bricks::of_dense(&cropped));
         assert_eq!((a.dims, a.cells, &a.index), (b.dims, b.cells, &b.index));
         assert!(a.stored == b.stored, "the stored texels differ");

@@ -60,13 +60,13 @@ fn leaf_values_in_box(
     })
 }
 
-pub(super) fn densify(
+/// The inclusive index box of the tree's active voxels and tiles, and how many voxels they
+/// are; an error for a grid with none.
+fn active_box(
     path: &Path,
     name: &str,
     tree: &Tree,
-    voxel_size: [f64; 3],
-    max_voxels: usize,
-) -> Result<DenseGrid, VolumeError> {
+) -> Result<([i64; 3], [i64; 3], u64), VolumeError> {
     let mut lo = [i64::MAX; 3];
     let mut hi = [i64::MIN; 3];
     let mut active = 0u64;
@@ -94,15 +94,31 @@ pub(super) fn densify(
             format!("grid {name:?} has no active voxels"),
         ));
     }
-    let dims = [0, 1, 2].map(|a| (hi[a] - lo[a] + 1) as usize);
-    crate::grid::check_dims(dims).map_err(|e| e.in_file(path))?;
-    let in_grid = |e: VolumeError| match e {
+    Ok((lo, hi, active))
+}
+
+/// A grid's problem, named with the file, the grid and where its active box starts.
+fn in_grid(path: &Path, name: &str, lo: [i64; 3], e: VolumeError) -> VolumeError {
+    match e {
         VolumeError::InvalidGrid { problem, .. } => VolumeError::InvalidGrid {
             path: Some(path.to_path_buf()),
             problem: format!("grid {name:?} (active bounding box from {lo:?}): {problem}"),
         },
         e => e,
-    };
+    }
+}
+
+pub(super) fn densify(
+    path: &Path,
+    name: &str,
+    tree: &Tree,
+    voxel_size: [f64; 3],
+    max_voxels: usize,
+) -> Result<DenseGrid, VolumeError> {
+    let (lo, hi, active) = active_box(path, name, tree)?;
+    let in_grid = |e| in_grid(path, name, lo, e);
+    let dims = [0, 1, 2].map(|a| (hi[a] - lo[a] + 1) as usize);
+    crate::grid::check_dims(dims).map_err(|e| e.in_file(path))?;
     // Bad values are refused before the dense grid exists: a fuzzed 183 KB file had one
     // negative tile spanning 2.2 GiB.
     for t in &tree.tiles {
@@ -196,30 +212,8 @@ pub(super) fn sparsify(
     voxel_size: [f64; 3],
     max_voxels: usize,
 ) -> Result<SparseGrid, VolumeError> {
-    let mut lo = [i64::MAX; 3];
-    let mut hi = [i64::MIN; 3];
-    let mut grow = |p: [i64; 3], size: i64| {
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a] + size - 1);
-        }
-    };
-    for t in tree.tiles.iter().filter(|t| t.active) {
-        grow(t.origin.map(i64::from), t.size as i64);
-    }
-    for leaf in &tree.leaves {
-        for i in 0..512 {
-            if bit(&leaf.mask, i) {
-                grow(leaf_voxel(leaf.origin, i), 1);
-            }
-        }
-    }
-    if lo[0] > hi[0] {
-        return Err(VolumeError::format(
-            path,
-            format!("grid {name:?} has no active voxels"),
-        ));
-    }
+    let (lo, hi, _) = active_box(path, name, tree)?;
+    let in_grid = |e| in_grid(path, name, lo, e);
     let extent = [0, 1, 2].map(|a| hi[a] - lo[a] + 1);
     if extent
         .iter()
@@ -236,13 +230,6 @@ pub(super) fn sparsify(
             ),
         ));
     }
-    let in_grid = |e: VolumeError| match e {
-        VolumeError::InvalidGrid { problem, .. } => VolumeError::InvalidGrid {
-            path: Some(path.to_path_buf()),
-            problem: format!("grid {name:?} (active bounding box from {lo:?}): {problem}"),
-        },
-        e => e,
-    };
     // The leaves the tiles add, counted (and their values checked) before any is made.
     let tiles: Vec<(&Tile, [(usize, usize); 3])> = tree
         .tiles
