@@ -1,7 +1,7 @@
 //! `mrpnn info`: what a volume file holds and what it costs on the GPU.
 
 use mrpnn_render::sizes;
-use mrpnn_render::{AtlasFormat, Bricks};
+use mrpnn_render::{Bricks, CPU_ADAPTER_TEXTURE_BYTES, atlas_for};
 use mrpnn_volume::{Volume, VolumeFormat, load_volume, openvdb};
 use std::path::Path;
 
@@ -86,22 +86,13 @@ fn print_gpu_memory(
     active: u64,
     dense_voxels: u64,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    // wgpu's default 3D texture limit, which the renderer requests.
-    let (format, medium) = [AtlasFormat::F32, AtlasFormat::F16]
-        .into_iter()
-        .find_map(|f| {
-            bricks
-                .gpu_bytes(8, 2048, f)
-                .filter(|b| f == AtlasFormat::F16 || *b <= 1 << 30)
-                .map(|b| (f, b))
-        })
-        .ok_or_else(|| {
-            format!(
-                "its {} non-empty bricks of {}^3 voxels do not fit a GPU's 2048^3 texture atlas",
-                bricks.count(),
-                mrpnn_render::BRICK_SIDE
-            )
-        })?;
+    // wgpu's default 3D texture limit, which the renderer requests, and lavapipe's texture
+    // size: the atlas the renderer would make there.
+    let side = 2048;
+    let (_, format) = atlas_for(bricks, side, CPU_ADAPTER_TEXTURE_BYTES)?;
+    let medium = bricks
+        .gpu_bytes(8, side, format)
+        .expect("atlas_for found a layout");
     let total = sizes::gpu_memory_bytes(medium);
     println!(
         "GPU memory: {} (density {} in {} bricks of {}^3 as {format:?}, {:.2} bytes per active voxel, against {} dense f32; + mips, transmittance fields and phase LUT {})",

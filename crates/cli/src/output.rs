@@ -3,6 +3,7 @@
 //! long render never ends in a failed write.
 
 use mrpnn_imaging::{Image, ToneMap};
+use mrpnn_volume::sequence::frame_path;
 use std::path::{Path, PathBuf};
 
 /// Writes and removes a probe file in `dir`, so that a missing or read-only folder fails now.
@@ -74,14 +75,40 @@ impl OutputArgs {
         Ok(())
     }
 
-    /// Writes the EXR and, if asked, the PNG.
+    /// Writes the EXR and, if asked, the PNG, each through `NAME.partial.EXT` and a rename,
+    /// so an interrupted write never leaves a half image under the name (which a sequence's
+    /// resume would skip, and which would replace a good file).
     pub fn write(&self, image: &Image) -> Result<(), Box<dyn std::error::Error>> {
-        image.write_exr(&self.out)?;
-        if let Some(p) = &self.png {
-            image.write_png(p, self.tonemap, self.exposure)?;
+        write_atomically(&self.out, |p| Ok(image.write_exr(p)?))?;
+        if let Some(png) = &self.png {
+            write_atomically(png, |p| {
+                Ok(image.write_png(p, self.tonemap, self.exposure)?)
+            })?;
         }
         Ok(())
     }
+
+    /// The outputs of frame `n` of a sequence: the paths' frame patterns filled in.
+    pub fn for_frame(&self, n: u32) -> OutputArgs {
+        let fill = |p: &Path| PathBuf::from(frame_path(&p.to_string_lossy(), n));
+        OutputArgs {
+            out: fill(&self.out),
+            png: self.png.as_deref().map(fill),
+            ..self.clone()
+        }
+    }
+}
+
+fn write_atomically(
+    path: &Path,
+    write: impl FnOnce(&Path) -> Result<(), Box<dyn std::error::Error>>,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let stem = path.file_stem().unwrap_or_default().to_string_lossy();
+    let ext = path.extension().unwrap_or_default().to_string_lossy();
+    let partial = path.with_file_name(format!("{stem}.partial.{ext}"));
+    write(&partial)?;
+    std::fs::rename(&partial, path)?;
+    Ok(())
 }
 
 /// An optional markdown report file (`--out`, `--force`) that a benchmark also prints.

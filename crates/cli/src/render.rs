@@ -39,6 +39,25 @@ pub struct RenderArgs {
     pub frames: Option<String>,
 }
 
+impl RenderArgs {
+    /// The render settings for `scene` with these options.
+    fn settings(&self, scene: &mrpnn_scene::Scene) -> RenderSettings {
+        RenderSettings {
+            sky_directions: self.sky_directions,
+            ..RenderSettings::from_scene(scene)
+        }
+    }
+
+    /// Whether the network runs.
+    fn mode(&self) -> NetworkMode {
+        if self.single_scatter_only {
+            NetworkMode::SingleScatterOnly
+        } else {
+            NetworkMode::Enabled
+        }
+    }
+}
+
 pub fn run(a: &RenderArgs) -> Result<(), Box<dyn std::error::Error>> {
     if let Some(frames) = &a.frames {
         return run_sequence(a, mrpnn_volume::sequence::parse_frames(frames)?);
@@ -58,23 +77,15 @@ pub fn run(a: &RenderArgs) -> Result<(), Box<dyn std::error::Error>> {
     crate::scene_input::say_loaded(&grid, launch);
     let ctx = GpuContext::new()?;
     eprintln!("adapter: {}", ctx.describe());
-    let settings = RenderSettings {
-        sky_directions: a.sky_directions,
-        ..RenderSettings::from_scene(&scene)
-    };
+    let settings = a.settings(&scene);
     let t0 = std::time::Instant::now();
     let mut renderer = Renderer::with_volume(&ctx, &weights, a.kernel.options(), &grid, &settings)?;
     eprintln!(
         "volume uploaded, kernels compiled and features built in {:.1} s",
         t0.elapsed().as_secs_f64()
     );
-    let mode = if a.single_scatter_only {
-        NetworkMode::SingleScatterOnly
-    } else {
-        NetworkMode::Enabled
-    };
     let bar = progress::bar(a.spp as u64, "frames");
-    let image = renderer.render_mode(&ctx, &settings, a.spp, a.seed, mode, |done, _| {
+    let image = renderer.render_mode(&ctx, &settings, a.spp, a.seed, a.mode(), |done, _| {
         bar.set_position(done as u64)
     })?;
     bar.finish_and_clear();
@@ -114,26 +125,18 @@ fn run_sequence(
         )
         .into());
     }
-    let out = a.output.out.to_string_lossy().into_owned();
-    let png = a
-        .output
-        .png
-        .as_ref()
-        .map(|p| p.to_string_lossy().into_owned());
-    if !has_pattern(&out) || png.as_deref().is_some_and(|p| !has_pattern(p)) {
+    let patterned = |p: &std::path::Path| has_pattern(&p.to_string_lossy());
+    if !patterned(&a.output.out) || a.output.png.as_deref().is_some_and(|p| !patterned(p)) {
         return Err(
             "--frames needs --out (and --png) with a frame pattern, e.g. out.####.exr".into(),
         );
     }
     let total = frames.clone().count();
+    let written = |o: &crate::output::OutputArgs| {
+        o.out.exists() && o.png.as_deref().is_none_or(|p| p.exists())
+    };
     let todo: Vec<u32> = frames
-        .filter(|f| {
-            a.output.force
-                || !std::path::Path::new(&frame_path(&out, *f)).exists()
-                || png
-                    .as_deref()
-                    .is_some_and(|p| !std::path::Path::new(&frame_path(p, *f)).exists())
-        })
+        .filter(|f| a.output.force || !written(&a.output.for_frame(*f)))
         .collect();
     if todo.len() < total {
         eprintln!(
@@ -150,15 +153,7 @@ fn run_sequence(
     let weights = mrpnn_nn::Weights::load(&weights_path)?;
     let ctx = GpuContext::new()?;
     eprintln!("adapter: {}", ctx.describe());
-    let settings = RenderSettings {
-        sky_directions: a.sky_directions,
-        ..RenderSettings::from_scene(&scene)
-    };
-    let mode = if a.single_scatter_only {
-        NetworkMode::SingleScatterOnly
-    } else {
-        NetworkMode::Enabled
-    };
+    let settings = a.settings(&scene);
     let load = |f: u32| {
         let path = frame_path(&volumes, f);
         std::thread::spawn(move || mrpnn_volume::load_volume(&path))
@@ -189,16 +184,11 @@ fn run_sequence(
         }
         drop(volume);
         let r = renderer.as_mut().expect("made above");
-        let image = r.render_mode(&ctx, &settings, a.spp, a.seed, mode, |_, _| {})?;
+        let image = r.render_mode(&ctx, &settings, a.spp, a.seed, a.mode(), |_, _| {})?;
         if image.has_non_finite() {
             return Err(format!("frame {f}: the render produced non-finite pixels").into());
         }
-        write_atomically(&frame_path(&out, f), |p| Ok(image.write_exr(p)?))?;
-        if let Some(png) = &png {
-            write_atomically(&frame_path(png, f), |p| {
-                Ok(image.write_png(p, a.output.tonemap, a.output.exposure)?)
-            })?;
-        }
+        a.output.for_frame(f).write(&image)?;
         bar.inc(1);
     }
     bar.finish_and_clear();
@@ -206,23 +196,8 @@ fn run_sequence(
     println!(
         "wrote {} frames ({}) in {seconds:.2} s: {:.0} ms per frame, its volume's upload and features included",
         todo.len(),
-        frame_path(&out, first),
+        a.output.for_frame(first).out.display(),
         1000.0 * seconds / todo.len() as f64
     );
-    Ok(())
-}
-
-/// Writes through `dir/NAME.partial.EXT` and a rename, so an interrupted sequence never leaves
-/// a half image under a frame's name (which a resume would skip).
-fn write_atomically(
-    path: &str,
-    write: impl FnOnce(&std::path::Path) -> Result<(), Box<dyn std::error::Error>>,
-) -> Result<(), Box<dyn std::error::Error>> {
-    let path = std::path::Path::new(path);
-    let stem = path.file_stem().unwrap_or_default().to_string_lossy();
-    let ext = path.extension().unwrap_or_default().to_string_lossy();
-    let partial = path.with_file_name(format!("{stem}.partial.{ext}"));
-    write(&partial)?;
-    std::fs::rename(&partial, path)?;
     Ok(())
 }

@@ -56,4 +56,7 @@ pub use reference::path_trace::{
 pub use renderer::Renderer;
 pub use scene::{GpuScene, Products, SceneInputs};
 pub use settings::RenderSettings;
-pub use shared::medium::{AtlasFormat, BRICK_SIDE, Bricks, Majorant, MediumSource, VolumeGpu};
+pub use shared::medium::{
+    AtlasFormat, BRICK_SIDE, Bricks, CPU_ADAPTER_TEXTURE_BYTES, Majorant, MediumSource, VolumeGpu,
+    atlas_for,
+};

@@ -105,10 +105,11 @@ impl GpuScene {
         ctx: &GpuContext,
         grid: &impl MediumSource,
     ) -> Result<bool, RenderError> {
-        if self.volume.key() == grid.key() {
+        let key = grid.key();
+        if self.volume.key() == key {
             return Ok(false);
         }
-        self.volume = VolumeGpu::upload(ctx, grid, self.volume.majorant())?;
+        self.volume = VolumeGpu::upload_keyed(ctx, grid, self.volume.majorant(), key)?;
         Ok(true)
     }
 
@@ -238,22 +239,24 @@ impl GpuScene {
     /// within [`REDRAW_DEGREES`](crate::shared::sky_directions::REDRAW_DEGREES); none for `k`
     /// 0): the slots' table, and the transmittance fields of each slot whose direction, density
     /// scale or volume changed since its fields were built (an intensity alone changes the
-    /// table, not the fields). Says
-    /// whether it rebuilt fields. The features, with room for the slots, and the lights must be
-    /// up to date.
+    /// table, not the fields). Says whether it rebuilt fields. The features, with room for the
+    /// slots, and the lights must be up to date.
     fn record_sky(&mut self, ctx: &GpuContext, rec: &mut Recorder, inputs: &SceneInputs) -> bool {
+        use std::hash::{Hash, Hasher};
         let k = inputs.sky_directions;
-        let table_key = {
-            use std::hash::{Hash, Hasher};
+        let hash = |what: &dyn Fn(&mut std::collections::hash_map::DefaultHasher)| {
             let mut h = std::collections::hash_map::DefaultHasher::new();
-            (
-                environment_key(&inputs.sky, inputs.features.light),
-                k,
-                inputs.sky_seed,
-            )
-                .hash(&mut h);
+            what(&mut h);
             h.finish()
         };
+        // The directions follow the sky (less its sun), K and the seed; the table a followed
+        // sun's direction too.
+        let draw_key = hash(&|h| {
+            sky_hash(&inputs.sky, h);
+            (k, inputs.sky_seed).hash(h);
+        });
+        let sun = inputs.sky.follows_sun().then_some(inputs.features.light);
+        let table_key = hash(&|h| (draw_key, sun.map(|s| s.map(f32::to_bits))).hash(h));
         let (scale, volume) = (inputs.features.density_scale, self.volume.key());
         let f = self.features.as_mut().expect("made by prepare");
         let (_, lights) = self.lights.as_ref().expect("made by prepare");
@@ -261,14 +264,6 @@ impl GpuScene {
         if f.sky_table_key == Some(table_key) && f.sky_fields.iter().all(current) {
             return false;
         }
-        let draw_key = {
-            use std::hash::{Hash, Hasher};
-            let mut h = std::collections::hash_map::DefaultHasher::new();
-            sky_hash(&inputs.sky, &mut h);
-            (k, inputs.sky_seed).hash(&mut h);
-            h.finish()
-        };
-        let sun = inputs.sky.follows_sun().then_some(inputs.features.light);
         if !f.sky_draw.as_ref().is_some_and(|d| d.serves(draw_key, sun)) {
             let shift = sky_shift(inputs.sky_seed);
             f.sky_draw = Some(SkyDraw::new(&lights.environment, k, shift, draw_key, sun));

@@ -87,11 +87,7 @@ pub fn run(args: Args) -> Result<std::process::ExitCode, String> {
         mrpnn_nn::Weights::load(&mrpnn_nn::resolve_weights_path(args.weights.as_deref())?)
             .map_err(|e| e.to_string())?;
     let scene = crate::files::load_input(args.input.as_deref())?;
-    let mut playback = Playback::detect(&scene.volume.path)?;
-    let first = playback
-        .as_ref()
-        .map_or(scene.volume.path.clone(), Playback::first_path);
-    let grid = mrpnn_volume::load_volume(&first).map_err(|e| e.to_string())?;
+    let (mut playback, grid) = Playback::open(&scene.volume.path)?;
     if let Some(p) = &mut playback {
         p.playing = args.play;
     }

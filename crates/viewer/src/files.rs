@@ -58,12 +58,7 @@ impl App {
             scene = self.look.current_scene();
             scene.volume.path = volume;
         }
-        let playback = crate::playback::Playback::detect(&scene.volume.path)?;
-        let first = playback.as_ref().map_or(
-            scene.volume.path.clone(),
-            crate::playback::Playback::first_path,
-        );
-        let grid = mrpnn_volume::load_volume(&first).map_err(|e| e.to_string())?;
+        let (playback, grid) = crate::playback::Playback::open(&scene.volume.path)?;
         self.session
             .renderer
             .set_volume(&self.session.ctx, &grid)

@@ -35,7 +35,7 @@ pub(crate) struct Playback {
 impl Playback {
     /// The sequence a volume path names, if it has a frame pattern; an error if no frame of
     /// it is on disk.
-    pub(crate) fn detect(path: &str) -> Result<Option<Playback>, String> {
+    fn detect(path: &str) -> Result<Option<Playback>, String> {
         if !has_pattern(path) {
             return Ok(None);
         }
@@ -56,9 +56,15 @@ impl Playback {
         }))
     }
 
-    /// The first frame's volume file.
-    pub(crate) fn first_path(&self) -> String {
-        frame_path(&self.pattern, self.frames[0])
+    /// The volume a scene's volume path names, and its sequence if the path has a frame
+    /// pattern (the volume is then its first frame's).
+    pub(crate) fn open(path: &str) -> Result<(Option<Playback>, Volume), String> {
+        let playback = Playback::detect(path)?;
+        let first = playback
+            .as_ref()
+            .map_or(path.to_string(), |p| frame_path(&p.pattern, p.frames[0]));
+        let volume = mrpnn_volume::load_volume(&first).map_err(|e| e.to_string())?;
+        Ok((playback, volume))
     }
 
     fn request(&mut self, index: usize) {

@@ -7,7 +7,7 @@
 
 use crate::VolumeError;
 use crate::procedural::{SplitMix, fbm, smoothstep};
-use crate::sparse::{LEAF_SIDE, LEAF_VOXELS, Leaf, SparseGrid};
+use crate::sparse::{LEAF_SIDE, LEAF_VOXELS, Leaf, SparseGrid, leaf_voxel};
 
 /// A ball of one cloud: centre and radius (voxels), and the cloud's base height and size.
 #[derive(Clone, Copy)]
@@ -185,11 +185,7 @@ fn brick_leaves(
                 }
                 let mut values = Box::new([0f32; LEAF_VOXELS]);
                 for (i, v) in values.iter_mut().enumerate() {
-                    let p = [
-                        origin[0] + (i >> 6) as i32,
-                        origin[1] + ((i >> 3) & 7) as i32,
-                        origin[2] + (i & 7) as i32,
-                    ];
+                    let p = leaf_voxel(origin, i);
                     if (0..3).all(|a| p[a] < extent[a]) {
                         *v = density(p.map(|c| c as f32 + 0.5), &balls, noise_seed);
                     }
@@ -205,6 +201,7 @@ fn brick_leaves(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sparse::{leaf_index, leaf_origin};
 
     /// Its leaves are what evaluating every voxel of the extent gives: skipping the leaves out
     /// of every ball's reach loses no density.
@@ -227,9 +224,8 @@ mod tests {
                     let v = density([x, y, z].map(|c| c as f32 + 0.5), &refs, 3 ^ 0x5EED);
                     if v > 0.0 {
                         active += 1;
-                        let o = [x, y, z].map(|c| (c as i32) & !7);
-                        let i = ((x & 7) << 6) | ((y & 7) << 3) | (z & 7);
-                        let held = grid.leaf(o).map(|l| l.values[i]);
+                        let p = [x, y, z].map(|c| c as i32);
+                        let held = grid.leaf(leaf_origin(p)).map(|l| l.values[leaf_index(p)]);
                         if held != Some(v) {
                             misses += 1;
                         }

@@ -112,16 +112,7 @@ pub fn load_volume(source: &str) -> Result<Volume, VolumeError> {
     {
         return load_source(source).map(Volume::Dense);
     }
-    let bytes = read_file(path)?;
-    let sparse = openvdb::parse_sparse(path, &bytes, crate::MAX_VOXELS)?;
-    let dims = sparse.dims();
-    if dims.iter().product::<usize>() <= DENSE_LOAD_VOXELS
-        && dims.iter().all(|d| *d <= crate::MAX_AXIS)
-    {
-        openvdb::parse(path, &bytes).map(Volume::Dense)
-    } else {
-        Ok(Volume::Sparse(sparse))
-    }
+    openvdb::parse_volume(path, &read_file(path)?, DENSE_LOAD_VOXELS)
 }
 
 /// Names of the built-in volumes accepted by [`load_source`] after `builtin:`.

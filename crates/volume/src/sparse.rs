@@ -14,8 +14,27 @@ pub const LEAF_VOXELS: usize = 512;
 /// most 2048 bricks of 16 voxels per axis (a GPU's 3D texture limit).
 pub const MAX_SPARSE_AXIS: usize = 1 << 15;
 
-/// One 8^3 block of voxels. Voxel `i` is at `origin + (i >> 6, (i >> 3) & 7, i & 7)`
-/// (x slowest, as OpenVDB orders a leaf).
+/// Where voxel `i` of the leaf at `origin` is: `origin + (i >> 6, (i >> 3) & 7, i & 7)` (x
+/// slowest, as OpenVDB orders a leaf).
+pub fn leaf_voxel(origin: [i32; 3], i: usize) -> [i32; 3] {
+    [
+        origin[0] + (i >> 6) as i32,
+        origin[1] + ((i >> 3) & 7) as i32,
+        origin[2] + (i & 7) as i32,
+    ]
+}
+
+/// Which voxel of its leaf index point `p` is ([`leaf_voxel`]'s `i`).
+pub fn leaf_index(p: [i32; 3]) -> usize {
+    (((p[0] & 7) << 6) | ((p[1] & 7) << 3) | (p[2] & 7)) as usize
+}
+
+/// The leaf holding index point `p`: its origin.
+pub fn leaf_origin(p: [i32; 3]) -> [i32; 3] {
+    p.map(|v| v & !(LEAF_SIDE - 1))
+}
+
+/// One 8^3 block of voxels, voxel `i` at [`leaf_voxel`]`(origin, i)`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Leaf {
     /// Bit `i` set: voxel `i` is active.
@@ -42,6 +61,29 @@ impl Leaf {
     pub fn active(&self) -> u64 {
         self.mask.iter().map(|w| w.count_ones() as u64).sum()
     }
+
+    fn is_active(&self, i: usize) -> bool {
+        self.mask[i >> 6] >> (i & 63) & 1 == 1
+    }
+
+    /// The inclusive index box of its active voxels, the leaf at `origin`; `None` if none.
+    fn active_bounds(&self, origin: [i32; 3]) -> Option<([i32; 3], [i32; 3])> {
+        (0..LEAF_VOXELS)
+            .filter(|i| self.is_active(*i))
+            .map(|i| leaf_voxel(origin, i))
+            .fold(None, |b, p| Some(union(b, (p, p))))
+    }
+}
+
+/// The smallest box holding `b` (if any) and `c`.
+fn union(b: Option<([i32; 3], [i32; 3])>, c: ([i32; 3], [i32; 3])) -> ([i32; 3], [i32; 3]) {
+    match b {
+        None => c,
+        Some((lo, hi)) => (
+            [0, 1, 2].map(|a| lo[a].min(c.0[a])),
+            [0, 1, 2].map(|a| hi[a].max(c.1[a])),
+        ),
+    }
 }
 
 /// A sparse grid of non-negative, finite densities: leaves by origin (multiples of 8, index
@@ -50,6 +92,8 @@ impl Leaf {
 pub struct SparseGrid {
     voxel_size: [f64; 3],
     leaves: BTreeMap<[i32; 3], Leaf>,
+    /// The active voxels' inclusive index box, kept as leaves go in.
+    bounds: Option<([i32; 3], [i32; 3])>,
 }
 
 impl SparseGrid {
@@ -64,6 +108,7 @@ impl SparseGrid {
         Ok(SparseGrid {
             voxel_size,
             leaves: BTreeMap::new(),
+            bounds: None,
         })
     }
 
@@ -76,14 +121,15 @@ impl SparseGrid {
             for oy in (0..ny).step_by(side) {
                 for oz in (0..nz).step_by(side) {
                     let mut values = Box::new([0f32; LEAF_VOXELS]);
+                    let origin = [ox, oy, oz].map(|c| c as i32);
                     for (i, v) in values.iter_mut().enumerate() {
-                        let (x, y, z) = (ox + (i >> 6), oy + ((i >> 3) & 7), oz + (i & 7));
+                        let [x, y, z] = leaf_voxel(origin, i).map(|c| c as usize);
                         if x < nx && y < ny && z < nz {
                             *v = dense.get(x, y, z);
                         }
                     }
                     if let Some(leaf) = Leaf::from_values(values) {
-                        out.leaves.insert([ox, oy, oz].map(|c| c as i32), leaf);
+                        out.put(origin, leaf);
                     }
                 }
             }
@@ -104,7 +150,7 @@ impl SparseGrid {
             )));
         }
         for (i, &v) in leaf.values.iter().enumerate() {
-            let active = leaf.mask[i >> 6] >> (i & 63) & 1 == 1;
+            let active = leaf.is_active(i);
             if !v.is_finite() || v < 0.0 || (!active && v != 0.0) {
                 return Err(invalid(format!(
                     "leaf at {origin:?}, voxel {i}: {v} ({}); densities must be finite and >= 0, and 0 where inactive",
@@ -112,8 +158,23 @@ impl SparseGrid {
                 )));
             }
         }
-        self.leaves.insert(origin, leaf);
+        self.put(origin, leaf);
         Ok(())
+    }
+
+    /// Puts a checked leaf in, keeping the bounds (found again over every leaf when a leaf is
+    /// replaced, which may shrink them).
+    fn put(&mut self, origin: [i32; 3], leaf: Leaf) {
+        let added = leaf.active_bounds(origin);
+        if self.leaves.insert(origin, leaf).is_some() {
+            self.bounds = self
+                .leaves
+                .iter()
+                .filter_map(|(o, l)| l.active_bounds(*o))
+                .fold(None, |b, c| Some(union(b, c)));
+        } else if let Some(c) = added {
+            self.bounds = Some(union(self.bounds, c));
+        }
     }
 
     /// The physical size of a voxel per axis.
@@ -158,10 +219,8 @@ impl SparseGrid {
     /// The density of voxel `p` (index space; 0 where no leaf is).
     pub fn get(&self, p: [i32; 3]) -> f32 {
         self.leaves
-            .get(&p.map(|v| v & !(LEAF_SIDE - 1)))
-            .map_or(0.0, |l| {
-                l.values[(((p[0] & 7) << 6) | ((p[1] & 7) << 3) | (p[2] & 7)) as usize]
-            })
+            .get(&leaf_origin(p))
+            .map_or(0.0, |l| l.values[leaf_index(p)])
     }
 
     /// The active box as a dense grid (what the dense readers would hold there), refused over
@@ -186,24 +245,7 @@ impl SparseGrid {
 
     /// The inclusive index box of the active voxels; `None` for an empty grid.
     pub fn active_bounds(&self) -> Option<([i32; 3], [i32; 3])> {
-        let mut lo = [i32::MAX; 3];
-        let mut hi = [i32::MIN; 3];
-        for (origin, leaf) in &self.leaves {
-            for i in 0..LEAF_VOXELS {
-                if leaf.mask[i >> 6] >> (i & 63) & 1 == 1 {
-                    let p = [
-                        origin[0] + (i >> 6) as i32,
-                        origin[1] + ((i >> 3) & 7) as i32,
-                        origin[2] + (i & 7) as i32,
-                    ];
-                    for a in 0..3 {
-                        lo[a] = lo[a].min(p[a]);
-                        hi[a] = hi[a].max(p[a]);
-                    }
-                }
-            }
-        }
-        (lo[0] <= hi[0]).then_some((lo, hi))
+        self.bounds
     }
 }
 
@@ -224,6 +266,25 @@ mod tests {
         let (origin, leaf) = sparse.leaves().last().unwrap();
         assert_eq!(*origin, [16, 8, 0]);
         assert_eq!(leaf.values[(3 << 6) | 2], 2.0);
+    }
+
+    /// The bounds follow the leaves: they grow as leaves go in and shrink when a leaf is
+    /// replaced by one with fewer active voxels.
+    #[test]
+    fn the_active_box_follows_inserts_and_replacements() {
+        let leaf = |i: usize| {
+            let mut v = Box::new([0f32; LEAF_VOXELS]);
+            v[i] = 1.0;
+            Leaf::from_values(v).unwrap()
+        };
+        let mut g = SparseGrid::new([1.0; 3]).unwrap();
+        assert_eq!(g.active_bounds(), None);
+        g.insert([0, 0, 0], leaf(0)).unwrap();
+        g.insert([16, -8, 0], leaf(511)).unwrap();
+        assert_eq!(g.active_bounds(), Some(([0, -1, 0], [23, 0, 7])));
+        g.insert([16, -8, 0], leaf(0)).unwrap();
+        assert_eq!(g.active_bounds(), Some(([0, -8, 0], [16, 0, 0])));
+        assert_eq!(g.dims(), [17, 9, 1]);
     }
 
     #[test]

@@ -266,3 +266,23 @@ fn sparse_reading_holds_the_dense_values() {
         assert_eq!(sparse.voxel_size(), dense.voxel_size(), "{name}");
     }
 }
+
+/// One read decides: a box within the dense budget comes back as `parse` reads it, a bigger
+/// one as `parse_sparse` does.
+#[test]
+fn a_volume_is_read_dense_within_the_budget_and_sparse_beyond() {
+    let path = fixture("fog_blosc.vdb");
+    let bytes = std::fs::read(&path).unwrap();
+    let dense = openvdb::parse(&path, &bytes).unwrap();
+    let voxels: usize = dense.dims().iter().product();
+    match openvdb::parse_volume(&path, &bytes, voxels).unwrap() {
+        mrpnn_volume::Volume::Dense(g) => assert_eq!(g, dense),
+        other => panic!("within the budget: {other:?}"),
+    }
+    match openvdb::parse_volume(&path, &bytes, voxels - 1).unwrap() {
+        mrpnn_volume::Volume::Sparse(g) => {
+            assert_eq!(g, openvdb::parse_sparse(&path, &bytes, 1 << 30).unwrap())
+        }
+        other => panic!("beyond the budget: {other:?}"),
+    }
+}

@@ -42,23 +42,9 @@ fn write(grid: &SparseGrid, options: VdbOptions) -> Vec<u8> {
 
 /// The dense box of `grid`'s active voxels, as the reader returns it.
 fn dense_of(grid: &SparseGrid, round: impl Fn(f32) -> f32) -> DenseGrid {
-    let (lo, hi) = grid.active_bounds().unwrap();
-    let dims = [0, 1, 2].map(|a| (hi[a] - lo[a] + 1) as usize);
-    let mut data = vec![0f32; dims[0] * dims[1] * dims[2]];
-    for (origin, leaf) in grid.leaves() {
-        for (i, v) in leaf.values.iter().enumerate() {
-            let p = [
-                origin[0] + (i >> 6) as i32,
-                origin[1] + ((i >> 3) & 7) as i32,
-                origin[2] + (i & 7) as i32,
-            ];
-            if (0..3).all(|a| p[a] >= lo[a] && p[a] <= hi[a]) {
-                let [x, y, z] = [0, 1, 2].map(|a| (p[a] - lo[a]) as usize);
-                data[x + dims[0] * (y + dims[1] * z)] = round(*v);
-            }
-        }
-    }
-    DenseGrid::with_voxel_size(dims, grid.voxel_size(), data).unwrap()
+    let d = grid.to_dense().unwrap();
+    let data = d.data().iter().map(|v| round(*v)).collect();
+    DenseGrid::with_voxel_size(d.dims(), d.voxel_size(), data).unwrap()
 }
 
 const ALL: [VdbCompression; 3] = [

@@ -6,7 +6,7 @@
 use crate::gpu::bind::{Group, bind_group};
 use crate::{GpuContext, RenderError};
 use bytemuck::{Pod, Zeroable};
-use mrpnn_volume::sparse::Leaf;
+use mrpnn_volume::sparse::{Leaf, leaf_index};
 use mrpnn_volume::{DenseGrid, Placement, SparseGrid, Volume};
 use std::hash::{Hash, Hasher};
 
@@ -118,44 +118,72 @@ pub struct Bricks {
     pub stored: Vec<f32>,
 }
 
+/// Bricks as they are cut: each brick cell visited gets its stored texels from the grid's
+/// voxels (clamped to the box) and is kept if any is not zero.
+struct BrickCutter {
+    dims: [u32; 3],
+    cells: [u32; 3],
+    index: Vec<u32>,
+    stored: Vec<f32>,
+    brick: Vec<f32>,
+}
+
+impl BrickCutter {
+    fn new(dims: [u32; 3]) -> BrickCutter {
+        let cells = dims.map(|d| d.div_ceil(BRICK_SIDE));
+        BrickCutter {
+            dims,
+            cells,
+            index: vec![0; cells.iter().map(|c| *c as usize).product()],
+            stored: Vec::new(),
+            brick: vec![0.0; STORED_TEXELS],
+        }
+    }
+
+    /// Cuts brick `cell`, `voxel(p)` giving the density of box voxel `p` (each axis within
+    /// the box: the apron is clamped to its edge).
+    fn cut(&mut self, cell: [u32; 3], voxel: impl Fn([u32; 3]) -> f32) {
+        let first = cell.map(|c| (c * BRICK_SIDE) as i64 - 1);
+        let mut any = false;
+        for (t, v) in self.brick.iter_mut().enumerate() {
+            let local = [t % STORED, (t / STORED) % STORED, t / (STORED * STORED)];
+            let p = [0, 1, 2]
+                .map(|a| (first[a] + local[a] as i64).clamp(0, self.dims[a] as i64 - 1) as u32);
+            *v = voxel(p);
+            any |= *v != 0.0;
+        }
+        if any {
+            self.stored.extend_from_slice(&self.brick);
+            let c = cell[0] + self.cells[0] * (cell[1] + self.cells[1] * cell[2]);
+            self.index[c as usize] = (self.stored.len() / STORED_TEXELS) as u32;
+        }
+    }
+
+    fn done(self) -> Bricks {
+        Bricks {
+            dims: self.dims,
+            cells: self.cells,
+            index: self.index,
+            stored: self.stored,
+        }
+    }
+}
+
 impl Bricks {
     /// The bricks of a dense grid.
     pub fn of_dense(grid: &DenseGrid) -> Bricks {
-        let dims = grid.dims();
-        let side = BRICK_SIDE as usize;
-        let cells = dims.map(|d| d.div_ceil(side));
-        let mut index = vec![0u32; cells[0] * cells[1] * cells[2]];
-        let mut stored = Vec::new();
-        let mut brick = vec![0f32; STORED_TEXELS];
-        let clamp = |v: i64, n: usize| v.clamp(0, n as i64 - 1) as usize;
+        let mut cutter = BrickCutter::new(grid.dims().map(|d| d as u32));
+        let cells = cutter.cells;
         for cz in 0..cells[2] {
             for cy in 0..cells[1] {
                 for cx in 0..cells[0] {
-                    let first = [cx, cy, cz].map(|c| (c * side) as i64 - 1);
-                    let mut any = false;
-                    for (t, v) in brick.iter_mut().enumerate() {
-                        let (x, y, z) = (t % STORED, (t / STORED) % STORED, t / (STORED * STORED));
-                        *v = grid.get(
-                            clamp(first[0] + x as i64, dims[0]),
-                            clamp(first[1] + y as i64, dims[1]),
-                            clamp(first[2] + z as i64, dims[2]),
-                        );
-                        any |= *v != 0.0;
-                    }
-                    if any {
-                        stored.extend_from_slice(&brick);
-                        index[cx + cells[0] * (cy + cells[1] * cz)] =
-                            (stored.len() / STORED_TEXELS) as u32;
-                    }
+                    cutter.cut([cx, cy, cz], |p| {
+                        grid.get(p[0] as usize, p[1] as usize, p[2] as usize)
+                    });
                 }
             }
         }
-        Bricks {
-            dims: dims.map(|d| d as u32),
-            cells: cells.map(|c| c as u32),
-            index,
-            stored,
-        }
+        cutter.done()
     }
 
     /// The bricks of a sparse grid's active box (as [`Self::of_dense`] of that box densified,
@@ -164,10 +192,9 @@ impl Bricks {
         let Some((lo, hi)) = grid.active_bounds() else {
             return Bricks::of_dense(&DenseGrid::new([1; 3], vec![0.0]).expect("one voxel"));
         };
-        let dims = [0, 1, 2].map(|a| (hi[a] - lo[a] + 1) as u32);
-        let side = BRICK_SIDE as i32;
-        let cells = dims.map(|d| d.div_ceil(BRICK_SIDE));
-        // Bricks whose stored texels (a voxel beyond each face) meet a leaf.
+        let mut cutter = BrickCutter::new([0, 1, 2].map(|a| (hi[a] - lo[a] + 1) as u32));
+        let (side, cells) = (BRICK_SIDE as i32, cutter.cells);
+        // Bricks whose stored texels (a voxel beyond each face) meet a leaf, in index order.
         let mut candidates = std::collections::BTreeSet::new();
         for (origin, _) in grid.leaves() {
             let first = [0, 1, 2].map(|a| ((origin[a] - 1 - lo[a]).max(0) / side) as u32);
@@ -181,40 +208,22 @@ impl Bricks {
                 }
             }
         }
-        let mut index = vec![0u32; cells.iter().map(|c| *c as usize).product()];
-        let mut stored = Vec::new();
-        let mut brick = vec![0f32; STORED_TEXELS];
         for [cz, cy, cx] in candidates {
+            // The leaves the brick's texels lie in, 4 per axis at most, looked up once.
             let first = [cx, cy, cz].map(|c| c as i32 * side - 1);
-            // The leaves the brick's texels lie in, 4 per axis at most.
             let base = [0, 1, 2].map(|a| (first[a] + lo[a]).clamp(lo[a], hi[a]) >> 3);
             let mut near: [Option<&Leaf>; 64] = [None; 64];
             for (i, slot) in near.iter_mut().enumerate() {
                 let o = [i % 4, (i / 4) % 4, i / 16].map(|v| v as i32);
                 *slot = grid.leaf([0, 1, 2].map(|a| (base[a] + o[a]) << 3));
             }
-            let mut any = false;
-            for (t, v) in brick.iter_mut().enumerate() {
-                let local = [t % STORED, (t / STORED) % STORED, t / (STORED * STORED)];
-                let g = [0, 1, 2].map(|a| (first[a] + local[a] as i32 + lo[a]).clamp(lo[a], hi[a]));
+            cutter.cut([cx, cy, cz], |p| {
+                let g = [0, 1, 2].map(|a| p[a] as i32 + lo[a]);
                 let l = [0, 1, 2].map(|a| ((g[a] >> 3) - base[a]) as usize);
-                *v = near[l[0] + 4 * (l[1] + 4 * l[2])].map_or(0.0, |leaf| {
-                    leaf.values[(((g[0] & 7) << 6) | ((g[1] & 7) << 3) | (g[2] & 7)) as usize]
-                });
-                any |= *v != 0.0;
-            }
-            if any {
-                stored.extend_from_slice(&brick);
-                let c = cx + cells[0] * (cy + cells[1] * cz);
-                index[c as usize] = (stored.len() / STORED_TEXELS) as u32;
-            }
+                near[l[0] + 4 * (l[1] + 4 * l[2])].map_or(0.0, |leaf| leaf.values[leaf_index(g)])
+            });
         }
-        Bricks {
-            dims,
-            cells,
-            index,
-            stored,
-        }
+        cutter.done()
     }
 
     /// Stored bricks.
@@ -249,33 +258,20 @@ impl Bricks {
             return 0.0;
         }
         let brick = self.brick(stored as usize - 1);
-        let local = [0, 1, 2].map(|a| q[a] - (cell[a] * BRICK_SIDE) as f32 + 1.0 - 0.5);
-        let base = local.map(|v| v.floor());
-        let w = [0, 1, 2].map(|a| local[a] - base[a]);
-        let at = |x: usize, y: usize, z: usize| brick[x + STORED * (y + STORED * z)];
-        let b = base.map(|v| (v as usize).min(STORED - 2));
-        let mut sum = 0.0;
-        for corner in 0..8usize {
-            let d = [corner & 1, (corner >> 1) & 1, corner >> 2];
-            let weight = (0..3)
-                .map(|a| if d[a] == 1 { w[a] } else { 1.0 - w[a] })
-                .product::<f32>();
-            sum += weight * at(b[0] + d[0], b[1] + d[1], b[2] + d[2]);
-        }
-        sum
+        // The brick's texel coordinates: its first stored voxel is the grid's cell * side - 1.
+        let local = [0, 1, 2].map(|a| q[a] - (cell[a] * BRICK_SIDE) as f32 + 1.0);
+        crate::twin::trilinear(local, |x, y, z| {
+            brick[x as usize + STORED * (y as usize + STORED * z as usize)]
+        })
     }
 
-    /// The majorant grid for cells of `block` voxels (a divisor of [`BRICK_SIDE`], or the
-    /// longest axis for one global cell), as [`majorant_grid`] computes it from the dense grid:
-    /// each cell's maximum over its voxels and their one-voxel neighbourhood, which are its
-    /// brick's stored texels. Returns the cell counts per axis and the maxima, x fastest.
+    /// The majorant grid for cells of `block` voxels (a divisor of [`BRICK_SIDE`]), as
+    /// [`majorant_grid`] computes it from the dense grid: each cell's maximum over its voxels
+    /// and their one-voxel neighbourhood, which are its brick's stored texels. Returns the cell
+    /// counts per axis and the maxima, x fastest.
     pub fn majorants(&self, block: u32) -> ([u32; 3], Vec<f32>) {
         let cells = self.dims.map(|d| d.div_ceil(block));
         let mut out = vec![0f32; cells.iter().map(|c| *c as usize).product()];
-        if cells == [1; 3] {
-            out[0] = self.stored.iter().fold(0.0f32, |m, v| m.max(*v));
-            return (cells, out);
-        }
         assert!(
             BRICK_SIDE.is_multiple_of(block),
             "majorant cells divide bricks"
@@ -314,6 +310,31 @@ impl Bricks {
             }
         }
         (cells, out)
+    }
+
+    /// The majorant grid `majorant` asks for: its cell size (voxels), cell counts and maxima
+    /// ([`Self::majorants`]). The global majorant is brick-sized cells all holding the
+    /// global maximum: tracking samples as with one cell, and each cell lies in one brick as
+    /// the tracker needs.
+    pub fn majorant_grid(
+        &self,
+        majorant: Majorant,
+    ) -> Result<(u32, [u32; 3], Vec<f32>), RenderError> {
+        match majorant {
+            Majorant::Grid(n) if n >= 1 && BRICK_SIDE.is_multiple_of(n) => {
+                let (cells, maxima) = self.majorants(n);
+                Ok((n, cells, maxima))
+            }
+            Majorant::Grid(n) => Err(RenderError::InvalidParameter(format!(
+                "majorant cells of {n} voxels: the size must divide the medium's bricks of {BRICK_SIDE} (1, 2, 4, 8 or 16)"
+            ))),
+            Majorant::Global => {
+                let (cells, mut maxima) = self.majorants(BRICK_SIDE);
+                let max = maxima.iter().fold(0.0f32, |m, v| m.max(*v));
+                maxima.fill(max);
+                Ok((BRICK_SIDE, cells, maxima))
+            }
+        }
     }
 }
 
@@ -361,7 +382,7 @@ fn r32f_3d(ctx: &GpuContext, label: &str, dims: [u32; 3], data: &[f32]) -> wgpu:
 
 /// The largest texture llvmpipe (lavapipe) makes, bytes (Mesa's `LP_MAX_TEXTURE_SIZE`, 1 GiB
 /// in 22.3); wgpu does not report it. Other adapters are held to their dimension limits.
-const CPU_ADAPTER_TEXTURE_BYTES: u64 = 1 << 30;
+pub const CPU_ADAPTER_TEXTURE_BYTES: u64 = 1 << 30;
 
 /// How the atlas stores densities: f32, or f16 where the f32 atlas would exceed the
 /// adapter's texture size (each density rounded to 11 significant bits, a relative error of
@@ -614,6 +635,17 @@ impl VolumeGpu {
         grid: &(impl MediumSource + ?Sized),
         majorant: Majorant,
     ) -> Result<VolumeGpu, RenderError> {
+        Self::upload_keyed(ctx, grid, majorant, grid.key())
+    }
+
+    /// [`Self::upload`] of a grid whose [`MediumSource::key`] the caller has (hashing a big
+    /// volume takes a while).
+    pub(crate) fn upload_keyed(
+        ctx: &GpuContext,
+        grid: &(impl MediumSource + ?Sized),
+        majorant: Majorant,
+        key: u64,
+    ) -> Result<VolumeGpu, RenderError> {
         let dims = grid.dims();
         let max_side = ctx.device.limits().max_texture_dimension_3d;
         if dims
@@ -627,28 +659,12 @@ impl VolumeGpu {
         }
         let bricks = grid.bricks();
         let dims = bricks.dims;
-        let block = match majorant {
-            Majorant::Grid(n) if n >= 1 && BRICK_SIDE.is_multiple_of(n) => n,
-            Majorant::Grid(n) => {
-                return Err(RenderError::InvalidParameter(format!(
-                    "majorant cells of {n} voxels: the size must divide the medium's bricks of {BRICK_SIDE} (1, 2, 4, 8 or 16)"
-                )));
-            }
-            // Brick-sized cells all holding the global maximum: tracking samples as with one
-            // cell, and each cell lies in one brick as the tracker needs.
-            Majorant::Global => BRICK_SIDE,
-        };
         let max_bytes = match ctx.adapter_info.device_type {
             wgpu::DeviceType::Cpu => CPU_ADAPTER_TEXTURE_BYTES,
             _ => u64::MAX,
         };
         let (slots, format) = atlas_for(&bricks, max_side, max_bytes)?;
-        let (cells, mut maxima) = bricks.majorants(block);
-        if majorant == Majorant::Global {
-            let max = maxima.iter().fold(0.0f32, |m, v| m.max(*v));
-            maxima.fill(max);
-        }
-        let key = grid.key();
+        let (block, cells, maxima) = bricks.majorant_grid(majorant)?;
         let p = grid.placement();
         let atlas_dims = slots.map(|s| s * BRICK_STORED);
         let (atlas, index, majorant_tex) = ctx.checked("uploading the volume", || {
@@ -814,6 +830,7 @@ pub fn majorant_grid(grid: &DenseGrid, block: usize) -> ([u32; 3], Vec<f32>) {
 mod tests {
     use super::*;
     use crate::twin::trilinear_clamp;
+    use mrpnn_volume::sparse::{leaf_origin, leaf_voxel};
 
     /// A grid with empty bricks, a partial last brick on every axis and density at its faces.
     fn grid() -> DenseGrid {
@@ -872,13 +889,22 @@ mod tests {
     fn brick_majorants_are_the_dense_ones() {
         let g = grid();
         let b = Bricks::of_dense(&g);
-        for block in [1u32, 2, 4, 8, 16, 50] {
+        for block in [1u32, 2, 4, 8, 16] {
             assert_eq!(
                 b.majorants(block),
                 majorant_grid(&g, block as usize),
                 "block {block}"
             );
         }
+        // The global one: every cell holds the dense grid's one global cell's maximum.
+        let (_, global) = majorant_grid(&g, 50);
+        let (block, _, maxima) = b.majorant_grid(Majorant::Global).unwrap();
+        assert_eq!(block, BRICK_SIDE);
+        assert!(
+            maxima.iter().all(|m| *m == global[0]),
+            "{maxima:?} vs {global:?}"
+        );
+        assert!(b.majorant_grid(Majorant::Grid(3)).is_err());
     }
 
     #[test]
@@ -891,18 +917,14 @@ mod tests {
         for (o, leaf) in sparse.leaves() {
             for (i, v) in leaf.values.iter().enumerate() {
                 if *v > 0.0 {
-                    let p = [
-                        o[0] + (i >> 6) as i32,
-                        o[1] + ((i >> 3) & 7) as i32,
-                        o[2] + (i & 7) as i32,
-                    ];
+                    let p = leaf_voxel(*o, i);
                     let q = [0, 1, 2].map(|a| p[a] + shift[a]);
-                    let origin = q.map(|c| c & !7);
+                    let origin = leaf_origin(q);
                     let mut l = moved.leaf(origin).cloned().unwrap_or(Leaf {
                         mask: [0; 8],
                         values: Box::new([0.0; 512]),
                     });
-                    let j = (((q[0] & 7) << 6) | ((q[1] & 7) << 3) | (q[2] & 7)) as usize;
+                    let j = leaf_index(q);
                     l.values[j] = *v;
                     l.mask[j >> 6] |= 1 << (j & 63);
                     moved.insert(origin, l).unwrap();

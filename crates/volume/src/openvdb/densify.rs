@@ -62,7 +62,7 @@ fn leaf_values_in_box(
 
 /// The inclusive index box of the tree's active voxels and tiles, and how many voxels they
 /// are; an error for a grid with none.
-fn active_box(
+pub(super) fn active_box(
     path: &Path,
     name: &str,
     tree: &Tree,

@@ -22,7 +22,7 @@ pub use write::{VdbCompression, VdbOptions, write};
 
 use crate::{DenseGrid, MAX_VOXELS, SparseGrid, VolumeError};
 use std::path::Path;
-use tree::{read_grid, read_sparse_grid};
+use tree::{read_grid, read_sparse_grid, read_volume};
 
 /// Writes `grid` to the `.vdb` file `path` (through a `.partial` sibling and a rename, so a
 /// failed write leaves no half file), calling `progress(leaves written, leaves)`.
@@ -77,6 +77,19 @@ pub fn parse_sparse(
     let file = read_header(path, bytes)?;
     let entry = choose_grid(path, &file)?;
     read_sparse_grid(path, bytes, &file, entry, max_voxels)
+}
+
+/// Parses a `.vdb` file's bytes once and returns its density grid ([`parse`]'s choice): dense
+/// where its active box holds at most `dense_voxels` voxels (as [`parse`] reads it), else
+/// sparse (as [`parse_sparse`] does, within [`MAX_VOXELS`] voxels of leaves).
+pub fn parse_volume(
+    path: &Path,
+    bytes: &[u8],
+    dense_voxels: usize,
+) -> Result<crate::Volume, VolumeError> {
+    let file = read_header(path, bytes)?;
+    let entry = choose_grid(path, &file)?;
+    read_volume(path, bytes, &file, entry, dense_voxels)
 }
 
 /// Parses a `.vdb` file's bytes and returns the named grid.

@@ -1,12 +1,12 @@
 //! The tree of the standard `5_4_3` layout: root tiles, internal nodes, leaves, and the
-//! transform; reads one grid's tree and hands it to the densifier.
+//! transform; reads one grid's tree and hands it to the densifier (or the sparsifier).
 
 use crate::bytes::ByteReader;
-use crate::{DenseGrid, SparseGrid, VolumeError};
+use crate::{DenseGrid, MAX_VOXELS, SparseGrid, VolumeError};
 use std::path::Path;
 
 use super::codec::{Codec, bit, read_mask};
-use super::densify::{densify, sparsify};
+use super::densify::{active_box, densify, sparsify};
 use super::header::{GridEntry, VdbFile, read_metadata, read_string};
 
 /// A constant region of the tree: `size^3` voxels from `origin`.
@@ -259,6 +259,27 @@ pub(super) fn read_sparse_grid(
 ) -> Result<SparseGrid, VolumeError> {
     let (tree, voxel_size) = read_grid_tree(path, bytes, file, entry)?;
     sparsify(path, &entry.name, &tree, voxel_size, max_voxels)
+}
+
+/// The grid, read once: dense where its active box holds at most `dense_voxels` voxels
+/// within a dense grid's limits, else sparse.
+pub(super) fn read_volume(
+    path: &Path,
+    bytes: &[u8],
+    file: &VdbFile,
+    entry: &GridEntry,
+    dense_voxels: usize,
+) -> Result<crate::Volume, VolumeError> {
+    let (tree, voxel_size) = read_grid_tree(path, bytes, file, entry)?;
+    let (lo, hi, _) = active_box(path, &entry.name, &tree)?;
+    let dims = [0, 1, 2].map(|a| (hi[a] - lo[a] + 1) as u64);
+    let dense = dims.iter().product::<u64>() <= dense_voxels as u64
+        && dims.iter().all(|d| *d <= crate::MAX_AXIS as u64);
+    Ok(if dense {
+        crate::Volume::Dense(densify(path, &entry.name, &tree, voxel_size, MAX_VOXELS)?)
+    } else {
+        crate::Volume::Sparse(sparsify(path, &entry.name, &tree, voxel_size, MAX_VOXELS)?)
+    })
 }
 
 fn read_grid_tree(
