@@ -10,17 +10,12 @@
 // `density_mips` there.
 
 struct ResampleParams {
-    // Minimum corner of the input grid's box in the unit cube.
-    grid_min: vec3<f32>,
     // Point samples per level-0 voxel and axis.
     supersample: u32,
-    // Input voxels per unit length along each axis (dims / placed size).
-    grid_scale: vec3<f32>,
     // Resolution of the fine grid being sampled: 256 * supersample.
     fine_res: f32,
-    // Size of the grid's box in the unit cube.
-    grid_size: vec3<f32>,
-    _pad: f32,
+    _pad0: u32,
+    _pad1: u32,
 }
 
 // The level read (the input's bricks, the medium's atlas, for resample_level0, which finds
@@ -32,17 +27,23 @@ struct ResampleParams {
 @group(0) @binding(3) var clamp_edge: sampler;
 
 // The input's value at unit-cube point p: trilinear with clamp to the edge inside the grid's
-// box (so a constant grid stays constant), zero outside it; read from the bricks.
+// box (so a constant grid stays constant), zero outside it; read from the bricks, the grid
+// placed by the medium's affine map (rotated or sheared grids resample as placed).
 fn input_density(p: vec3<f32>) -> f32 {
-    let rel = p - params.grid_min;
-    if (any(rel < vec3<f32>(0.0f)) || any(rel > params.grid_size)) {
+    let q = grid_point(p);
+    if (!in_grid(q)) {
         return 0.0f;
     }
-    let a = atlas_point(rel * params.grid_scale);
+    let a = atlas_point(q);
     if (a.x < 0.0f) {
         return 0.0f;
     }
     return sample_clamp(read_level, clamp_edge, a);
+}
+
+// The unit-cube point of fine sample `fine` (integer coordinates).
+fn fine_point(fine: vec3<u32>) -> vec3<f32> {
+    return (vec3<f32>(fine) + vec3<f32>(0.5f)) / params.fine_res - vec3<f32>(0.5f);
 }
 
 @compute @workgroup_size(4, 4, 4)
@@ -54,10 +55,17 @@ fn resample_level0(@builtin(global_invocation_id) id: vec3<u32>) {
     // A voxel whose samples all lie in bricks that are not stored is zero (its sum would be
     // of zeros): the brick index says so without the samples. Large sparse grids are mostly
     // such voxels.
-    let first = (vec3<f32>(id * s) + vec3<f32>(0.5f)) / params.fine_res - vec3<f32>(0.5f);
-    let last = (vec3<f32>(id * s + vec3<u32>(s - 1u)) + vec3<f32>(0.5f)) / params.fine_res - vec3<f32>(0.5f);
-    let b0 = brick_of((first - params.grid_min) * params.grid_scale);
-    let b1 = brick_of((last - params.grid_min) * params.grid_scale);
+    // The samples' grid points lie in the box of the grid points of the samples' corners.
+    var q_lo = vec3<f32>(1e30f);
+    var q_hi = vec3<f32>(-1e30f);
+    for (var c = 0u; c < 8u; c = c + 1u) {
+        let corner = vec3<u32>(c & 1u, (c >> 1u) & 1u, c >> 2u) * (s - 1u);
+        let q = grid_point(fine_point(id * s + corner));
+        q_lo = min(q_lo, q);
+        q_hi = max(q_hi, q);
+    }
+    let b0 = brick_of(q_lo);
+    let b1 = brick_of(q_hi);
     var stored = 0u;
     for (var z = b0.z; z <= b1.z; z = z + 1u) {
         for (var y = b0.y; y <= b1.y; y = y + 1u) {
@@ -74,8 +82,7 @@ fn resample_level0(@builtin(global_invocation_id) id: vec3<u32>) {
     for (var c = 0u; c < s; c = c + 1u) {
         for (var b = 0u; b < s; b = b + 1u) {
             for (var a = 0u; a < s; a = a + 1u) {
-                let fine = vec3<f32>(id * s + vec3<u32>(a, b, c)) + vec3<f32>(0.5f);
-                sum = sum + input_density(fine / params.fine_res - vec3<f32>(0.5f));
+                sum = sum + input_density(fine_point(id * s + vec3<u32>(a, b, c)));
             }
         }
     }

@@ -10,29 +10,35 @@
 // crates/render/src/shared/medium.rs (`MediumBindings`, `MediumParams`, `Bricks`).
 
 struct MediumParams {
-    // The grid's box in the unit cube.
-    box_min: vec3<f32>,
+    // The world point of the grid's corner (voxel-corner coordinates 0, 0, 0).
+    grid_origin: vec3<f32>,
     // Extinction per unit density (density_scale), per unit length.
     density_scale: f32,
-    box_size: vec3<f32>,
+    // Rows of the map from a world displacement to voxel-corner coordinates (any affine
+    // placement: rotated, sheared or scaled grids are tracked in their own index space).
+    to_grid_x: vec3<f32>,
     // Grid voxels per majorant cell along each axis.
     block: f32,
-    // Grid voxels per axis, as f32.
-    grid_dims: vec3<f32>,
+    to_grid_y: vec3<f32>,
     // Cap on majorant-cell steps plus tentative collisions per tracked ray.
     max_track_steps: u32,
+    to_grid_z: vec3<f32>,
+    _pad0: u32,
+    // Grid voxels per axis, as f32.
+    grid_dims: vec3<f32>,
+    _pad1: u32,
     // Majorant cells per axis.
     majorant_dims: vec3<u32>,
-    _pad0: u32,
+    _pad2: u32,
     // Bricks per axis over the grid (the brick index's size).
     brick_cells: vec3<u32>,
-    _pad1: u32,
+    _pad3: u32,
     // Brick slots per axis of the atlas.
     atlas_bricks: vec3<u32>,
-    _pad2: u32,
+    _pad4: u32,
     // 1 / the atlas's texels per axis.
     inv_atlas_texels: vec3<f32>,
-    _pad3: u32,
+    _pad5: u32,
 }
 
 // The stored bricks, BRICK_STORED^3 texels each.
@@ -74,24 +80,27 @@ fn atlas_read(a: vec3<f32>) -> f32 {
     return textureSampleLevel(atlas, density_sampler, a * medium.inv_atlas_texels, 0.0f).x;
 }
 
-// rho at world point p: trilinear, clamped to the edge voxels inside the grid's box, zero outside.
-fn density_at(p: vec3<f32>) -> f32 {
-    let uvw = (p - medium.box_min) / medium.box_size;
-    if (any(uvw < vec3<f32>(0.0f)) || any(uvw > vec3<f32>(1.0f))) {
-        return 0.0f;
-    }
-    let a = atlas_point(uvw * medium.grid_dims);
-    if (a.x < 0.0f) {
-        return 0.0f;
-    }
-    return atlas_read(a);
+// The grid's voxel-corner coordinates of world displacement v.
+fn grid_vector(v: vec3<f32>) -> vec3<f32> {
+    return vec3<f32>(dot(medium.to_grid_x, v), dot(medium.to_grid_y, v), dot(medium.to_grid_z, v));
 }
 
-// Entry and exit distances of the ray o + t d through the grid's box (t0 > t1: miss).
-fn box_interval(o: vec3<f32>, d: vec3<f32>) -> vec2<f32> {
-    let inv = vec3<f32>(1.0f) / d;
-    let a = (medium.box_min - o) * inv;
-    let b = (medium.box_min + medium.box_size - o) * inv;
+// The grid's voxel-corner coordinates of world point p ([0, grid_dims] inside the grid).
+fn grid_point(p: vec3<f32>) -> vec3<f32> {
+    return grid_vector(p - medium.grid_origin);
+}
+
+// Whether grid point q lies in the grid's box.
+fn in_grid(q: vec3<f32>) -> bool {
+    return all(q >= vec3<f32>(0.0f)) && all(q <= medium.grid_dims);
+}
+
+// Entry and exit parameters of the grid-space ray q0 + t dq through the grid's box (t0 > t1:
+// miss); t is the world ray's own parameter.
+fn grid_interval(q0: vec3<f32>, dq: vec3<f32>) -> vec2<f32> {
+    let inv = vec3<f32>(1.0f) / dq;
+    let a = -q0 * inv;
+    let b = (medium.grid_dims - q0) * inv;
     let lo = min(a, b);
     let hi = max(a, b);
     return vec2<f32>(max(max(lo.x, lo.y), lo.z), min(min(hi.x, hi.y), hi.z));
@@ -115,16 +124,15 @@ struct Track {
 // switching to delta tracking once T < 0.5, stopping (T = 0) below 0.001.
 fn track(o: vec3<f32>, d: vec3<f32>, t_max: f32, mode: u32) -> Track {
     var result = Track(-1.0f, 1.0f, 0u, false);
-    let span = box_interval(o, d);
+    // Grid voxel space: q(t) = q0 + t * dq; majorant cells are `block` voxels wide.
+    let q0 = grid_point(o);
+    let dq = grid_vector(d);
+    let span = grid_interval(q0, dq);
     var t = max(span.x, 0.0f);
     let t_end = min(span.y, t_max);
     if (t >= t_end) {
         return result;
     }
-    // Grid voxel space: q(t) = q0 + t * dq; majorant cells are `block` voxels wide.
-    let scale = medium.grid_dims / medium.box_size;
-    let q0 = (o - medium.box_min) * scale;
-    let dq = d * scale;
     let maj_hi = vec3<i32>(medium.majorant_dims) - vec3<i32>(1i);
     var cell = clamp(vec3<i32>(floor((q0 + t * dq) / medium.block)), vec3<i32>(0i), maj_hi);
     var step = vec3<i32>(1i);

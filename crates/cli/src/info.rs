@@ -41,8 +41,7 @@ pub fn run(source: &str) -> Result<(), Box<dyn std::error::Error>> {
         Volume::Sparse(sparse) => {
             let [nx, ny, nz] = sparse.dims();
             println!("dimensions: {nx} x {ny} x {nz} (active-voxel bounding box, held sparse)");
-            let v = sparse.voxel_size();
-            println!("voxel size: {} x {} x {}", v[0], v[1], v[2]);
+            print_voxels(&sparse.axes());
             println!(
                 "voxels above zero: {} in {} leaves of 8^3",
                 sparse.active_voxels(),
@@ -59,8 +58,7 @@ pub fn run(source: &str) -> Result<(), Box<dyn std::error::Error>> {
         ""
     };
     println!("dimensions: {nx} x {ny} x {nz}{what}");
-    let v = grid.voxel_size();
-    println!("voxel size: {} x {} x {}", v[0], v[1], v[2]);
+    print_voxels(&grid.axes());
     println!("active voxels: {}", grid.active_voxels());
     let s = grid.stats();
     println!(
@@ -105,4 +103,19 @@ fn print_gpu_memory(
         mib(total - medium)
     );
     Ok(())
+}
+
+/// The voxel size, or the voxel steps of a rotated or sheared grid.
+fn print_voxels(axes: &mrpnn_volume::VoxelAxes) {
+    match axes.axis_aligned_size() {
+        Some(v) => println!("voxel size: {} x {} x {}", v[0], v[1], v[2]),
+        None => {
+            let [x, y, z] = axes
+                .steps()
+                .map(|s| s.map(|v| format!("{v:.4}")).join(", "));
+            println!(
+                "voxel steps (rotated or sheared; tracked through the affine map, the mips resampled as placed): x ({x}), y ({y}), z ({z})"
+            );
+        }
+    }
 }

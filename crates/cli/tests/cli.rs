@@ -102,6 +102,14 @@ fn convert_writes_sparse_openvdb() {
     assert!(!ok && err.contains("give a .vdb output"), "{err}");
     let (ok, _, err) = mrpnn(&["convert", "cloudscape:64x64", &big, "--force"]);
     assert!(!ok && err.contains("cloudscape:XxYxZ"), "{err}");
+    // A sheared grid keeps its voxel steps through .vdb, and is refused by axis-aligned formats.
+    let sheared = dir.join("sheared.vdb").to_string_lossy().into_owned();
+    let (ok, _, err) = mrpnn(&["convert", &fixture("vdb/sheared.vdb"), &sheared]);
+    assert!(ok, "{err}");
+    let (ok, info, _) = mrpnn(&["info", &sheared]);
+    assert!(ok && info.contains("y (0.5000, 1.0000, 0.0000)"), "{info}");
+    let (ok, _, err) = mrpnn(&["convert", &sheared, &vol]);
+    assert!(!ok && err.contains("rotated, sheared"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -521,17 +529,23 @@ fn render_and_reference_take_a_volume_file() {
         return;
     }
     let dir = temp_dir("volume-input");
-    let volume = fixture("vdb/fog_blosc.vdb");
-    for command in ["render", "reference"] {
-        let exr = dir
-            .join(format!("{command}.exr"))
-            .to_string_lossy()
-            .into_owned();
-        let (ok, out, err) = mrpnn(&[command, &volume, "--spp", "1", "--out", &exr]);
-        assert!(ok, "{command}: {err}");
-        assert!(out.contains("256 x 256"), "{command}: {out}");
-        let img = mrpnn_imaging::Image::read_exr(Path::new(&exr)).unwrap();
-        assert!(!img.has_non_finite() && img.mean()[1] > 0.0, "{command}");
+    // The second one sheared and non-uniformly scaled (an AffineMap), rendered as placed.
+    for name in ["fog_blosc", "sheared"] {
+        let volume = fixture(&format!("vdb/{name}.vdb"));
+        for command in ["render", "reference"] {
+            let exr = dir
+                .join(format!("{name}-{command}.exr"))
+                .to_string_lossy()
+                .into_owned();
+            let (ok, out, err) = mrpnn(&[command, &volume, "--spp", "1", "--out", &exr]);
+            assert!(ok, "{name} {command}: {err}");
+            assert!(out.contains("256 x 256"), "{name} {command}: {out}");
+            let img = mrpnn_imaging::Image::read_exr(Path::new(&exr)).unwrap();
+            assert!(
+                !img.has_non_finite() && img.mean()[1] > 0.0,
+                "{name} {command}"
+            );
+        }
     }
     let missing = dir.join("missing.vdb").to_string_lossy().into_owned();
     let out = dir.join("x.exr").to_string_lossy().into_owned();

@@ -178,8 +178,8 @@ mod tests {
     fn errors_point_into_the_file() {
         let mut c = compose("reference/path_trace").unwrap();
         let broken = c.text.replacen(
-            "fn density_at(p: vec3<f32>) -> f32 {",
-            "fn density_at(p: vec3<f32>) -> f32 { let x: u32 = 1.0f;",
+            "fn grid_point(p: vec3<f32>) -> vec3<f32> {",
+            "fn grid_point(p: vec3<f32>) -> vec3<f32> { let x: u32 = 1.0f;",
             1,
         );
         assert_ne!(broken, c.text);
@@ -189,7 +189,7 @@ mod tests {
             .source("shared/medium")
             .unwrap()
             .lines()
-            .position(|l| l.starts_with("fn density_at"))
+            .position(|l| l.starts_with("fn grid_point"))
             .unwrap() as u32
             + 1;
         assert_eq!(

@@ -6,7 +6,7 @@ use mrpnn_render::features::phase_series;
 use mrpnn_render::features::transmittance_fields;
 use mrpnn_render::{FeatureInputs, GpuContext, GpuScene, Products, sizes, twin};
 use mrpnn_testkit::Lcg;
-use mrpnn_volume::{DenseGrid, procedural};
+use mrpnn_volume::{DenseGrid, VoxelAxes, procedural};
 
 /// Inputs for tests of the density mips alone.
 const ANY_INPUTS: FeatureInputs = FeatureInputs {
@@ -36,7 +36,8 @@ fn density_mips_match_cpu_twin() {
     else {
         return;
     };
-    // A cubic non-power-of-two cloud, and a non-cubic grid with anisotropic voxels.
+    // A cubic non-power-of-two cloud, a non-cubic grid with anisotropic voxels, and a cloud
+    // on rotated, sheared voxels (resampled as placed).
     let slab = DenseGrid::with_voxel_size(
         [48, 20, 30],
         [1.0, 1.5, 1.0],
@@ -45,7 +46,15 @@ fn density_mips_match_cpu_twin() {
             .collect(),
     )
     .unwrap();
-    for grid in [procedural::cumulus(40, 2), slab] {
+    let cloud = procedural::cumulus(40, 2);
+    let steps = [[0.8, 0.5, 0.1], [-0.45, 0.9, 0.3], [0.2, -0.3, 1.1]];
+    let sheared = DenseGrid::with_axes(
+        cloud.dims(),
+        VoxelAxes::new(steps).unwrap(),
+        cloud.data().to_vec(),
+    )
+    .unwrap();
+    for grid in [cloud, slab, sheared] {
         let features = built(&ctx, &grid, &ANY_INPUTS);
         let want = density_mips::density_mips(&grid);
         for level in 0..sizes::MIP_LEVELS {
@@ -75,8 +84,8 @@ fn density_mips_supersample_large_grids() {
             .collect(),
     )
     .unwrap();
-    let p = ResampleParams::for_grid(&grid);
-    assert_eq!(p.supersample, 2);
+    let placement = grid.placement();
+    assert_eq!(ResampleParams::for_placement(&placement).supersample, 2);
     let features = built(&ctx, &grid, &ANY_INPUTS);
     let got = features.read_density_mip(&ctx, 0).unwrap();
     let mut rng = Lcg(5);
@@ -84,7 +93,7 @@ fn density_mips_supersample_large_grids() {
     let mut worst = 0f32;
     for _ in 0..20000 {
         let id = [rng.below(n), 112 + rng.below(32), 96 + rng.below(64)];
-        let want = density_mips::mip0_voxel(&grid, &p, id);
+        let want = density_mips::mip0_voxel(&grid, &placement, id);
         let have = got[(id[0] + n * (id[1] + n * id[2])) as usize];
         worst = worst.max((want - have).abs());
     }

@@ -25,7 +25,7 @@ use mrpnn_render::{
     WalkQuery, WalkSettings, twin,
 };
 use mrpnn_scene::Scene;
-use mrpnn_volume::{DenseGrid, procedural};
+use mrpnn_volume::{DenseGrid, Placement, procedural};
 
 fn settings(size: u32, density: f32) -> RenderSettings {
     let mut scene = Scene::default_scene();
@@ -372,8 +372,7 @@ impl SplitMix {
 /// majorant grid (slower, and independent of it).
 struct CpuMedium<'a> {
     grid: &'a DenseGrid,
-    box_min: Vec3,
-    box_size: Vec3,
+    placement: Placement,
     dims: Vec3,
     density_scale: f32,
     majorant: f32,
@@ -381,11 +380,9 @@ struct CpuMedium<'a> {
 
 impl<'a> CpuMedium<'a> {
     fn new(grid: &'a DenseGrid, density_scale: f32) -> Self {
-        let p = grid.placement();
         CpuMedium {
             grid,
-            box_min: Vec3::from(p.min),
-            box_size: Vec3::from(p.max) - Vec3::from(p.min),
+            placement: grid.placement(),
             dims: Vec3::from(grid.dims().map(|v| v as f32)),
             density_scale,
             majorant: density_scale * grid.stats().max,
@@ -393,17 +390,21 @@ impl<'a> CpuMedium<'a> {
     }
 
     fn sigma(&self, p: Vec3) -> f32 {
-        let uvw = (p - self.box_min) / self.box_size;
-        if uvw.min_element() < 0.0 || uvw.max_element() > 1.0 {
+        let q = Vec3::from(self.placement.grid_point(p.to_array()));
+        if q.min_element() < 0.0 || q.cmpgt(self.dims).any() {
             return 0.0;
         }
-        self.density_scale * twin::trilinear_clamp(self.grid, (uvw * self.dims).to_array())
+        self.density_scale * twin::trilinear_clamp(self.grid, q.to_array())
     }
 
-    /// Start and end of the ray's overlap with the grid's box (start >= end: none).
+    /// Start and end of the ray's overlap with the grid's box (start >= end: none), found in
+    /// the grid's voxel space.
     fn span(&self, o: Vec3, d: Vec3) -> (f32, f32) {
-        let a = (self.box_min - o) / d;
-        let b = (self.box_min + self.box_size - o) / d;
+        let q0 = Vec3::from(self.placement.grid_point(o.to_array()));
+        let to_grid = self.placement.to_grid.map(Vec3::from);
+        let dq = Vec3::new(to_grid[0].dot(d), to_grid[1].dot(d), to_grid[2].dot(d));
+        let a = -q0 / dq;
+        let b = (self.dims - q0) / dq;
         (a.min(b).max_element().max(0.0), a.max(b).min_element())
     }
 

@@ -6,14 +6,16 @@
 //! N pixels has a standard deviation near sqrt(2/N) (0.06-0.09 here), so [0.7, 1.4] is a band
 //! of more than four of them.
 
+use glam::Vec3;
 use mrpnn_imaging::Image;
 use mrpnn_render::settings::Camera;
+use mrpnn_render::twin;
 use mrpnn_render::{
     EnvMap, EnvironmentSampling, GpuContext, GpuScene, Majorant, MediumSource, PathTracer,
     ReferenceEstimate, RenderSettings, Sampling, Sky, SkySource,
 };
 use mrpnn_scene::Scene;
-use mrpnn_volume::procedural;
+use mrpnn_volume::{DenseGrid, VoxelAxes, procedural};
 use std::sync::Arc;
 
 fn settings(f: impl FnOnce(&mut Scene)) -> RenderSettings {
@@ -607,6 +609,88 @@ fn a_sparse_grid_renders_as_its_dense_box() {
             .any(|p| mrpnn_imaging::luminance(*p) > 0.01)
     );
     assert_eq!(a.image, b.image, "sparse and dense media differ");
+}
+
+/// `grid` resampled axis-aligned into its own world bounding box at `per_unit` voxels per
+/// world unit: each voxel the trilinear read of `grid` at its centre as placed (zero outside
+/// the grid's box), its voxel size that box's size over its count, so that both grids have the
+/// same placement.
+fn resampled_axis_aligned(grid: &DenseGrid, per_unit: f32) -> DenseGrid {
+    let p = grid.placement();
+    let size = p.size();
+    let dims = size.map(|s| (s * per_unit).ceil() as usize);
+    let d = grid.dims().map(|v| v as f32);
+    let mut data = Vec::with_capacity(dims[0] * dims[1] * dims[2]);
+    for k in 0..dims[2] {
+        for j in 0..dims[1] {
+            for i in 0..dims[0] {
+                let c = [i, j, k];
+                let world =
+                    [0, 1, 2].map(|a| p.min[a] + (c[a] as f32 + 0.5) / dims[a] as f32 * size[a]);
+                let q = p.grid_point(world);
+                let inside = (0..3).all(|a| q[a] >= 0.0 && q[a] <= d[a]);
+                data.push(if inside {
+                    twin::trilinear_clamp(grid, q)
+                } else {
+                    0.0
+                });
+            }
+        }
+    }
+    let voxel = [0, 1, 2].map(|a| size[a] as f64 / dims[a] as f64);
+    let out = DenseGrid::with_voxel_size(dims, voxel, data).unwrap();
+    let q = out.placement();
+    for a in 0..3 {
+        assert!((q.min[a] - p.min[a]).abs() < 1e-5 && (q.max[a] - p.max[a]).abs() < 1e-5);
+    }
+    out
+}
+
+/// A rotated and a sheared (and non-uniformly scaled) grid, tracked through their affine map
+/// in their own index space, against the same media resampled axis-aligned at three times
+/// their resolution (tracked as boxes): the same images within error bars (mean z^2 as in the
+/// module docs; the resampling's own error, trilinear of trilinear at a third of the spacing,
+/// is far below a pixel's standard error at 192 samples). Against the unplaced grid they
+/// differ, so the comparison sees the transform.
+#[test]
+fn rotated_and_sheared_grids_render_as_their_resampled_box() {
+    let Some(ctx) = mrpnn_testkit::gpu_or_skip(
+        "rotated_and_sheared_grids_render_as_their_resampled_box",
+        GpuContext::new(),
+    ) else {
+        return;
+    };
+    let base = procedural::cumulus(32, 5);
+    let s = cloud_settings();
+    let plain = render(&ctx, &base, &s, 192, 41, Majorant::default());
+    // 40 degrees about (1, 2, 0.5) / |.|, and a shear of y into x and of z into y.
+    let (axis, angle) = (Vec3::new(1.0, 2.0, 0.5).normalize(), 40f64.to_radians());
+    let rotation = glam::DMat3::from_axis_angle(axis.as_dvec3(), angle);
+    let rotated = [0, 1, 2].map(|a| rotation.col(a).to_array());
+    let sheared = [[1.0, 0.0, 0.0], [0.6, 1.0, 0.0], [0.0, 0.3, 0.9]];
+    for (name, steps) in [("rotated", rotated), ("sheared", sheared)] {
+        let axes = VoxelAxes::new(steps).unwrap();
+        let grid = DenseGrid::with_axes(base.dims(), axes, base.data().to_vec()).unwrap();
+        let per_unit = 3.0 * grid.placement().voxels_per_unit();
+        let boxed = resampled_axis_aligned(&grid, per_unit);
+        let a = render(&ctx, &grid, &s, 192, 42, Majorant::default());
+        let b = render(&ctx, &boxed, &s, 192, 43, Majorant::default());
+        assert!(!a.image.has_non_finite());
+        let (z2, zmax) = z2_between(&a, &b);
+        let (z2_plain, _) = z2_between(&a, &plain);
+        eprintln!(
+            "{name} grid vs its resampled box of {:?} voxels: mean z^2 = {z2:.3}, max |z| = {zmax:.2}; against the unplaced grid mean z^2 = {z2_plain:.1}",
+            boxed.dims()
+        );
+        assert!(
+            (0.7..1.4).contains(&z2) && zmax < 6.0,
+            "{name}: {z2} {zmax}"
+        );
+        assert!(
+            z2_plain > 3.0,
+            "{name}: the transform made no difference ({z2_plain})"
+        );
+    }
 }
 
 #[test]

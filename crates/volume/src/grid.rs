@@ -1,45 +1,9 @@
-use crate::VolumeError;
+use crate::{Placement, VolumeError, VoxelAxes};
 
 /// Largest accepted size of one grid axis, in voxels (the GPU's 3D texture limit we request).
 pub const MAX_AXIS: usize = 2048;
 /// Largest accepted number of voxels in one grid (4 GiB of `f32`).
 pub const MAX_VOXELS: usize = 1 << 30;
-
-/// Where a grid sits in the renderer's unit cube `[-0.5, 0.5]^3`, in world units.
-///
-/// The grid's physical box (voxel counts times voxel size) is scaled uniformly so that its
-/// longest axis spans the cube, and centred: aspect ratio is preserved.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Placement {
-    /// Minimum corner of the grid's box, world units.
-    pub min: [f32; 3],
-    /// Maximum corner of the grid's box, world units.
-    pub max: [f32; 3],
-}
-
-impl Placement {
-    /// Fits a box of physical size `extent` (any positive units) into the unit cube.
-    pub fn fit(extent: [f64; 3]) -> Placement {
-        let longest = extent[0].max(extent[1]).max(extent[2]);
-        let mut min = [0.0f32; 3];
-        let mut max = [0.0f32; 3];
-        for a in 0..3 {
-            let half = 0.5 * extent[a] / longest;
-            min[a] = -half as f32;
-            max[a] = half as f32;
-        }
-        Placement { min, max }
-    }
-
-    /// Size of the box along each axis, world units.
-    pub fn size(&self) -> [f32; 3] {
-        [
-            self.max[0] - self.min[0],
-            self.max[1] - self.min[1],
-            self.max[2] - self.min[2],
-        ]
-    }
-}
 
 /// Summary figures of a grid's values.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -59,7 +23,7 @@ pub struct GridStats {
 #[derive(Clone, Debug, PartialEq)]
 pub struct DenseGrid {
     dims: [usize; 3],
-    voxel_size: [f64; 3],
+    axes: VoxelAxes,
     data: Vec<f32>,
     active_voxels: u64,
 }
@@ -77,12 +41,17 @@ impl DenseGrid {
         voxel_size: [f64; 3],
         data: Vec<f32>,
     ) -> Result<DenseGrid, VolumeError> {
+        Self::with_axes(dims, VoxelAxes::scale(voxel_size).map_err(invalid)?, data)
+    }
+
+    /// Builds a grid whose voxels step along `axes` (rotated, sheared or scaled), validating
+    /// dimensions and values.
+    pub fn with_axes(
+        dims: [usize; 3],
+        axes: VoxelAxes,
+        data: Vec<f32>,
+    ) -> Result<DenseGrid, VolumeError> {
         check_dims(dims)?;
-        if voxel_size.iter().any(|v| !v.is_finite() || *v <= 0.0) {
-            return Err(invalid(format!(
-                "voxel size {voxel_size:?} must be finite and positive on every axis"
-            )));
-        }
         let expected = dims[0] * dims[1] * dims[2];
         if data.len() != expected {
             return Err(invalid(format!(
@@ -105,7 +74,7 @@ impl DenseGrid {
         let active_voxels = data.iter().filter(|v| **v > 0.0).count() as u64;
         Ok(DenseGrid {
             dims,
-            voxel_size,
+            axes,
             data,
             active_voxels,
         })
@@ -121,9 +90,15 @@ impl DenseGrid {
         self.dims
     }
 
-    /// Physical voxel size along x, y, z (only the ratios matter).
+    /// Physical length of a voxel step along index x, y, z (only the ratios matter; the voxel
+    /// size of an axis-aligned grid).
     pub fn voxel_size(&self) -> [f64; 3] {
-        self.voxel_size
+        self.axes.voxel_size()
+    }
+
+    /// How its voxels step through space.
+    pub fn axes(&self) -> VoxelAxes {
+        self.axes
     }
 
     /// The densities, x fastest.
@@ -143,11 +118,7 @@ impl DenseGrid {
 
     /// Where the grid sits in the unit cube.
     pub fn placement(&self) -> Placement {
-        Placement::fit([
-            self.dims[0] as f64 * self.voxel_size[0],
-            self.dims[1] as f64 * self.voxel_size[1],
-            self.dims[2] as f64 * self.voxel_size[2],
-        ])
+        Placement::fit(self.dims, &self.axes)
     }
 
     /// Minimum, maximum, mean and count of voxels above zero.
@@ -172,9 +143,9 @@ impl DenseGrid {
 
     /// A copy with every density multiplied by `factor` (e.g. to normalise to [0, 1]).
     pub fn scaled(&self, factor: f32) -> Result<DenseGrid, VolumeError> {
-        let mut g = DenseGrid::with_voxel_size(
+        let mut g = DenseGrid::with_axes(
             self.dims,
-            self.voxel_size,
+            self.axes,
             self.data.iter().map(|v| v * factor).collect(),
         )?;
         g.active_voxels = self.active_voxels;
@@ -241,13 +212,6 @@ fn invalid(problem: String) -> VolumeError {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn placement_fits_longest_axis_and_centres() {
-        let p = Placement::fit([2.0, 1.0, 0.5]);
-        assert_eq!(p.min, [-0.5, -0.25, -0.125]);
-        assert_eq!(p.max, [0.5, 0.25, 0.125]);
-    }
 
     #[test]
     fn rejects_bad_values_naming_the_voxel() {

@@ -22,10 +22,12 @@ pub mod procedural;
 pub mod raw_json;
 pub mod sequence;
 pub mod sparse;
+mod transform;
 
 pub use error::VolumeError;
-pub use grid::{DenseGrid, GridStats, MAX_AXIS, MAX_VOXELS, Placement};
+pub use grid::{DenseGrid, GridStats, MAX_AXIS, MAX_VOXELS};
 pub use load::{
     BUILTIN_VOLUMES, DENSE_LOAD_VOXELS, Volume, VolumeFormat, load, load_source, load_volume, save,
 };
 pub use sparse::SparseGrid;
+pub use transform::{Placement, VoxelAxes};

@@ -50,7 +50,17 @@ pub fn load(path: &Path) -> Result<DenseGrid, VolumeError> {
 /// `.vol`, `.bin` or `.raw`/`.json` file, picking the format by extension.
 /// Overwrites an existing file: callers that must not do so check first.
 pub fn save(grid: &DenseGrid, path: &Path) -> Result<(), VolumeError> {
-    match VolumeFormat::from_path(path).ok_or_else(|| unknown_extension(path))? {
+    let format = VolumeFormat::from_path(path).ok_or_else(|| unknown_extension(path))?;
+    if format != VolumeFormat::OpenVdb && grid.axes().axis_aligned_size().is_none() {
+        return Err(VolumeError::format(
+            path,
+            format!(
+                "the grid's voxels are rotated, sheared or mirrored (steps {:?}); only .vdb keeps that, the other formats hold axis-aligned voxels",
+                grid.axes().steps()
+            ),
+        ));
+    }
+    match format {
         VolumeFormat::MitsubaVol => mitsuba_vol::write(grid, path),
         VolumeFormat::AuthorsBin => authors_bin::write(grid, path),
         VolumeFormat::RawJson => raw_json::write(grid, path),

@@ -658,7 +658,7 @@ pub fn remap(grid: &DenseGrid, exponent: f32) -> DenseGrid {
         .iter()
         .map(|v| v.max(0.0).powf(exponent))
         .collect();
-    DenseGrid::with_voxel_size(grid.dims(), grid.voxel_size(), data).expect("finite")
+    DenseGrid::with_axes(grid.dims(), grid.axes(), data).expect("finite")
 }
 
 /// The paper's augmentations: `blur` passes of a 3^3 box filter, then the density multiplied by
@@ -698,7 +698,7 @@ pub fn augment(grid: &DenseGrid, blur: u32, noise: f32, seed: u64) -> DenseGrid 
             *v *= 1.0 - noise + noise * fbm(p.map(|x| x * 12.0), 4, seed);
         }
     }
-    DenseGrid::with_voxel_size(grid.dims(), grid.voxel_size(), data).expect("finite")
+    DenseGrid::with_axes(grid.dims(), grid.axes(), data).expect("finite")
 }
 
 #[cfg(test)]

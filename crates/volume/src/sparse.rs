@@ -3,7 +3,7 @@
 //! its bounding box. What the OpenVDB writer ([`crate::openvdb::write`]) takes, and what large
 //! procedural volumes are built as.
 
-use crate::{DenseGrid, VolumeError};
+use crate::{DenseGrid, VolumeError, VoxelAxes};
 use std::collections::BTreeMap;
 
 /// Voxels along a leaf's side.
@@ -87,10 +87,10 @@ fn union(b: Option<([i32; 3], [i32; 3])>, c: ([i32; 3], [i32; 3])) -> ([i32; 3],
 }
 
 /// A sparse grid of non-negative, finite densities: leaves by origin (multiples of 8, index
-/// space), the background 0, and the physical size of a voxel per axis.
+/// space), the background 0, and how its voxels step through space.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SparseGrid {
-    voxel_size: [f64; 3],
+    axes: VoxelAxes,
     leaves: BTreeMap<[i32; 3], Leaf>,
     /// The active voxels' inclusive index box, kept as leaves go in.
     bounds: Option<([i32; 3], [i32; 3])>,
@@ -99,22 +99,25 @@ pub struct SparseGrid {
 impl SparseGrid {
     /// An empty grid whose voxels have the given physical size per axis.
     pub fn new(voxel_size: [f64; 3]) -> Result<SparseGrid, VolumeError> {
-        if voxel_size.iter().any(|v| !v.is_finite() || *v <= 0.0) {
-            return Err(VolumeError::InvalidGrid {
-                path: None,
-                problem: format!("voxel size {voxel_size:?}: each must be finite and > 0"),
-            });
-        }
-        Ok(SparseGrid {
-            voxel_size,
+        let axes = VoxelAxes::scale(voxel_size).map_err(|problem| VolumeError::InvalidGrid {
+            path: None,
+            problem,
+        })?;
+        Ok(Self::with_axes(axes))
+    }
+
+    /// An empty grid whose voxels step along `axes`.
+    pub fn with_axes(axes: VoxelAxes) -> SparseGrid {
+        SparseGrid {
+            axes,
             leaves: BTreeMap::new(),
             bounds: None,
-        })
+        }
     }
 
     /// The grid of `dense`'s voxels above zero, the dense box at index origin (0, 0, 0).
     pub fn from_dense(dense: &DenseGrid) -> SparseGrid {
-        let mut out = SparseGrid::new(dense.voxel_size()).expect("a dense grid's voxel size");
+        let mut out = SparseGrid::with_axes(dense.axes());
         let [nx, ny, nz] = dense.dims();
         let side = LEAF_SIDE as usize;
         for ox in (0..nx).step_by(side) {
@@ -179,7 +182,12 @@ impl SparseGrid {
 
     /// The physical size of a voxel per axis.
     pub fn voxel_size(&self) -> [f64; 3] {
-        self.voxel_size
+        self.axes.voxel_size()
+    }
+
+    /// How its voxels step through space.
+    pub fn axes(&self) -> VoxelAxes {
+        self.axes
     }
 
     /// The leaves in origin order (x, then y, then z).
@@ -212,8 +220,7 @@ impl SparseGrid {
 
     /// Where the active box sits in the renderer's unit cube (as a dense grid of that box).
     pub fn placement(&self) -> crate::Placement {
-        let d = self.dims();
-        crate::Placement::fit([0, 1, 2].map(|a| d[a] as f64 * self.voxel_size[a]))
+        crate::Placement::fit(self.dims(), &self.axes)
     }
 
     /// The density of voxel `p` (index space; 0 where no leaf is).
@@ -240,7 +247,7 @@ impl SparseGrid {
                 }
             }
         }
-        DenseGrid::with_voxel_size(dims, self.voxel_size, data)
+        DenseGrid::with_axes(dims, self.axes, data)
     }
 
     /// The inclusive index box of the active voxels; `None` for an empty grid.

@@ -169,12 +169,33 @@ fn anisotropic_voxels_set_the_aspect_ratio() {
     }
 }
 
+/// Rotated and sheared grids (the library's own, and one our writer wrote as an `AffineMap`):
+/// the values as the library reads them, and the voxel steps its transform gives.
+#[test]
+fn rotated_and_sheared_grids_keep_their_transform() {
+    for name in ["rotated.vdb", "sheared.vdb", "written_sheared.vdb"] {
+        let g = load(&fixture(name)).unwrap();
+        check(name, &g);
+        let want: Vec<Vec<f64>> =
+            serde_json::from_value(expected(name)["index_steps"].clone()).unwrap();
+        for (a, step) in g.axes().steps().iter().enumerate() {
+            for w in 0..3 {
+                assert!(
+                    (step[w] - want[a][w]).abs() < 1e-12,
+                    "{name}: index axis {a} steps {step:?}, the library says {:?}",
+                    want[a]
+                );
+            }
+        }
+        assert_eq!(g.axes().axis_aligned_size(), None, "{name}");
+    }
+}
+
 #[test]
 fn refuses_what_is_not_a_fog_volume_with_a_clear_error() {
     let cases = [
         ("level_set.vdb", "level set"),
         ("vector_only.vdb", "no float grid"),
-        ("rotated.vdb", "rotates or shears"),
     ];
     for (file, needle) in cases {
         let e = load(&fixture(file)).unwrap_err().to_string();
@@ -215,6 +236,7 @@ fn reads_our_written_files_as_openvdb_does() {
         "written_zip.vdb",
         "written_uncompressed.vdb",
         "written_half.vdb",
+        "written_sheared.vdb",
     ] {
         check(name, &load(&fixture(name)).unwrap());
     }

@@ -9,7 +9,7 @@
 
 use mrpnn_volume::openvdb::{self, VdbCompression, VdbOptions};
 use mrpnn_volume::sparse::{LEAF_VOXELS, Leaf};
-use mrpnn_volume::{DenseGrid, SparseGrid, procedural};
+use mrpnn_volume::{DenseGrid, SparseGrid, VoxelAxes, procedural};
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
@@ -34,6 +34,16 @@ fn test_grid() -> SparseGrid {
     grid
 }
 
+/// [`test_grid`]'s leaves on sheared, non-uniformly scaled voxels (written as an `AffineMap`).
+fn sheared_grid() -> SparseGrid {
+    let axes = VoxelAxes::new([[1.0, 0.0, 0.0], [0.5, 1.0, 0.0], [0.0, 0.25, 0.8]]).unwrap();
+    let mut grid = SparseGrid::with_axes(axes);
+    for (origin, leaf) in test_grid().leaves() {
+        grid.insert(*origin, leaf.clone()).unwrap();
+    }
+    grid
+}
+
 fn write(grid: &SparseGrid, options: VdbOptions) -> Vec<u8> {
     let mut out = Cursor::new(Vec::new());
     openvdb::write(grid, options, &mut out, &mut |_, _| {}).unwrap();
@@ -44,7 +54,7 @@ fn write(grid: &SparseGrid, options: VdbOptions) -> Vec<u8> {
 fn dense_of(grid: &SparseGrid, round: impl Fn(f32) -> f32) -> DenseGrid {
     let d = grid.to_dense().unwrap();
     let data = d.data().iter().map(|v| round(*v)).collect();
-    DenseGrid::with_voxel_size(d.dims(), d.voxel_size(), data).unwrap()
+    DenseGrid::with_axes(d.dims(), d.axes(), data).unwrap()
 }
 
 const ALL: [VdbCompression; 3] = [
@@ -104,13 +114,21 @@ fn anisotropic_voxels_survive_the_round_trip() {
     assert_eq!(read.data(), dense.data());
 }
 
+#[test]
+fn sheared_voxels_survive_the_round_trip() {
+    let grid = sheared_grid();
+    let read = openvdb::parse(Path::new("s.vdb"), &write(&grid, VdbOptions::default())).unwrap();
+    assert_eq!(read.axes(), grid.axes());
+    assert_eq!(read.data(), dense_of(&grid, |v| v).data());
+}
+
 fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../tests/fixtures/vdb")
         .join(name)
 }
 
-/// The committed fixtures, by name and options.
+/// The committed fixtures of [`test_grid`], by name and options.
 const FIXTURES: [(&str, VdbOptions); 4] = [
     (
         "written_blosc.vdb",
@@ -144,10 +162,14 @@ const FIXTURES: [(&str, VdbOptions); 4] = [
 
 #[test]
 fn a_grid_is_always_written_as_the_same_bytes() {
-    let grid = test_grid();
-    for (name, options) in FIXTURES {
-        let bytes = write(&grid, options);
-        assert_eq!(bytes, write(&grid, options), "{name}: two writes differ");
+    let (grid, sheared) = (test_grid(), sheared_grid());
+    let fixtures = FIXTURES
+        .iter()
+        .map(|(name, options)| (*name, *options, &grid))
+        .chain([("written_sheared.vdb", VdbOptions::default(), &sheared)]);
+    for (name, options, grid) in fixtures {
+        let bytes = write(grid, options);
+        assert_eq!(bytes, write(grid, options), "{name}: two writes differ");
         if std::env::var_os("MRPNN_WRITE_FIXTURES").is_some() {
             std::fs::write(fixture(name), &bytes).unwrap();
             continue;

@@ -10,7 +10,7 @@ use crate::shared::medium::MediumBindings;
 use crate::twin::trilinear_clamp;
 use crate::{GpuContext, RenderError, VolumeGpu, sizes, wgsl};
 use bytemuck::{Pod, Zeroable};
-use mrpnn_volume::DenseGrid;
+use mrpnn_volume::{DenseGrid, Placement};
 
 /// The pass's name (for its time).
 pub const PASS: &str = "density mips";
@@ -30,48 +30,30 @@ bind_group! {
     }
 }
 
-/// Uniforms of `density_mips.wgsl`'s `resample_level0`.
+/// Uniforms of `density_mips.wgsl`'s `resample_level0` (the grid's placement is the medium's).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct ResampleParams {
-    /// Minimum corner of the grid's box in the unit cube.
-    pub grid_min: [f32; 3],
     /// Point samples per level-0 voxel and axis.
     pub supersample: u32,
-    /// Input voxels per unit length along each axis.
-    pub grid_scale: [f32; 3],
     /// `256 * supersample`.
     pub fine_res: f32,
-    /// Size of the grid's box in the unit cube.
-    pub grid_size: [f32; 3],
     /// Padding.
-    pub _pad: f32,
+    pub _pad: [u32; 2],
 }
 
 impl ResampleParams {
-    /// The resampling of `grid` to mip level 0: supersample `max(1, next_pow2(longest) / 256)`.
-    pub fn for_grid(grid: &DenseGrid) -> ResampleParams {
-        let p = grid.placement();
-        Self::new(grid.dims().map(|d| d as u32), p.min, p.size())
-    }
-
-    /// The resampling of the grid `volume` holds (as [`Self::for_grid`] of its grid).
-    pub fn for_volume(volume: &VolumeGpu) -> ResampleParams {
-        let m = volume.medium_params(0.0);
-        Self::new(volume.dims(), m.box_min, m.box_size)
-    }
-
-    /// The resampling of a grid of `dims` voxels in the box at `min` of `size`.
-    fn new(dims: [u32; 3], min: [f32; 3], size: [f32; 3]) -> ResampleParams {
-        let longest = *dims.iter().max().expect("3 axes");
-        let supersample = (longest.next_power_of_two() / sizes::MIP0_RESOLUTION).max(1);
+    /// The resampling of a grid placed at `p`: supersample `max(1, next_pow2(n) / 256)`, n the
+    /// grid's voxels per unit length where they are densest (its longest axis's voxels for
+    /// cubic voxels, axis-aligned or rotated).
+    pub fn for_placement(p: &Placement) -> ResampleParams {
+        // Rounding in the placement must not push an exact power of two to the next one.
+        let n = (p.voxels_per_unit() * (1.0 - 1e-6)).ceil().max(1.0) as u32;
+        let supersample = (n.next_power_of_two() / sizes::MIP0_RESOLUTION).max(1);
         ResampleParams {
-            grid_min: min,
             supersample,
-            grid_scale: [0, 1, 2].map(|a| dims[a] as f32 / size[a]),
             fine_res: (sizes::MIP0_RESOLUTION * supersample) as f32,
-            grid_size: size,
-            _pad: 0.0,
+            _pad: [0; 2],
         }
     }
 }
@@ -80,7 +62,7 @@ crate::gpu_struct!(
     ResampleParams,
     "features/density_mips",
     "ResampleParams",
-    [grid_min, supersample, grid_scale, fine_res, grid_size]
+    [supersample, fine_res]
 );
 
 /// The two kernels of the pass.
@@ -121,7 +103,10 @@ impl DensityMips {
         volume: &VolumeGpu,
         mips: &wgpu::Texture,
     ) {
-        let params = ctx.uniform("resample params", &ResampleParams::for_volume(volume));
+        let params = ctx.uniform(
+            "resample params",
+            &ResampleParams::for_placement(&volume.placement()),
+        );
         let level0 = level_view(mips, 0);
         let group = ctx.group(DensityMipsBindings {
             read_level: volume.atlas(),
@@ -154,34 +139,25 @@ impl DensityMips {
 
 // ---- CPU twin ----
 
-fn input_density(grid: &DenseGrid, p: &ResampleParams, x: [f32; 3]) -> f32 {
-    let rel = [
-        x[0] - p.grid_min[0],
-        x[1] - p.grid_min[1],
-        x[2] - p.grid_min[2],
-    ];
-    if (0..3).any(|a| rel[a] < 0.0 || rel[a] > p.grid_size[a]) {
+fn input_density(grid: &DenseGrid, placement: &Placement, x: [f32; 3]) -> f32 {
+    let q = placement.grid_point(x);
+    let dims = grid.dims();
+    if (0..3).any(|a| !(q[a] >= 0.0 && q[a] <= dims[a] as f32)) {
         return 0.0;
     }
-    trilinear_clamp(
-        grid,
-        [
-            rel[0] * p.grid_scale[0],
-            rel[1] * p.grid_scale[1],
-            rel[2] * p.grid_scale[2],
-        ],
-    )
+    trilinear_clamp(grid, q)
 }
 
 /// Density mip level 0 voxel (i, j, k); `density_mips.wgsl` `resample_level0`.
-pub fn mip0_voxel(grid: &DenseGrid, p: &ResampleParams, id: [u32; 3]) -> f32 {
+pub fn mip0_voxel(grid: &DenseGrid, placement: &Placement, id: [u32; 3]) -> f32 {
+    let p = ResampleParams::for_placement(placement);
     let s = p.supersample;
     let mut sum = 0.0f32;
     for c in 0..s {
         for b in 0..s {
             for a in 0..s {
                 let fine = [id[0] * s + a, id[1] * s + b, id[2] * s + c].map(|v| v as f32 + 0.5);
-                sum += input_density(grid, p, fine.map(|v| v / p.fine_res - 0.5));
+                sum += input_density(grid, placement, fine.map(|v| v / p.fine_res - 0.5));
             }
         }
     }
@@ -190,7 +166,7 @@ pub fn mip0_voxel(grid: &DenseGrid, p: &ResampleParams, id: [u32; 3]) -> f32 {
 
 /// The whole mip chain, level k of side `256 >> k`, x fastest; `density_mips.wgsl`.
 pub fn density_mips(grid: &DenseGrid) -> Vec<Vec<f32>> {
-    let p = ResampleParams::for_grid(grid);
+    let p = grid.placement();
     let n = sizes::MIP0_RESOLUTION as usize;
     let mut level0 = vec![0f32; n * n * n];
     for k in 0..n {

@@ -30,34 +30,42 @@ bind_group! {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct MediumParams {
-    /// Minimum corner of the grid's box in the unit cube.
-    pub box_min: [f32; 3],
+    /// The world point of the grid's corner (voxel-corner coordinates 0, 0, 0).
+    pub grid_origin: [f32; 3],
     /// Extinction per unit density, per unit length.
     pub density_scale: f32,
-    /// Size of the grid's box.
-    pub box_size: [f32; 3],
+    /// First row of the map from a world displacement to voxel coordinates (voxels per unit).
+    pub to_grid_x: [f32; 3],
     /// Grid voxels per majorant cell along each axis.
     pub block: f32,
-    /// Grid voxels per axis.
-    pub grid_dims: [f32; 3],
+    /// Second row of that map.
+    pub to_grid_y: [f32; 3],
     /// Cap on cell steps plus tentative collisions per tracked ray.
     pub max_track_steps: u32,
+    /// Third row of that map.
+    pub to_grid_z: [f32; 3],
+    /// Padding.
+    pub _pad0: u32,
+    /// Grid voxels per axis.
+    pub grid_dims: [f32; 3],
+    /// Padding.
+    pub _pad1: u32,
     /// Majorant cells per axis.
     pub majorant_dims: [u32; 3],
     /// Padding.
-    pub _pad0: u32,
+    pub _pad2: u32,
     /// Bricks per axis over the grid.
     pub brick_cells: [u32; 3],
     /// Padding.
-    pub _pad1: u32,
+    pub _pad3: u32,
     /// Brick slots per axis of the atlas.
     pub atlas_bricks: [u32; 3],
     /// Padding.
-    pub _pad2: u32,
+    pub _pad4: u32,
     /// 1 / the atlas's texels per axis.
     pub inv_atlas_texels: [f32; 3],
     /// Padding.
-    pub _pad3: u32,
+    pub _pad5: u32,
 }
 
 crate::gpu_struct!(
@@ -65,12 +73,14 @@ crate::gpu_struct!(
     "shared/medium",
     "MediumParams",
     [
-        box_min,
+        grid_origin,
         density_scale,
-        box_size,
+        to_grid_x,
         block,
-        grid_dims,
+        to_grid_y,
         max_track_steps,
+        to_grid_z,
+        grid_dims,
         majorant_dims,
         brick_cells,
         atlas_bricks,
@@ -246,9 +256,9 @@ impl Bricks {
         &self.stored[slot * STORED_TEXELS..(slot + 1) * STORED_TEXELS]
     }
 
-    /// The trilinear, clamp-to-edge density at grid point `q` (voxel-corner coordinates, as
-    /// `uvw * dims`): `shared/medium.wgsl`'s `density_at` through `atlas_point`, equal to the
-    /// dense grid's read there.
+    /// The trilinear, clamp-to-edge density at grid point `q` (voxel-corner coordinates):
+    /// `shared/medium.wgsl`'s `atlas_read` at `atlas_point(q)`, equal to the dense grid's read
+    /// there.
     pub fn trilinear(&self, q: [f32; 3]) -> f32 {
         let side = BRICK_SIDE as f32;
         let cell = [0, 1, 2].map(|a| ((q[a].max(0.0) / side) as u32).min(self.cells[a] - 1));
@@ -346,6 +356,7 @@ pub struct VolumeGpu {
     majorant_view: wgpu::TextureView,
     key: u64,
     medium: MediumParams,
+    placement: Placement,
     majorant: Majorant,
     bytes: u64,
     bricks: usize,
@@ -586,7 +597,10 @@ impl MediumSource for SparseGrid {
     }
     fn key(&self) -> u64 {
         let mut h = std::collections::hash_map::DefaultHasher::new();
-        self.voxel_size().map(f64::to_bits).hash(&mut h);
+        self.axes()
+            .steps()
+            .map(|s| s.map(f64::to_bits))
+            .hash(&mut h);
         for (origin, leaf) in self.leaves() {
             origin.hash(&mut h);
             bytemuck::cast_slice::<f32, u8>(&leaf.values[..]).hash(&mut h);
@@ -619,11 +633,14 @@ impl MediumSource for Volume {
     }
 }
 
-/// A hash of a grid's dimensions, voxel size and values: equal grids, equal keys.
+/// A hash of a grid's dimensions, voxel steps and values: equal grids, equal keys.
 pub fn grid_key(grid: &DenseGrid) -> u64 {
     let mut h = std::collections::hash_map::DefaultHasher::new();
     grid.dims().hash(&mut h);
-    grid.voxel_size().map(f64::to_bits).hash(&mut h);
+    grid.axes()
+        .steps()
+        .map(|s| s.map(f64::to_bits))
+        .hash(&mut h);
     bytemuck::cast_slice::<f32, u8>(grid.data()).hash(&mut h);
     h.finish()
 }
@@ -708,21 +725,26 @@ impl VolumeGpu {
             bricks: bricks.count(),
             format,
             medium: MediumParams {
-                box_min: p.min,
+                grid_origin: p.origin,
                 density_scale: 0.0,
-                box_size: p.size(),
+                to_grid_x: p.to_grid[0],
                 block: block as f32,
-                grid_dims: dims.map(|d| d as f32),
+                to_grid_y: p.to_grid[1],
                 max_track_steps: MAX_TRACK_STEPS,
-                majorant_dims: cells,
+                to_grid_z: p.to_grid[2],
                 _pad0: 0,
-                brick_cells: bricks.cells,
+                grid_dims: dims.map(|d| d as f32),
                 _pad1: 0,
-                atlas_bricks: slots,
+                majorant_dims: cells,
                 _pad2: 0,
-                inv_atlas_texels: atlas_dims.map(|d| 1.0 / d as f32),
+                brick_cells: bricks.cells,
                 _pad3: 0,
+                atlas_bricks: slots,
+                _pad4: 0,
+                inv_atlas_texels: atlas_dims.map(|d| 1.0 / d as f32),
+                _pad5: 0,
             },
+            placement: p,
         })
     }
 
@@ -745,6 +767,11 @@ impl VolumeGpu {
             density_scale,
             ..self.medium
         }
+    }
+
+    /// Where its grid sits in the unit cube.
+    pub fn placement(&self) -> Placement {
+        self.placement
     }
 
     /// The majorant it was uploaded with.

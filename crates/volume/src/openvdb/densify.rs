@@ -1,7 +1,7 @@
 //! The dense grid over the tree's active-voxel bounding box, within a memory budget.
 
 use crate::grid::check_density;
-use crate::{DenseGrid, VolumeError};
+use crate::{DenseGrid, VolumeError, VoxelAxes};
 use std::path::Path;
 
 use super::codec::bit;
@@ -112,7 +112,7 @@ pub(super) fn densify(
     path: &Path,
     name: &str,
     tree: &Tree,
-    voxel_size: [f64; 3],
+    axes: VoxelAxes,
     max_voxels: usize,
 ) -> Result<DenseGrid, VolumeError> {
     let (lo, hi, active) = active_box(path, name, tree)?;
@@ -197,7 +197,7 @@ pub(super) fn densify(
             data[x + dims[0] * (y + dims[1] * z)] = v;
         }
     }
-    let mut grid = DenseGrid::with_voxel_size(dims, voxel_size, data).map_err(in_grid)?;
+    let mut grid = DenseGrid::with_axes(dims, axes, data).map_err(in_grid)?;
     grid.set_active_voxels(active);
     Ok(grid)
 }
@@ -209,7 +209,7 @@ pub(super) fn sparsify(
     path: &Path,
     name: &str,
     tree: &Tree,
-    voxel_size: [f64; 3],
+    axes: VoxelAxes,
     max_voxels: usize,
 ) -> Result<SparseGrid, VolumeError> {
     let (lo, hi, _) = active_box(path, name, tree)?;
@@ -261,7 +261,7 @@ pub(super) fn sparsify(
             check_density(at, v).map_err(in_grid)?;
         }
     }
-    let mut grid = SparseGrid::new(voxel_size).map_err(in_grid)?;
+    let mut grid = SparseGrid::with_axes(axes);
     let inside = |p: [i64; 3]| (0..3).all(|a| p[a] >= lo[a] && p[a] <= hi[a]);
     let mut values: std::collections::BTreeMap<[i32; 3], Box<[f32; LEAF_VOXELS]>> =
         std::collections::BTreeMap::new();

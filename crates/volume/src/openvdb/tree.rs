@@ -2,7 +2,7 @@
 //! transform; reads one grid's tree and hands it to the densifier (or the sparsifier).
 
 use crate::bytes::ByteReader;
-use crate::{DenseGrid, MAX_VOXELS, SparseGrid, VolumeError};
+use crate::{DenseGrid, MAX_VOXELS, SparseGrid, VolumeError, VoxelAxes};
 use std::path::Path;
 
 use super::codec::{Codec, bit, read_mask};
@@ -87,7 +87,9 @@ fn read_internal(
     Ok(())
 }
 
-fn read_transform(r: &mut ByteReader) -> Result<[f64; 3], VolumeError> {
+/// The linear part of the grid's index-to-world map (its translation is dropped: the
+/// renderer centres every grid).
+fn read_transform(r: &mut ByteReader) -> Result<VoxelAxes, VolumeError> {
     let map = read_string(r, "the transform type")?;
     let vec3 = |r: &mut ByteReader| -> Result<[f64; 3], VolumeError> {
         Ok([
@@ -96,50 +98,46 @@ fn read_transform(r: &mut ByteReader) -> Result<[f64; 3], VolumeError> {
             r.f64("the transform")?,
         ])
     };
-    match map.as_str() {
+    let axes = match map.as_str() {
         "UniformScaleTranslateMap" | "ScaleTranslateMap" => {
             let _translation = vec3(r)?;
             let scale = vec3(r)?;
             for _ in 0..4 {
                 vec3(r)?;
             }
-            Ok(scale)
+            diagonal(scale)
         }
         "UniformScaleMap" | "ScaleMap" => {
             let scale = vec3(r)?;
             for _ in 0..4 {
                 vec3(r)?;
             }
-            Ok(scale)
+            diagonal(scale)
         }
         "TranslationMap" => {
             vec3(r)?;
-            Ok([1.0; 3])
+            diagonal([1.0; 3])
         }
         "AffineMap" | "UnitaryMap" => {
             let mut m = [0f64; 16];
             for v in m.iter_mut() {
                 *v = r.f64("the transform")?;
             }
-            // Row-major 4x4 with the translation in the last row (OpenVDB's convention).
-            let mut scale = [0f64; 3];
-            for (row, s) in scale.iter_mut().enumerate() {
-                *s = (m[row * 4] * m[row * 4]
-                    + m[row * 4 + 1] * m[row * 4 + 1]
-                    + m[row * 4 + 2] * m[row * 4 + 2])
-                    .sqrt();
-            }
-            let off_diagonal = [m[1], m[2], m[4], m[6], m[8], m[9]];
-            let largest = scale.iter().cloned().fold(0.0, f64::max);
-            if off_diagonal.iter().any(|v| v.abs() > 1e-9 * largest) {
-                return Err(r.error(format!(
-                    "the grid's {map} rotates or shears it; only axis-aligned transforms are supported"
-                )));
-            }
-            Ok(scale)
+            // Row-major 4x4 acting on row vectors (OpenVDB's convention): index axis a steps
+            // by row a, the translation is the last row.
+            [0, 1, 2].map(|row| [m[row * 4], m[row * 4 + 1], m[row * 4 + 2]])
         }
-        other => Err(r.error(format!("unsupported transform {other:?}"))),
-    }
+        other => return Err(r.error(format!("unsupported transform {other:?}"))),
+    };
+    VoxelAxes::new(axes).map_err(|e| r.error(format!("the grid's {map}: {e}")))
+}
+
+fn diagonal(scale: [f64; 3]) -> [[f64; 3]; 3] {
+    [0, 1, 2].map(|a| {
+        let mut row = [0.0; 3];
+        row[a] = scale[a];
+        row
+    })
 }
 
 fn read_tree(
@@ -245,8 +243,8 @@ pub(super) fn read_grid(
     entry: &GridEntry,
     max_voxels: usize,
 ) -> Result<DenseGrid, VolumeError> {
-    let (tree, voxel_size) = read_grid_tree(path, bytes, file, entry)?;
-    densify(path, &entry.name, &tree, voxel_size, max_voxels)
+    let (tree, axes) = read_grid_tree(path, bytes, file, entry)?;
+    densify(path, &entry.name, &tree, axes, max_voxels)
 }
 
 /// [`read_grid`] as a sparse grid of its active box, within `max_voxels` voxels of leaves.
@@ -257,8 +255,8 @@ pub(super) fn read_sparse_grid(
     entry: &GridEntry,
     max_voxels: usize,
 ) -> Result<SparseGrid, VolumeError> {
-    let (tree, voxel_size) = read_grid_tree(path, bytes, file, entry)?;
-    sparsify(path, &entry.name, &tree, voxel_size, max_voxels)
+    let (tree, axes) = read_grid_tree(path, bytes, file, entry)?;
+    sparsify(path, &entry.name, &tree, axes, max_voxels)
 }
 
 /// The grid, read once: dense where its active box holds at most `dense_voxels` voxels
@@ -270,15 +268,15 @@ pub(super) fn read_volume(
     entry: &GridEntry,
     dense_voxels: usize,
 ) -> Result<crate::Volume, VolumeError> {
-    let (tree, voxel_size) = read_grid_tree(path, bytes, file, entry)?;
+    let (tree, axes) = read_grid_tree(path, bytes, file, entry)?;
     let (lo, hi, _) = active_box(path, &entry.name, &tree)?;
     let dims = [0, 1, 2].map(|a| (hi[a] - lo[a] + 1) as u64);
     let dense = dims.iter().product::<u64>() <= dense_voxels as u64
         && dims.iter().all(|d| *d <= crate::MAX_AXIS as u64);
     Ok(if dense {
-        crate::Volume::Dense(densify(path, &entry.name, &tree, voxel_size, MAX_VOXELS)?)
+        crate::Volume::Dense(densify(path, &entry.name, &tree, axes, MAX_VOXELS)?)
     } else {
-        crate::Volume::Sparse(sparsify(path, &entry.name, &tree, voxel_size, MAX_VOXELS)?)
+        crate::Volume::Sparse(sparsify(path, &entry.name, &tree, axes, MAX_VOXELS)?)
     })
 }
 
@@ -287,7 +285,7 @@ fn read_grid_tree(
     bytes: &[u8],
     file: &VdbFile,
     entry: &GridEntry,
-) -> Result<(Tree, [f64; 3]), VolumeError> {
+) -> Result<(Tree, VoxelAxes), VolumeError> {
     let mut r = ByteReader::new(path, bytes);
     r.seek(entry.grid_pos, "the grid offset")?;
     let compression = r.u32("the grid compression")?;
@@ -301,13 +299,7 @@ fn read_grid_tree(
             ),
         ));
     }
-    let voxel_size = read_transform(&mut r)?;
-    if voxel_size.iter().any(|v| !v.is_finite() || *v <= 0.0) {
-        return Err(VolumeError::format(
-            path,
-            format!("grid {:?} has voxel size {voxel_size:?}", entry.name),
-        ));
-    }
+    let axes = read_transform(&mut r)?;
     let tree_entry = if entry.instance_parent.is_empty() {
         entry
     } else {
@@ -325,5 +317,5 @@ fn read_grid_tree(
             })?
     };
     let tree = read_tree(path, bytes, tree_entry, compression)?;
-    Ok((tree, voxel_size))
+    Ok((tree, axes))
 }

@@ -8,6 +8,7 @@
 
 use super::codec::{COMPRESS_ACTIVE_MASK, COMPRESS_BLOSC, COMPRESS_ZIP};
 use super::header::HALF_SUFFIX;
+use crate::VoxelAxes;
 use crate::sparse::{LEAF_VOXELS, Leaf, SparseGrid};
 use std::collections::BTreeMap;
 use std::io::{self, Seek, SeekFrom, Write};
@@ -120,7 +121,7 @@ pub fn write(
         ("is_saved_as_half_float", Meta::Bool(options.half)),
         ("name", Meta::Str("density".into())),
     ])?;
-    w.transform(grid.voxel_size())?;
+    w.transform(&grid.axes())?;
     // The topology: one buffer, the background, no root tiles, the root's children in order.
     let roots = tree_of(grid);
     w.i32(1)?;
@@ -250,7 +251,21 @@ impl<W: Write + Seek> Out<'_, W> {
 
     /// A `ScaleTranslateMap`: translation, scale, voxel size, 1 / scale, 1 / scale^2,
     /// 1 / (2 scale), each three doubles.
-    fn transform(&mut self, scale: [f64; 3]) -> io::Result<()> {
+    /// A `ScaleTranslateMap` for axis-aligned voxels, else an `AffineMap` (row-major 4x4 on
+    /// row vectors, index axis a stepping by row a); no translation.
+    fn transform(&mut self, axes: &VoxelAxes) -> io::Result<()> {
+        let Some(scale) = axes.axis_aligned_size() else {
+            self.string("AffineMap")?;
+            for row in axes.steps() {
+                for v in row.into_iter().chain([0.0]) {
+                    self.f64(v)?;
+                }
+            }
+            for v in [0.0, 0.0, 0.0, 1.0] {
+                self.f64(v)?;
+            }
+            return Ok(());
+        };
         self.string("ScaleTranslateMap")?;
         let rows = [
             [0.0; 3],
