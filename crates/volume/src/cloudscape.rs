@@ -25,17 +25,34 @@ const BRICK_LEAVES: i32 = 8;
 /// Horizontal area per cloud, voxels^2 (sets how many clouds an extent holds).
 const AREA_PER_CLOUD: f32 = 270.0 * 270.0;
 
+/// The clouds' balls. The clouds sit anywhere over the extent, cut by its sides, and the first
+/// is a tower from the ground to the top, so that the active box spans the whole extent (as a
+/// production cloudscape's does) while most of it stays empty.
 fn balls(extent: [usize; 3], seed: u64) -> Vec<Ball> {
     let mut rng = SplitMix(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0xC10D);
     let [ex, ey, ez] = extent.map(|e| e as f32);
     let clouds = ((ex * ez / AREA_PER_CLOUD).round() as usize).max(1);
     let mut out = Vec::new();
-    for _ in 0..clouds {
+    let tower = 100f32.min(0.3 * ey).min(0.3 * ex.min(ez));
+    let (tx, tz) = (rng.range(tower, ex - tower), rng.range(tower, ez - tower));
+    let storeys = (ey / (0.8 * tower)).ceil() as usize + 1;
+    for k in 0..storeys {
+        out.push(Ball {
+            centre: [
+                tx + tower * rng.range(-0.2, 0.2),
+                0.5 * tower + 0.8 * tower * k as f32,
+                tz + tower * rng.range(-0.2, 0.2),
+            ],
+            radius: 0.6 * tower,
+            base: 0.0,
+            size: tower,
+        });
+    }
+    for _ in 1..clouds {
         // Cloud size (voxels), bounded so that it fits the extent's height.
         let size = rng.range(50.0, 150.0).min(0.3 * ey).min(0.3 * ex.min(ez));
-        let margin = 1.4 * size;
-        let x = rng.range(margin, (ex - margin).max(margin + 1.0));
-        let z = rng.range(margin, (ez - margin).max(margin + 1.0));
+        let x = rng.range(0.0, ex);
+        let z = rng.range(0.0, ez);
         let base = rng
             .range(0.15 * ey, (0.55 * ey).max(0.15 * ey + 1.0))
             .min(ey - 2.2 * size);
