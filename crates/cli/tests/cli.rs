@@ -170,6 +170,16 @@ fn render_writes_a_sequence_and_resumes_it() {
     assert!(!ok && err.contains("frame pattern"), "{err}");
     let (ok, _, err) = mrpnn(&["render", &scene, "--frames", "3-1", "--out", &out]);
     assert!(!ok && err.contains("after the last"), "{err}");
+    // The folder of numbered volumes is the same sequence (in the default scene); a single
+    // image of it is refused naming the frames there.
+    let folder = dir.to_string_lossy().into_owned();
+    let by_folder = dir.join("folder.####.exr").to_string_lossy().into_owned();
+    let (ok, _, err) = mrpnn(&[
+        "render", &folder, "--frames", "3-3", "--spp", "1", "--out", &by_folder,
+    ]);
+    assert!(ok && dir.join("folder.0003.exr").exists(), "{err}");
+    let (ok, _, err) = mrpnn(&["render", &folder, "--spp", "1", "--out", &still]);
+    assert!(!ok && err.contains("frames 1 to 3 on disk"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

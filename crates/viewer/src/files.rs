@@ -7,13 +7,15 @@ use eframe::egui;
 use mrpnn_scene::Scene;
 use std::path::{Path, PathBuf};
 
-/// The scene a command-line or dropped path stands for: a scene file, or a volume in the
-/// default scene.
+/// The scene a command-line or dropped path stands for: a scene file, or a volume (or a
+/// folder of numbered volume files, played as a sequence) in the default scene.
 pub fn load_input(input: Option<&Path>) -> Result<Scene, String> {
-    match input {
-        Some(p) => Scene::load_or_volume(p).map_err(|e| e.to_string()),
-        None => Ok(Scene::default_scene()),
-    }
+    let mut scene = match input {
+        Some(p) => Scene::load_or_volume(p).map_err(|e| e.to_string())?,
+        None => Scene::default_scene(),
+    };
+    scene.volume.path = mrpnn_volume::sequence::volume_path(&scene.volume.path)?;
+    Ok(scene)
 }
 
 /// `base`, or `base-2`, `base-3`...: the first stem with none of `exts` taken (never overwrite).

@@ -1,6 +1,6 @@
 //! Volume sequences: a path with a frame pattern (`####`, one `#` per digit, or printf's
-//! `%04d`) and a frame range (`--frames 1-24`), as Houdini, EmberGen and Blender number their
-//! caches.
+//! `%04d`), or a folder of numbered files, and a frame range (`--frames 1-24`), as Houdini,
+//! EmberGen and Blender number their caches.
 
 use std::ops::RangeInclusive;
 
@@ -66,6 +66,65 @@ pub fn frames_on_disk(s: &str) -> Vec<u32> {
     frames
 }
 
+/// A volume path as given, or for a folder of numbered volume files (`cache/` holding
+/// `cloud_0001.vdb`, `cloud_0002.vdb`, ...) the frame pattern naming them (`cache/cloud_####.vdb`,
+/// as wide as the shortest number); an error naming what the folder holds when it is not one
+/// such sequence.
+pub fn volume_path(s: &str) -> Result<String, String> {
+    let dir = std::path::Path::new(s);
+    if !dir.is_dir() {
+        return Ok(s.to_string());
+    }
+    // (text before the last digit run, text after it) -> (files, narrowest digit run).
+    let mut runs: std::collections::BTreeMap<(String, String), (usize, usize)> = Default::default();
+    for entry in std::fs::read_dir(dir).map_err(|e| format!("{s}: {e}"))? {
+        let Some(name) = entry.ok().and_then(|e| e.file_name().into_string().ok()) else {
+            continue;
+        };
+        if crate::VolumeFormat::from_path(std::path::Path::new(&name)).is_none() {
+            continue;
+        }
+        let stem_end = name.rfind('.').unwrap_or(name.len());
+        let Some(end) = name[..stem_end]
+            .rfind(|c: char| c.is_ascii_digit())
+            .map(|i| i + 1)
+        else {
+            continue;
+        };
+        let start = name[..end]
+            .rfind(|c: char| !c.is_ascii_digit())
+            .map_or(0, |i| i + 1);
+        let key = (name[..start].to_string(), name[end..].to_string());
+        let run = runs.entry(key).or_insert((0, usize::MAX));
+        run.0 += 1;
+        run.1 = run.1.min(end - start);
+    }
+    let mut found: Vec<String> = runs
+        .iter()
+        .map(|((prefix, suffix), (files, width))| {
+            let pattern = format!("{prefix}{}{suffix}", "#".repeat(*width));
+            format!("{} ({files} files)", dir.join(pattern).to_string_lossy())
+        })
+        .collect();
+    match runs.len() {
+        1 => {
+            let ((prefix, suffix), (_, width)) = runs.into_iter().next().expect("one run");
+            let pattern = format!("{prefix}{}{suffix}", "#".repeat(width));
+            Ok(dir.join(pattern).to_string_lossy().into_owned())
+        }
+        0 => Err(format!(
+            "{s}: a folder with no numbered volume files (.vdb, .vol, .bin, .raw)"
+        )),
+        _ => {
+            found.truncate(4);
+            Err(format!(
+                "{s}: a folder with several sequences; give one as a pattern: {}",
+                found.join(", ")
+            ))
+        }
+    }
+}
+
 /// `A-B` (inclusive) or `A`.
 pub fn parse_frames(s: &str) -> Result<RangeInclusive<u32>, String> {
     let bad = || format!("--frames {s}: expected FIRST-LAST (e.g. 1-24) or one frame number");
@@ -117,6 +176,36 @@ mod tests {
         let pattern = dir.join("c.####.vdb").to_string_lossy().into_owned();
         assert_eq!(frames_on_disk(&pattern), vec![1, 3, 12]);
         assert!(frames_on_disk(&dir.join("c.0001.vdb").to_string_lossy()).is_empty());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_folder_of_numbered_files_is_its_pattern() {
+        let dir = std::env::temp_dir().join(format!("mrpnn-seq-dir-{}", std::process::id()));
+        let one = dir.join("one");
+        std::fs::create_dir_all(&one).unwrap();
+        for name in [
+            "smoke_v2_0010.vdb",
+            "smoke_v2_0009.vdb",
+            "smoke_v2_10000.vdb",
+            "notes.txt",
+        ] {
+            std::fs::write(one.join(name), b"").unwrap();
+        }
+        let pattern = volume_path(&one.to_string_lossy()).unwrap();
+        assert_eq!(pattern, one.join("smoke_v2_####.vdb").to_string_lossy());
+        assert_eq!(frames_on_disk(&pattern), vec![9, 10, 10000]);
+        std::fs::write(one.join("other.0001.vol"), b"").unwrap();
+        let e = volume_path(&one.to_string_lossy()).unwrap_err();
+        assert!(
+            e.contains("several sequences") && e.contains("other.####.vol"),
+            "{e}"
+        );
+        let empty = dir.join("empty");
+        std::fs::create_dir_all(&empty).unwrap();
+        let e = volume_path(&empty.to_string_lossy()).unwrap_err();
+        assert!(e.contains("no numbered volume files"), "{e}");
+        assert_eq!(volume_path("c.vdb").unwrap(), "c.vdb");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
