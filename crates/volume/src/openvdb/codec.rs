@@ -52,7 +52,7 @@ impl Codec {
             } else {
                 let src = r.take(n as usize, "a compressed block")?;
                 if self.compression & COMPRESS_BLOSC != 0 {
-                    blosc_decompress(src, nbytes)
+                    super::blosc::decompress(src, nbytes)
                         .map_err(|p| r.error(p))?
                         .into()
                 } else {
@@ -152,32 +152,6 @@ fn zlib_decompress(src: &[u8], nbytes: usize) -> Result<Vec<u8>, String> {
             "a zlib block holds {} bytes where {nbytes} are expected",
             out.len()
         ));
-    }
-    Ok(out)
-}
-
-fn blosc_decompress(src: &[u8], nbytes: usize) -> Result<Vec<u8>, String> {
-    let mut declared = 0usize;
-    // SAFETY: validate reads at most 16 header bytes of `src` (checked by its length argument)
-    // and checks that the header's compressed size equals `src.len()`, which bounds every read
-    // of the decompression below.
-    let ok =
-        unsafe { blosc_src::blosc_cbuffer_validate(src.as_ptr().cast(), src.len(), &mut declared) };
-    if ok != 0 {
-        return Err("corrupt Blosc block (invalid header)".into());
-    }
-    if declared != nbytes {
-        return Err(format!(
-            "a Blosc block holds {declared} bytes where {nbytes} are expected"
-        ));
-    }
-    let mut out = vec![0u8; nbytes];
-    // SAFETY: `out` has `nbytes` bytes, the size passed as the destination capacity.
-    let n = unsafe {
-        blosc_src::blosc_decompress_ctx(src.as_ptr().cast(), out.as_mut_ptr().cast(), nbytes, 1)
-    };
-    if n < 0 || n as usize != nbytes {
-        return Err(format!("corrupt Blosc block (decompression returned {n})"));
     }
     Ok(out)
 }

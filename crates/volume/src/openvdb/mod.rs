@@ -11,6 +11,7 @@
 //! Anything else (vector or point grids, rotated or frustum transforms, older files) is an error
 //! naming the problem.
 
+mod blosc;
 mod codec;
 mod densify;
 mod header;

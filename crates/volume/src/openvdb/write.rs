@@ -346,29 +346,5 @@ fn zlib(raw: &[u8]) -> Option<Vec<u8>> {
 
 /// OpenVDB skips Blosc below 48 bytes (`BLOSC_MINIMUM_BYTES`).
 fn blosc(raw: &[u8], type_size: usize) -> Option<Vec<u8>> {
-    if raw.len() < 48 {
-        return None;
-    }
-    // BLOSC_MAX_OVERHEAD.
-    let mut out = vec![0u8; raw.len() + 16];
-    // SAFETY: `raw` holds `raw.len()` bytes and `out` the `out.len()` passed as its capacity;
-    // the compressor name is a NUL-terminated literal.
-    let n = unsafe {
-        blosc_src::blosc_compress_ctx(
-            9,
-            1,
-            type_size,
-            raw.len(),
-            raw.as_ptr().cast(),
-            out.as_mut_ptr().cast(),
-            out.len(),
-            c"lz4".as_ptr(),
-            0,
-            1,
-        )
-    };
-    (n > 0).then(|| {
-        out.truncate(n as usize);
-        out
-    })
+    (raw.len() >= 48).then(|| super::blosc::compress(raw, type_size))
 }
