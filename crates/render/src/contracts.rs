@@ -49,7 +49,7 @@ fn check_layout(layout: &GroupLayout) -> Result<(), String> {
 
 /// `layout` against the bindings WGSL `text` declares.
 fn check_text(layout: &GroupLayout, text: &str) -> Result<(), String> {
-    let module = wgpu::naga::front::wgsl::parse_str(text).map_err(|e| e.emit_to_string(text))?;
+    let module = naga::front::wgsl::parse_str(text).map_err(|e| e.emit_to_string(text))?;
     let declared = declared_bindings(&module)?;
     check_bindings(&declared, layout, layout.module)
 }

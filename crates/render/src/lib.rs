@@ -17,6 +17,7 @@
 
 #[macro_use]
 mod names;
+mod platform;
 
 pub mod bench;
 pub mod display;

@@ -72,17 +72,18 @@ impl Renderer {
         grid: &(impl MediumSource + Sync),
         settings: &RenderSettings,
     ) -> Result<Renderer, RenderError> {
-        let (renderer, scene) = std::thread::scope(|s| {
-            let kernels = s.spawn(|| Self::with_options(ctx, weights, options));
-            let scene = GpuScene::new(ctx, grid).and_then(|mut scene| {
-                let rebuilt = scene.prepare(ctx, settings, Products::Mrpnn)?;
-                Ok((scene, rebuilt))
-            });
-            let renderer = kernels
-                .join()
-                .map_err(|_| RenderError::Gpu("compiling the kernels panicked".into()))?;
-            Ok::<_, RenderError>((renderer?, scene?))
-        })?;
+        let (kernels, scene) = crate::platform::join(
+            || Self::with_options(ctx, weights, options),
+            || {
+                GpuScene::new(ctx, grid).and_then(|mut scene| {
+                    let rebuilt = scene.prepare(ctx, settings, Products::Mrpnn)?;
+                    Ok((scene, rebuilt))
+                })
+            },
+        );
+        let renderer =
+            kernels.map_err(|_| RenderError::Gpu("compiling the kernels panicked".into()))?;
+        let (renderer, scene) = (renderer?, scene?);
         let mut renderer = renderer;
         (renderer.scene, renderer.last_rebuild) = (Some(scene.0), scene.1);
         Ok(renderer)

@@ -150,7 +150,6 @@ pub fn constants() -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use wgpu::naga;
 
     /// Every module, composed with its imports, parses and validates on its own, without a GPU.
     #[test]

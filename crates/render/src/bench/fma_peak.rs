@@ -5,7 +5,7 @@ use crate::gpu::bind::{Bindings, Group, bind_group};
 use crate::gpu::kernel::Kernel;
 use crate::{GpuContext, RenderError, wgsl};
 use bytemuck::{Pod, Zeroable};
-use std::time::Instant;
+use web_time::Instant;
 
 bind_group! {
     /// The benchmark's bindings (`bench/fma_peak.wgsl`).

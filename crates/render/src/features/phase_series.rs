@@ -158,17 +158,10 @@ fn build_tables(orders: usize) -> Tables {
         })
         .collect();
     let mut lambda_rows = vec![0.0; n * orders];
-    std::thread::scope(|s| {
-        let half = n.div_ceil(2);
-        for (rows, radii) in lambda_rows
-            .chunks_mut(half * orders)
-            .zip(radii.chunks(half))
-        {
-            s.spawn(move || {
-                for (row, r) in rows.chunks_mut(orders).zip(radii) {
-                    row.copy_from_slice(&lambda(*r, orders));
-                }
-            });
+    let half = n.div_ceil(2);
+    crate::platform::for_each_chunk(&mut lambda_rows, half * orders, |i, rows| {
+        for (row, r) in rows.chunks_mut(orders).zip(&radii[i * half..]) {
+            row.copy_from_slice(&lambda(*r, orders));
         }
     });
     let mut legendre = vec![0.0; n * orders];
@@ -222,21 +215,20 @@ fn lut_from(t: &Tables, g: f32, orders: usize) -> Vec<f32> {
         power *= g as f64;
     }
     let mut out = vec![0f32; n * n];
-    std::thread::scope(|s| {
-        let half = n.div_ceil(2);
-        for (rows, j0) in out.chunks_mut(half * n).zip((0..n).step_by(half)) {
-            let (coefficient, t) = (&coefficient, &t);
-            s.spawn(move || {
-                for (dj, row) in rows.chunks_mut(n).enumerate() {
-                    let lambda = &t.lambda[(j0 + dj) * stride..][..orders];
-                    let weighted: Vec<f64> =
-                        lambda.iter().zip(coefficient).map(|(a, b)| a * b).collect();
-                    for (i, texel) in row.iter_mut().enumerate() {
-                        let p = &t.legendre[i * stride..][..orders];
-                        *texel = p.iter().zip(&weighted).map(|(a, b)| a * b).sum::<f64>() as f32;
-                    }
-                }
-            });
+    let half = n.div_ceil(2);
+    crate::platform::for_each_chunk(&mut out, half * n, |i, rows| {
+        let j0 = i * half;
+        for (dj, row) in rows.chunks_mut(n).enumerate() {
+            let lambda = &t.lambda[(j0 + dj) * stride..][..orders];
+            let weighted: Vec<f64> = lambda
+                .iter()
+                .zip(&coefficient)
+                .map(|(a, b)| a * b)
+                .collect();
+            for (i, texel) in row.iter_mut().enumerate() {
+                let p = &t.legendre[i * stride..][..orders];
+                *texel = p.iter().zip(&weighted).map(|(a, b)| a * b).sum::<f64>() as f32;
+            }
         }
     });
     out

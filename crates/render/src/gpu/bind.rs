@@ -10,7 +10,6 @@
 //! 0, then the medium, the features and the lights, which several kernels share.
 
 use crate::{GpuContext, RenderError};
-use wgpu::naga;
 
 /// What one binding is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

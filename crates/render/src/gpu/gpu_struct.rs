@@ -71,8 +71,7 @@ pub fn rust_shape<T: GpuStruct>() -> Shape {
 
 /// naga's layout of struct `name` in module `m` (fields named `_...` left out), or why there
 /// is none.
-pub fn wgsl_shape(m: &wgpu::naga::Module, name: &str) -> Result<Shape, String> {
-    use wgpu::naga;
+pub fn wgsl_shape(m: &naga::Module, name: &str) -> Result<Shape, String> {
     let mut layouter = naga::proc::Layouter::default();
     layouter.update(m.to_ctx()).map_err(|e| e.to_string())?;
     let (handle, ty) = m
@@ -105,7 +104,7 @@ pub fn wgsl_shape(m: &wgpu::naga::Module, name: &str) -> Result<Shape, String> {
 
 /// Compares `T` with its WGSL twin in `module` (the composed [`GpuStruct::MODULE`]); the
 /// error says where they differ.
-pub fn check<T: GpuStruct>(module: &wgpu::naga::Module) -> Result<(), String> {
+pub fn check<T: GpuStruct>(module: &naga::Module) -> Result<(), String> {
     let wgsl = wgsl_shape(module, T::WGSL_NAME)
         .map_err(|e| format!("shaders/{}.wgsl (with imports): {e}", T::MODULE))?;
     let rust = rust_shape::<T>();

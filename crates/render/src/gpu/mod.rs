@@ -68,6 +68,7 @@ pub struct GpuContext {
     pub(crate) filtering_exact: std::sync::OnceLock<bool>,
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 fn rank(t: wgpu::DeviceType) -> u32 {
     match t {
         wgpu::DeviceType::DiscreteGpu => 0,
@@ -95,13 +96,16 @@ impl GpuContext {
         self.device.features().contains(wgpu::Features::SHADER_F16)
     }
 
-    /// Opens the adapter chosen by `MRPNN_ADAPTER` (see [`AdapterChoice`]).
+    /// Opens the adapter chosen by `MRPNN_ADAPTER` (see [`AdapterChoice`]). Native only: a
+    /// page gets its device from the browser ([`Self::from_device`]).
+    #[cfg(not(target_arch = "wasm32"))]
     pub fn new() -> Result<GpuContext, RenderError> {
         Self::with_choice(&AdapterChoice::from_env())
     }
 
     /// Opens an adapter by an explicit choice. Only Vulkan is used: wgpu's GL backend cannot
     /// write 3D storage textures correctly.
+    #[cfg(not(target_arch = "wasm32"))]
     pub fn with_choice(choice: &AdapterChoice) -> Result<GpuContext, RenderError> {
         let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
         desc.backends = wgpu::Backends::VULKAN;
@@ -211,13 +215,12 @@ impl GpuContext {
             .map_err(|e| RenderError::Gpu(format!("poll: {e}")))
     }
 
-    /// Runs `f` inside a validation and out-of-memory error scope.
+    /// Runs `f` inside a validation and out-of-memory error scope (see [`crate::platform::scoped`]).
     pub fn checked<T>(&self, what: &str, f: impl FnOnce() -> T) -> Result<T, RenderError> {
-        let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let out = f();
-        let v = pollster::block_on(validation.pop());
-        let o = pollster::block_on(oom.pop());
+        use crate::platform::scoped;
+        let ((out, v), o) = scoped(&self.device, wgpu::ErrorFilter::OutOfMemory, || {
+            scoped(&self.device, wgpu::ErrorFilter::Validation, f)
+        });
         match (v, o) {
             (Some(e), _) | (None, Some(e)) => Err(RenderError::Gpu(format!("{what}: {e}"))),
             (None, None) => Ok(out),

@@ -6,7 +6,7 @@
 use super::bind::Group;
 use super::kernel::{Dispatch, Kernel};
 use crate::{GpuContext, RenderError};
-use std::time::Instant;
+use web_time::Instant;
 
 /// Most dispatches a timed recorder times with GPU timestamps.
 pub const MAX_TIMED_DISPATCHES: u32 = 512;

@@ -11,7 +11,6 @@
 //! and driver messages show real names rather than mangled ones, and no dependency is added.
 
 use std::fmt;
-use wgpu::naga;
 
 /// Where the composer finds modules.
 pub trait Sources {

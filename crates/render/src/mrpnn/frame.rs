@@ -108,6 +108,8 @@ impl NeuralKernel {
             q.clear_counters(ctx);
             return Ok(q.clone());
         }
+        // On the web wgpu's handles are neither Send nor Sync, and the page has one thread.
+        #[cfg_attr(target_arch = "wasm32", allow(clippy::arc_with_non_send_sync))]
         let q = Arc::new(Queue::new(ctx, capacity)?);
         *spare = Some(q.clone());
         Ok(q)

@@ -13,7 +13,7 @@ use crate::shared::medium::MediumBindings;
 use crate::{GpuContext, GpuScene, Products, RenderError, RenderSettings, wgsl};
 use bytemuck::{Pod, Zeroable};
 use mrpnn_imaging::Image;
-use std::time::Instant;
+use web_time::Instant;
 
 bind_group! {
     /// The path tracer's own bindings (`reference/path_trace.wgsl`).
