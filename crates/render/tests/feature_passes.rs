@@ -54,7 +54,17 @@ fn density_mips_match_cpu_twin() {
         cloud.data().to_vec(),
     )
     .unwrap();
-    for grid in [cloud, slab, sheared] {
+    // And the cloud in half floats, which the medium stores as f16 (losslessly).
+    let halved = DenseGrid::new(
+        cloud.dims(),
+        cloud
+            .data()
+            .iter()
+            .map(|v| half::f16::from_f32(*v).to_f32())
+            .collect(),
+    )
+    .unwrap();
+    for grid in [cloud, slab, sheared, halved] {
         let features = built(&ctx, &grid, &ANY_INPUTS);
         let want = density_mips::density_mips(&grid);
         for level in 0..sizes::MIP_LEVELS {

@@ -236,6 +236,13 @@ impl Bricks {
         cutter.done()
     }
 
+    /// Whether every stored density is a half float exactly (stops at the first that is not).
+    pub fn exact_in_f16(&self) -> bool {
+        self.stored
+            .iter()
+            .all(|v| half::f16::from_f32(*v).to_f32() == *v)
+    }
+
     /// Stored bricks.
     pub fn count(&self) -> usize {
         self.stored.len() / STORED_TEXELS
@@ -423,8 +430,11 @@ impl AtlasFormat {
 }
 
 /// The atlas's slots and format for `bricks` on an adapter with 3D textures of `max_side`
-/// texels per axis and at most `max_bytes` each: f32 where it fits, else f16; an error naming
-/// the bricks, the bytes they need and what the adapter offers where neither fits.
+/// texels per axis and at most `max_bytes` each: f16 where every density is a half float (a
+/// half-float source, stored without loss in half the bytes), else f32 where it fits, else f16
+/// (each density rounded to 11 significant bits: a relative error of at most 2^-12 in every
+/// optical depth); an error naming the bricks, the bytes they need and what the adapter offers
+/// where none fits.
 pub fn atlas_for(
     bricks: &Bricks,
     max_side: u32,
@@ -436,7 +446,12 @@ pub fn atlas_for(
             .map(|v| (*v * BRICK_STORED) as u64)
             .product::<u64>()
     });
-    for format in [AtlasFormat::F32, AtlasFormat::F16] {
+    let formats: &[AtlasFormat] = if bricks.exact_in_f16() {
+        &[AtlasFormat::F16]
+    } else {
+        &[AtlasFormat::F32, AtlasFormat::F16]
+    };
+    for &format in formats {
         if let (Some(s), Some(t)) = (slots, texels)
             && t * format.bytes() <= max_bytes
         {
@@ -994,6 +1009,20 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("at most 1 bricks"), "{e}");
+    }
+
+    #[test]
+    fn half_float_densities_are_stored_half() {
+        let g = grid();
+        let halved: Vec<f32> = g
+            .data()
+            .iter()
+            .map(|v| half::f16::from_f32(*v).to_f32())
+            .collect();
+        let half_grid = DenseGrid::new(g.dims(), halved).unwrap();
+        let b = Bricks::of_dense(&half_grid);
+        assert!(b.exact_in_f16() && !Bricks::of_dense(&g).exact_in_f16());
+        assert_eq!(atlas_for(&b, 2048, u64::MAX).unwrap().1, AtlasFormat::F16);
     }
 
     #[test]
