@@ -2,6 +2,9 @@
 //! no threads to spread host work over, and cannot block on the GPU (its error scopes and
 //! map-async callbacks resolve only once control returns to the page's event loop).
 
+/// Whether the host can wait for the GPU (a read-back, a measurement); not in a page.
+pub(crate) const CAN_WAIT: bool = cfg!(not(target_arch = "wasm32"));
+
 /// Runs `a` and `b`, on two threads where there are threads; `a`'s panic comes back as its
 /// `Err` (as [`std::thread::ScopedJoinHandle::join`] gives it).
 #[cfg(not(target_arch = "wasm32"))]

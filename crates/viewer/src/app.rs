@@ -81,6 +81,24 @@ pub(crate) struct App {
 }
 
 /// Opens the window and runs until it is closed (or the screenshot is taken).
+/// eframe's wgpu device on `backends`: the features and limits the renderer takes
+/// (`mrpnn_render::gpu::REQUIRED_FEATURES`, WebGPU's default limits).
+fn wgpu_configuration(backends: wgpu::Backends) -> eframe::egui_wgpu::WgpuConfiguration {
+    let mut wgpu_options = eframe::egui_wgpu::WgpuConfiguration::default();
+    if let eframe::egui_wgpu::WgpuSetup::CreateNew(ref mut cn) = wgpu_options.wgpu_setup {
+        cn.instance_descriptor.backends = backends;
+        cn.device_descriptor = Arc::new(|adapter: &wgpu::Adapter| wgpu::DeviceDescriptor {
+            label: Some("mrpnn viewer"),
+            required_features: adapter.features() & wgpu::Features::FLOAT32_FILTERABLE,
+            required_limits: wgpu::Limits::default(),
+            ..Default::default()
+        });
+    }
+    wgpu_options
+}
+
+/// Opens the window and runs the viewer until it closes.
+#[cfg(not(target_arch = "wasm32"))]
 pub fn run(args: Args) -> Result<std::process::ExitCode, String> {
     // Fail before opening a window on what can be checked without one.
     let weights =
@@ -91,20 +109,9 @@ pub fn run(args: Args) -> Result<std::process::ExitCode, String> {
     if let Some(p) = &mut playback {
         p.playing = args.play;
     }
-
-    let mut wgpu_options = eframe::egui_wgpu::WgpuConfiguration::default();
-    if let eframe::egui_wgpu::WgpuSetup::CreateNew(ref mut cn) = wgpu_options.wgpu_setup {
-        cn.instance_descriptor.backends = wgpu::Backends::VULKAN;
-        cn.device_descriptor = Arc::new(|adapter: &wgpu::Adapter| wgpu::DeviceDescriptor {
-            label: Some("mrpnn viewer"),
-            required_features: adapter.features() & wgpu::Features::FLOAT32_FILTERABLE,
-            required_limits: wgpu::Limits::default(),
-            ..Default::default()
-        });
-    }
     let options = eframe::NativeOptions {
         renderer: eframe::Renderer::Wgpu,
-        wgpu_options,
+        wgpu_options: wgpu_configuration(wgpu::Backends::VULKAN),
         viewport: egui::ViewportBuilder::default()
             .with_inner_size(match args.size {
                 Some(s) => [s as f32 + 340.0, (s as f32 + 90.0).max(640.0)],
@@ -139,6 +146,34 @@ pub fn run(args: Args) -> Result<std::process::ExitCode, String> {
     })?;
     let code = *exit_code.lock().unwrap();
     Ok(std::process::ExitCode::from(code))
+}
+
+/// The viewer for a page (`crates/web`): its options and app, on the default scene with the
+/// weights `weights` (a safetensors file's bytes). The page cannot wait for the GPU, so the
+/// render has a fixed size and a frame per refresh (`crate::pacing::ONE_FRAME_PER_REFRESH`).
+#[cfg(target_arch = "wasm32")]
+pub fn web_app(
+    weights: &[u8],
+) -> Result<(eframe::WebOptions, eframe::AppCreator<'static>), String> {
+    use clap::Parser;
+    let weights = mrpnn_nn::Weights::from_bytes(weights).map_err(|e| e.to_string())?;
+    let args = Args {
+        size: Some(64),
+        ..Args::parse_from(["mrpnn-viewer"])
+    };
+    let scene = Scene::default_scene();
+    let (playback, grid) = Playback::open(&scene.volume.path)?;
+    let options = eframe::WebOptions {
+        wgpu_options: wgpu_configuration(wgpu::Backends::BROWSER_WEBGPU),
+        ..Default::default()
+    };
+    let exit_code = Arc::new(Mutex::new(0u8));
+    let creator: eframe::AppCreator<'static> = Box::new(move |cc| {
+        App::new(cc, args, scene, grid, playback, weights, exit_code)
+            .map(|app| Box::new(app) as Box<dyn eframe::App>)
+            .map_err(|e| e.into())
+    });
+    Ok((options, creator))
 }
 
 impl App {

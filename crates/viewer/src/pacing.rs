@@ -9,7 +9,7 @@
 //! [`MAX_REFRESH_MS`]. The first refresh after a restart stops at the first whole frame: a
 //! change is shown as soon as its frame exists.
 
-use std::time::Instant;
+use web_time::Instant;
 
 /// The share of the wall clock the window's own refreshes may take while frames accumulate.
 pub const WINDOW_SHARE: f64 = 0.2;
@@ -21,6 +21,10 @@ pub const MAX_REFRESH_MS: f64 = 400.0;
 /// Window refreshes remembered for the window's cost (a median, so one slow refresh does not
 /// swing it).
 const WINDOW_SAMPLES: usize = 9;
+
+/// Whether a refresh renders at most one frame: in a page the GPU cannot be waited for, so a
+/// frame's time cannot be measured to budget a refresh by.
+pub const ONE_FRAME_PER_REFRESH: bool = cfg!(target_arch = "wasm32");
 
 /// The refresh budget and the frame times since the last restart.
 #[derive(Default)]

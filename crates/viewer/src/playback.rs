@@ -8,7 +8,7 @@ use eframe::egui;
 use mrpnn_volume::Volume;
 use mrpnn_volume::sequence::{frame_path, frames_on_disk, has_pattern};
 use std::thread::JoinHandle;
-use std::time::Instant;
+use web_time::Instant;
 
 /// Samples a played frame accumulates before the next one is shown.
 pub(crate) const SAMPLES_PER_PLAYED_FRAME: u32 = 4;

@@ -6,7 +6,7 @@ use eframe::egui_wgpu::wgpu;
 use mrpnn_imaging::ToneMap;
 use mrpnn_render::display::tonemap::{Tonemapper, View};
 use mrpnn_render::{GpuContext, MrpnnProgress, PathTraceProgress, RenderSettings, Renderer};
-use std::time::Instant;
+use web_time::Instant;
 
 /// Which renderer fills the view.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -240,7 +240,9 @@ impl Session {
                     }
                 };
                 bands += 1;
-                if (first_refresh && frame_done) || spent >= budget {
+                if ((first_refresh || crate::pacing::ONE_FRAME_PER_REFRESH) && frame_done)
+                    || spent >= budget
+                {
                     break;
                 }
             }

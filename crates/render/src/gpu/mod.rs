@@ -175,6 +175,42 @@ impl GpuContext {
         })
     }
 
+    /// The page's WebGPU device, with the features and limits [`Self::with_choice`] asks of a
+    /// native adapter; an error naming what is missing where the browser cannot give them.
+    #[cfg(target_arch = "wasm32")]
+    pub async fn for_page() -> Result<GpuContext, RenderError> {
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+        desc.backends = wgpu::Backends::BROWSER_WEBGPU;
+        let instance = wgpu::Instance::new(desc);
+        let adapter = instance
+            .request_adapter(&wgpu::RequestAdapterOptions::default())
+            .await
+            .map_err(|e| {
+                RenderError::NoAdapter(format!("this browser gives no WebGPU adapter ({e})"))
+            })?;
+        let info = adapter.get_info();
+        let missing = REQUIRED_FEATURES - adapter.features();
+        if !missing.is_empty() {
+            return Err(RenderError::Unsupported {
+                adapter: info.name.clone(),
+                problem: format!("missing features {missing:?}"),
+            });
+        }
+        let optional = adapter.features() & OPTIONAL_FEATURES;
+        let (device, queue) = adapter
+            .request_device(&wgpu::DeviceDescriptor {
+                label: Some("mrpnn"),
+                required_features: REQUIRED_FEATURES | optional,
+                required_limits: wgpu::Limits::default(),
+                experimental_features: wgpu::ExperimentalFeatures::disabled(),
+                memory_hints: wgpu::MemoryHints::Performance,
+                trace: wgpu::Trace::Off,
+            })
+            .await
+            .map_err(|e| RenderError::Gpu(format!("request_device on {}: {e}", info.name)))?;
+        Self::from_device(device, queue, info)
+    }
+
     /// Wraps a device created elsewhere (e.g. by eframe), checking that it has the features the
     /// renderer needs.
     pub fn from_device(

@@ -92,6 +92,79 @@ pub(crate) fn read_buffer_f32(
     Ok(out)
 }
 
+/// [`read_buffer_f32`] without blocking: the map completes when the caller's event loop lets
+/// the GPU answer (a page's; on native the future polls the device).
+pub(crate) async fn read_buffer_f32_async(
+    ctx: &GpuContext,
+    buffer: &wgpu::Buffer,
+    bytes: u64,
+) -> Result<Vec<f32>, RenderError> {
+    let staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("readback"),
+        size: bytes,
+        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        mapped_at_creation: false,
+    });
+    let mut enc = ctx.device.create_command_encoder(&Default::default());
+    enc.copy_buffer_to_buffer(buffer, 0, &staging, 0, bytes);
+    ctx.queue.submit([enc.finish()]);
+    let slice = staging.slice(..);
+    let mapped = Mapped::default();
+    let done = mapped.clone();
+    slice.map_async(wgpu::MapMode::Read, move |r| done.finish(r));
+    mapped.wait(ctx).await?;
+    let out = bytemuck::cast_slice::<u8, f32>(
+        &slice
+            .get_mapped_range()
+            .map_err(|e| RenderError::Gpu(format!("map readback buffer: {e}")))?,
+    )
+    .to_vec();
+    staging.unmap();
+    Ok(out)
+}
+
+/// A map's completion as a future (the callback stores the result and wakes the waiter).
+#[derive(Clone, Default)]
+struct Mapped(std::sync::Arc<std::sync::Mutex<MapState>>);
+
+/// The map's result once the callback ran, and the task waiting for it.
+#[derive(Default)]
+struct MapState {
+    result: Option<Result<(), wgpu::BufferAsyncError>>,
+    waiter: Option<std::task::Waker>,
+}
+
+impl Mapped {
+    fn finish(&self, r: Result<(), wgpu::BufferAsyncError>) {
+        let mut s = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        s.result = Some(r);
+        if let Some(w) = s.waiter.take() {
+            w.wake();
+        }
+    }
+
+    async fn wait(&self, ctx: &GpuContext) -> Result<(), RenderError> {
+        std::future::poll_fn(|cx| {
+            // Native devices answer maps only when polled; a page's answers by itself.
+            let _ = ctx.device.poll(wgpu::PollType::Poll);
+            let mut s = self.0.lock().unwrap_or_else(|e| e.into_inner());
+            match s.result.take() {
+                Some(r) => std::task::Poll::Ready(
+                    r.map_err(|e| RenderError::Gpu(format!("map readback buffer: {e}"))),
+                ),
+                None => {
+                    s.waiter = Some(cx.waker().clone());
+                    if crate::platform::CAN_WAIT {
+                        cx.waker().wake_by_ref();
+                    }
+                    std::task::Poll::Pending
+                }
+            }
+        })
+        .await
+    }
+}
+
 /// Reads the first `bytes` of a storage buffer (which must have COPY_SRC) as u32 values.
 pub(crate) fn read_buffer_u32(
     ctx: &GpuContext,

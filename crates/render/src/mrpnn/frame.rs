@@ -304,11 +304,21 @@ impl MrpnnProgress {
     /// Reads the mean image back.
     pub fn image(&self, ctx: &GpuContext) -> Result<Image, RenderError> {
         let data = readback::read_buffer_f32(ctx, &self.accum, self.bytes)?;
-        Ok(Image {
+        Ok(self.image_of(data))
+    }
+
+    /// [`Self::image`] without blocking (for a page, whose GPU answers between its tasks).
+    pub async fn image_async(&self, ctx: &GpuContext) -> Result<Image, RenderError> {
+        let data = readback::read_buffer_f32_async(ctx, &self.accum, self.bytes).await?;
+        Ok(self.image_of(data))
+    }
+
+    fn image_of(&self, data: Vec<f32>) -> Image {
+        Image {
             width: self.params.view.width,
             height: self.params.view.height,
             pixels: data.chunks_exact(4).map(|p| [p[0], p[1], p[2]]).collect(),
-        })
+        }
     }
 }
 

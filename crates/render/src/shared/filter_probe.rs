@@ -28,10 +28,14 @@ const PROBES: usize = 64;
 const EXACT: f32 = 1e-5;
 
 /// Whether linear filtering on `ctx`'s adapter returns the f32 lerp of the texels (to [`EXACT`]),
-/// measured by a dispatch the first time a context is asked.
+/// measured by a dispatch the first time a context is asked; `false` (interpolate by hand) where
+/// the measurement cannot be waited for (a page).
 pub fn filtering_is_exact(ctx: &GpuContext) -> Result<bool, RenderError> {
     if let Some(exact) = ctx.filtering_exact.get() {
         return Ok(*exact);
+    }
+    if !crate::platform::CAN_WAIT {
+        return Ok(*ctx.filtering_exact.get_or_init(|| false));
     }
     let exact = measure(ctx)?;
     Ok(*ctx.filtering_exact.get_or_init(|| exact))
