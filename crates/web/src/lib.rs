@@ -20,22 +20,42 @@ pub fn check_settings(width: u32, height: u32) -> RenderSettings {
     RenderSettings::from_scene(&scene)
 }
 
+/// A render of [`render_frames`] and where its time went.
+pub struct Rendered {
+    /// The mean of the frames.
+    pub image: Image,
+    /// Weights, volume, kernels and features until the GPU finished them, ms.
+    pub setup_ms: f64,
+    /// The frames until their image was read back, ms.
+    pub frames_ms: f64,
+}
+
 /// `frames` MRPNN frames of the default cloud under `settings` at `seed`, read back without
-/// blocking (so that a page can await it).
+/// blocking (so that a page can await it). The setup's GPU work is awaited (a read-back) before
+/// the frames start, so that each part's time is its own.
 pub async fn render_frames(
     ctx: &GpuContext,
     settings: &RenderSettings,
     frames: u32,
     seed: u32,
-) -> Result<Image, RenderError> {
+) -> Result<Rendered, RenderError> {
+    let t0 = web_time::Instant::now();
     let weights = mrpnn_nn::Weights::from_bytes(WEIGHTS)
         .map_err(|e| RenderError::InvalidParameter(format!("the shipped weights: {e}")))?;
     let grid = mrpnn_volume::load_source(&Scene::default_scene().volume.path)
         .map_err(|e| RenderError::InvalidParameter(e.to_string()))?;
     let mut renderer = Renderer::with_volume(ctx, &weights, Default::default(), &grid, settings)?;
     let mut progress = renderer.start_mrpnn(ctx, settings, seed)?;
+    progress.image_async(ctx).await?;
+    let t1 = web_time::Instant::now();
     renderer.advance_mrpnn(ctx, &mut progress, frames)?;
-    progress.image_async(ctx).await
+    let image = progress.image_async(ctx).await?;
+    let ms = |a: web_time::Instant, b: web_time::Instant| (b - a).as_secs_f64() * 1e3;
+    Ok(Rendered {
+        image,
+        setup_ms: ms(t0, t1),
+        frames_ms: ms(t1, web_time::Instant::now()),
+    })
 }
 
 #[cfg(target_arch = "wasm32")]
@@ -77,20 +97,27 @@ mod page {
     }
 
     /// `frames` frames of the default cloud at `width` x `height` and `seed` on the page's own
-    /// WebGPU device (no canvas): the mean image as linear RGB floats, row by row.
+    /// WebGPU device (no canvas): the mean image as linear RGB floats, row by row, then the
+    /// setup's and the frames' ms, then the adapter's description.
     #[wasm_bindgen]
     pub async fn render_check(
         width: u32,
         height: u32,
         frames: u32,
         seed: u32,
-    ) -> Result<Vec<f32>, JsValue> {
+    ) -> Result<js_sys::Array, JsValue> {
         let fail = |e: mrpnn_render::RenderError| JsValue::from_str(&e.to_string());
         let ctx = mrpnn_render::GpuContext::for_page().await.map_err(fail)?;
         let settings = super::check_settings(width, height);
-        let image = super::render_frames(&ctx, &settings, frames, seed)
+        let r = super::render_frames(&ctx, &settings, frames, seed)
             .await
             .map_err(fail)?;
-        Ok(image.pixels.into_iter().flatten().collect())
+        let pixels: Vec<f32> = r.image.pixels.into_iter().flatten().collect();
+        let out = js_sys::Array::new();
+        out.push(&js_sys::Float32Array::from(&pixels[..]));
+        out.push(&JsValue::from_f64(r.setup_ms));
+        out.push(&JsValue::from_f64(r.frames_ms));
+        out.push(&JsValue::from_str(&ctx.describe()));
+        Ok(out)
     }
 }

@@ -91,7 +91,7 @@ fn serve(root: PathBuf) -> (u16, mpsc::Receiver<String>) {
     (port, rx)
 }
 
-fn native(ctx: &mrpnn_render::GpuContext, seed: u32) -> Image {
+fn native(ctx: &mrpnn_render::GpuContext, seed: u32) -> mrpnn_web::Rendered {
     let settings = mrpnn_web::check_settings(SIZE, SIZE);
     pollster::block_on(mrpnn_web::render_frames(ctx, &settings, FRAMES, seed)).unwrap()
 }
@@ -158,13 +158,24 @@ fn the_page_renders_the_native_image_in_headless_chromium() {
         height: SIZE,
         pixels: pixels.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect(),
     };
-    let (here, other_seed) = (native(&ctx, SEED), native(&ctx, SEED + 1));
+    let (native_run, other_seed) = (native(&ctx, SEED), native(&ctx, SEED + 1));
+    let here = native_run.image;
     let against = compare(&page, &here).unwrap();
-    let noise = compare(&other_seed, &here).unwrap();
+    let noise = compare(&other_seed.image, &here).unwrap();
+    let ms = |key: &str| report[key].as_f64().unwrap_or(f64::NAN);
     eprintln!(
-        "page (WebGPU in headless Chromium, {:.1} s in the page, {page_s:.1} s with the browser's start) against native ({}): tone-mapped RMSE x100 {:.3}, mean ratio {:.4}, {} of {} pixels bit-identical; two native seeds: {:.3}",
-        report["ms"].as_f64().unwrap_or(0.0) / 1e3,
+        "page ({}, headless Chromium): setup {:.0} ms, {FRAMES} frames {:.0} ms ({:.0} ms/frame), {page_s:.1} s with the browser's start; native ({}): setup {:.0} ms, frames {:.0} ms ({:.0} ms/frame)",
+        report["adapter"].as_str().unwrap_or("?"),
+        ms("setup_ms"),
+        ms("frames_ms"),
+        ms("frames_ms") / FRAMES as f64,
         ctx.describe(),
+        native_run.setup_ms,
+        native_run.frames_ms,
+        native_run.frames_ms / FRAMES as f64
+    );
+    eprintln!(
+        "page against native at {SIZE} x {SIZE}: tone-mapped RMSE x100 {:.3}, mean ratio {:.4}, {} of {} pixels bit-identical; two native seeds: {:.3}",
         against.tonemapped_rmse_x100,
         against.mean_ratio,
         against.identical_pixels,
