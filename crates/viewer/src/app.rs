@@ -69,7 +69,7 @@ pub(crate) struct App {
     pub(crate) resolution: Resolution,
     pub(crate) look: Look,
     pub(crate) display: Display,
-    texture_id: egui::TextureId,
+    shown: crate::shown::Shown,
     pub(crate) status: String,
     /// The render restarts at the next refresh.
     pub(crate) dirty: bool,
@@ -81,6 +81,7 @@ pub(crate) struct App {
 }
 
 /// Opens the window and runs until it is closed (or the screenshot is taken).
+#[cfg(not(target_arch = "wasm32"))]
 /// eframe's wgpu device on `backends`: the features and limits the renderer takes
 /// (`mrpnn_render::gpu::REQUIRED_FEATURES`, WebGPU's default limits).
 fn wgpu_configuration(backends: wgpu::Backends) -> eframe::egui_wgpu::WgpuConfiguration {
@@ -128,7 +129,7 @@ pub fn run(args: Args) -> Result<std::process::ExitCode, String> {
         "mrpnn viewer",
         options,
         Box::new(
-            move |cc| match App::new(cc, args, scene, grid, playback, weights, code) {
+            move |cc| match App::new(cc, args, scene, grid, playback, weights, code, None) {
                 Ok(app) => Ok(Box::new(app) as Box<dyn eframe::App>),
                 Err(e) => {
                     *init_error2.lock().unwrap() = Some(e.clone());
@@ -149,34 +150,44 @@ pub fn run(args: Args) -> Result<std::process::ExitCode, String> {
 }
 
 /// The viewer for a page (`crates/web`): its options and app, on the default scene with the
-/// weights `weights` (a safetensors file's bytes). The page cannot wait for the GPU, so the
-/// render has a fixed size and a frame per refresh (`crate::pacing::ONE_FRAME_PER_REFRESH`).
+/// weights `weights` (a safetensors file's bytes), rendering on the page's WebGPU device `ctx`.
+/// The page cannot wait for the GPU, so the render is a fixed tenth of the panel and a frame
+/// per refresh (`crate::pacing::ONE_FRAME_PER_REFRESH`).
 #[cfg(target_arch = "wasm32")]
 pub fn web_app(
     weights: &[u8],
+    ctx: GpuContext,
 ) -> Result<(eframe::WebOptions, eframe::AppCreator<'static>), String> {
     use clap::Parser;
     let weights = mrpnn_nn::Weights::from_bytes(weights).map_err(|e| e.to_string())?;
-    let args = Args {
-        size: Some(64),
-        ..Args::parse_from(["mrpnn-viewer"])
-    };
+    let args = Args::parse_from(["mrpnn-viewer"]);
     let scene = Scene::default_scene();
     let (playback, grid) = Playback::open(&scene.volume.path)?;
+    // egui on WebGL; the renderer on the page's WebGPU device `ctx` (see `crate::shown`).
     let options = eframe::WebOptions {
-        wgpu_options: wgpu_configuration(wgpu::Backends::BROWSER_WEBGPU),
+        renderer: eframe::Renderer::Glow,
         ..Default::default()
     };
     let exit_code = Arc::new(Mutex::new(0u8));
     let creator: eframe::AppCreator<'static> = Box::new(move |cc| {
-        App::new(cc, args, scene, grid, playback, weights, exit_code)
-            .map(|app| Box::new(app) as Box<dyn eframe::App>)
-            .map_err(|e| e.into())
+        App::new(
+            cc,
+            args,
+            scene,
+            grid,
+            playback,
+            weights,
+            exit_code,
+            Some(ctx),
+        )
+        .map(|app| Box::new(app) as Box<dyn eframe::App>)
+        .map_err(|e| e.into())
     });
     Ok((options, creator))
 }
 
 impl App {
+    #[allow(clippy::too_many_arguments)]
     fn new(
         cc: &eframe::CreationContext,
         args: Args,
@@ -185,14 +196,18 @@ impl App {
         playback: Option<Playback>,
         weights: mrpnn_nn::Weights,
         exit_code: Arc<Mutex<u8>>,
+        page_ctx: Option<GpuContext>,
     ) -> Result<App, String> {
-        let rs = cc
-            .wgpu_render_state
-            .as_ref()
-            .ok_or("eframe did not start its wgpu renderer")?;
-        let ctx =
-            GpuContext::from_device(rs.device.clone(), rs.queue.clone(), rs.adapter.get_info())
-                .map_err(|e| e.to_string())?;
+        // Natively the renderer shares eframe's wgpu device; a page brings its own (see
+        // `crate::shown`).
+        let ctx = match (page_ctx, cc.wgpu_render_state.as_ref()) {
+            (Some(ctx), _) => ctx,
+            (None, Some(rs)) => {
+                GpuContext::from_device(rs.device.clone(), rs.queue.clone(), rs.adapter.get_info())
+                    .map_err(|e| e.to_string())?
+            }
+            (None, None) => return Err("eframe did not start its wgpu renderer".into()),
+        };
         let mut renderer = Renderer::new(&ctx, &weights).map_err(|e| e.to_string())?;
         renderer
             .set_volume(&ctx, &grid)
@@ -202,20 +217,26 @@ impl App {
         } else {
             Mode::Mrpnn
         };
+        // A page cannot time its frames (`crate::pacing::ONE_FRAME_PER_REFRESH`): a fixed
+        // tenth of the panel there.
+        let page = crate::pacing::ONE_FRAME_PER_REFRESH;
         let resolution = Resolution {
-            scale: 0.5,
-            auto: true,
+            scale: if page { 0.1 } else { 0.5 },
+            auto: !page,
             target_ms: 100.0,
             panel: (512, 512),
             checked: false,
         };
         let size = resolution.render_size(args.size);
         let session = Session::new(ctx, renderer, size, mode)?;
-        let texture_id = rs.renderer.write().register_native_texture(
-            &rs.device,
-            &session.texture_view,
-            wgpu::FilterMode::Linear,
-        );
+        let shown = match cc.wgpu_render_state.as_ref() {
+            Some(rs) => crate::shown::Shown::Native(rs.renderer.write().register_native_texture(
+                &rs.device,
+                &session.texture_view,
+                wgpu::FilterMode::Linear,
+            )),
+            None => crate::shown::Shown::ReadBack(crate::shown::ReadBack::new(&cc.egui_ctx)),
+        };
         (scene.camera.width, scene.camera.height) = size;
         Ok(App {
             args,
@@ -227,7 +248,7 @@ impl App {
                 tone_map: ToneMap::AcesFitted,
                 view: View::Image,
             },
-            texture_id,
+            shown,
             status: String::new(),
             dirty: true,
             playback,
@@ -248,12 +269,14 @@ impl App {
             return;
         }
         self.session.resize(size);
-        if let Some(rs) = frame.wgpu_render_state() {
+        if let (Some(rs), crate::shown::Shown::Native(id)) =
+            (frame.wgpu_render_state(), &self.shown)
+        {
             rs.renderer.write().update_egui_texture_from_wgpu_texture(
                 &rs.device,
                 &self.session.texture_view,
                 wgpu::FilterMode::Linear,
-                self.texture_id,
+                *id,
             );
         }
         self.dirty = true;
@@ -419,7 +442,7 @@ impl App {
             }
         };
         let response =
-            ui.add(egui::Image::new((self.texture_id, shown)).sense(egui::Sense::drag()));
+            ui.add(egui::Image::new((self.shown.id(), shown)).sense(egui::Sense::drag()));
         let delta = response.drag_delta();
         let pan =
             ui.input(|i| i.modifiers.shift) || response.dragged_by(egui::PointerButton::Secondary);
@@ -472,6 +495,16 @@ impl eframe::App for App {
         self.play();
         if let Err(e) = self.render_step() {
             self.status = format!("error: {e}");
+        }
+        if let crate::shown::Shown::ReadBack(r) = &mut self.shown {
+            r.update(
+                &self.session.ctx,
+                &self.session.texture,
+                self.session.size(),
+            );
+            if r.waiting() {
+                ui.ctx().request_repaint();
+            }
         }
         egui::Panel::left("controls")
             .resizable(false)

@@ -7,6 +7,7 @@ mod files;
 mod pacing;
 mod playback;
 mod session;
+mod shown;
 
 #[cfg(not(target_arch = "wasm32"))]
 pub use app::run;

@@ -54,8 +54,8 @@ pub struct Session {
     size: (u32, u32),
     pub mode: Mode,
     progress: Option<Progress>,
-    // Owns the viewport texture that `texture_view` (and egui's texture id) refer to.
-    _texture: wgpu::Texture,
+    /// The viewport texture that `texture_view` (and egui's texture) show.
+    pub texture: wgpu::Texture,
     pub texture_view: wgpu::TextureView,
     // The last reference image (copied from the path tracer while it runs), for the split and
     // difference views.
@@ -83,7 +83,9 @@ fn viewport_targets(
         sample_count: 1,
         dimension: wgpu::TextureDimension::D2,
         format: wgpu::TextureFormat::Rgba8Unorm,
-        usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING,
+        usage: wgpu::TextureUsages::STORAGE_BINDING
+            | wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::COPY_SRC,
         view_formats: &[],
     });
     let view = texture.create_view(&Default::default());
@@ -113,7 +115,7 @@ impl Session {
             size,
             mode,
             progress: None,
-            _texture: texture,
+            texture,
             texture_view,
             last_reference,
             has_reference: false,
@@ -132,7 +134,7 @@ impl Session {
     pub fn resize(&mut self, size: (u32, u32)) {
         let (texture, view, last_reference) = viewport_targets(&self.ctx, size);
         self.size = size;
-        self._texture = texture;
+        self.texture = texture;
         self.texture_view = view;
         self.last_reference = last_reference;
         self.has_reference = false;

@@ -85,8 +85,11 @@ mod page {
             &self,
             canvas: eframe::web_sys::HtmlCanvasElement,
         ) -> Result<(), JsValue> {
+            let ctx = mrpnn_render::GpuContext::for_page()
+                .await
+                .map_err(|e| JsValue::from_str(&e.to_string()))?;
             let (options, app) =
-                mrpnn_viewer::web_app(super::WEIGHTS).map_err(|e| JsValue::from_str(&e))?;
+                mrpnn_viewer::web_app(super::WEIGHTS, ctx).map_err(|e| JsValue::from_str(&e))?;
             self.runner.start(canvas, options, app).await
         }
 
