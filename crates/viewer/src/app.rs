@@ -77,6 +77,8 @@ pub(crate) struct App {
     pub(crate) playback: Option<Playback>,
     /// The in-app file browser: open while Some, showing this folder.
     pub(crate) browsing: Option<PathBuf>,
+    /// A file dropped on a page, once the browser has read it (see `files.rs`).
+    pub(crate) arriving: crate::files::Arriving,
     screenshot: Screenshot,
 }
 
@@ -253,6 +255,7 @@ impl App {
             dirty: true,
             playback,
             browsing: None,
+            arriving: Default::default(),
             screenshot: Screenshot {
                 requested: false,
                 result: Arc::new(Mutex::new(None)),
@@ -477,19 +480,23 @@ impl eframe::App for App {
         if ui.input(|i| i.key_pressed(egui::Key::R)) {
             self.toggle_mode();
         }
-        let dropped: Vec<PathBuf> = ui.input(|i| {
-            i.raw
-                .dropped_files
-                .iter()
-                .map(|f| f.path().to_path_buf())
-                .filter(|p| !p.as_os_str().is_empty())
-                .collect()
-        });
-        if let Some(path) = dropped.first() {
-            self.status = match self.open(path) {
-                Ok(()) => format!("opened {}", path.display()),
-                Err(e) => format!("could not open {}: {e}", path.display()),
+        let dropped = ui.input(|i| i.raw.dropped_files.first().cloned());
+        if let Some(file) = dropped {
+            self.receive(file);
+        }
+        let arrived = self
+            .arriving
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .take();
+        if let Some((name, bytes)) = arrived {
+            self.status = match bytes.and_then(|b| self.open_bytes(&name, &b)) {
+                Ok(()) => format!("opened {name}"),
+                Err(e) => format!("could not open {name}: {e}"),
             };
+        }
+        if self.receiving() {
+            ui.ctx().request_repaint();
         }
         self.follow_panel(frame);
         self.play();

@@ -35,7 +35,39 @@ fn free_stem(base: &str, exts: &[&str]) -> String {
         .expect("some name is free")
 }
 
+/// A file dropped on a page and read by the browser (asynchronously): its name and bytes.
+pub(crate) type Arriving =
+    std::sync::Arc<std::sync::Mutex<Option<(String, Result<Vec<u8>, String>)>>>;
+
 impl App {
+    /// A file dropped on the window: opened by its path natively; in a page, which gives names
+    /// and not paths, read by the browser first and opened from its bytes when they arrive.
+    pub(crate) fn receive(&mut self, file: eframe::egui::DroppedFileHandle) {
+        #[cfg(target_arch = "wasm32")]
+        {
+            let slot = self.arriving.clone();
+            self.status = format!("reading {}...", file.path().display());
+            wasm_bindgen_futures::spawn_local(async move {
+                let name = file.path().to_string_lossy().into_owned();
+                let bytes = file.bytes_async().await;
+                *slot.lock().unwrap_or_else(|e| e.into_inner()) = Some((name, bytes));
+            });
+        }
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            let path = file.path().to_path_buf();
+            self.status = match self.open(&path) {
+                Ok(()) => format!("opened {}", path.display()),
+                Err(e) => format!("could not open {}: {e}", path.display()),
+            };
+        }
+    }
+
+    /// Whether a dropped file is being read (its reading holds the other handle on the slot).
+    pub(crate) fn receiving(&self) -> bool {
+        std::sync::Arc::strong_count(&self.arriving) > 1
+    }
+
     /// Opens a dropped or chosen scene or volume file; a bad file leaves the current scene as
     /// it was.
     pub(crate) fn open(&mut self, path: &Path) -> Result<(), String> {
@@ -61,9 +93,28 @@ impl App {
             scene.volume.path = volume;
         }
         let (playback, grid) = crate::playback::Playback::open(&scene.volume.path)?;
+        self.show_volume(scene, playback, &grid)
+    }
+
+    /// Opens a volume file given as its bytes (dropped on a page, which has no file system)
+    /// in the current scene; a bad file leaves the scene as it was.
+    pub(crate) fn open_bytes(&mut self, name: &str, bytes: &[u8]) -> Result<(), String> {
+        let grid =
+            mrpnn_volume::volume_from_bytes(Path::new(name), bytes).map_err(|e| e.to_string())?;
+        let mut scene = self.look.current_scene();
+        scene.volume.path = name.to_string();
+        self.show_volume(scene, None, &grid)
+    }
+
+    fn show_volume(
+        &mut self,
+        mut scene: Scene,
+        playback: Option<crate::playback::Playback>,
+        grid: &mrpnn_volume::Volume,
+    ) -> Result<(), String> {
         self.session
             .renderer
-            .set_volume(&self.session.ctx, &grid)
+            .set_volume(&self.session.ctx, grid)
             .map_err(|e| e.to_string())?;
         (scene.camera.width, scene.camera.height) = self.session.size();
         self.playback = playback;

@@ -28,6 +28,7 @@ pub use error::VolumeError;
 pub use grid::{DenseGrid, GridStats, MAX_AXIS, MAX_VOXELS};
 pub use load::{
     BUILTIN_VOLUMES, DENSE_LOAD_VOXELS, Volume, VolumeFormat, load, load_source, load_volume, save,
+    volume_from_bytes,
 };
 pub use sparse::SparseGrid;
 pub use transform::{Placement, VoxelAxes};

@@ -122,7 +122,22 @@ pub fn load_volume(source: &str) -> Result<Volume, VolumeError> {
     {
         return load_source(source).map(Volume::Dense);
     }
-    openvdb::parse_volume(path, &read_file(path)?, DENSE_LOAD_VOXELS)
+    volume_from_bytes(path, &read_file(path)?)
+}
+
+/// A volume from a file's bytes, its format by `name`'s extension (a file dropped on a page,
+/// which has no file system): `.vdb` as [`load_volume`] reads it, `.vol` and `.bin`; raw data
+/// needs its `.json` sidecar beside it, so it is an error naming that.
+pub fn volume_from_bytes(name: &Path, bytes: &[u8]) -> Result<Volume, VolumeError> {
+    match VolumeFormat::from_path(name).ok_or_else(|| unknown_extension(name))? {
+        VolumeFormat::OpenVdb => openvdb::parse_volume(name, bytes, DENSE_LOAD_VOXELS),
+        VolumeFormat::MitsubaVol => mitsuba_vol::parse(name, bytes).map(Volume::Dense),
+        VolumeFormat::AuthorsBin => authors_bin::parse(name, bytes).map(Volume::Dense),
+        VolumeFormat::RawJson => Err(VolumeError::format(
+            name,
+            "raw data needs its .json sidecar beside it; give a .vdb, .vol or .bin instead",
+        )),
+    }
 }
 
 /// Names of the built-in volumes accepted by [`load_source`] after `builtin:`.
