@@ -527,7 +527,11 @@ impl eframe::App for App {
                     egui::Label::new(format!(
                         "{} | {:?} | {w} x {h} px | {}/{} frames | kernel {:.1} ms, frame \
                          {:.1} ms{} | {}",
-                        s.ctx.adapter_info.name,
+                        // A page's WebGPU adapter has no name to give.
+                        match s.ctx.adapter_info.name.as_str() {
+                            "" => "WebGPU",
+                            name => name,
+                        },
                         s.mode,
                         s.samples(),
                         self.args.target_spp,
