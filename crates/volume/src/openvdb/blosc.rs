@@ -201,7 +201,8 @@ pub(super) fn compress(raw: &[u8], typesize: usize) -> Vec<u8> {
 mod tests {
     use super::*;
 
-    /// The inputs of `tests/fixtures/blosc/*.blosc`, written by c-blosc 1.21 from these bytes.
+    /// The inputs of `tests/fixtures/blosc/*.blosc`, written by c-blosc 1.21.6 from these bytes
+    /// (`tests/fixtures/blosc/generate.rs`).
     fn fixture_input(n: usize, typesize: usize) -> Vec<u8> {
         let mut s: u32 = 12345;
         (0..n)
