@@ -141,6 +141,12 @@ impl GpuContext {
                 )
             })
         })?;
+        pollster::block_on(Self::open(adapter))
+    }
+
+    /// The device of `adapter` with [`REQUIRED_FEATURES`], the [`OPTIONAL_FEATURES`] it has and
+    /// WebGPU's default limits; an error naming what it lacks.
+    async fn open(adapter: wgpu::Adapter) -> Result<GpuContext, RenderError> {
         let info = adapter.get_info();
         let missing = REQUIRED_FEATURES - adapter.features();
         if !missing.is_empty() {
@@ -157,26 +163,22 @@ impl GpuContext {
             });
         }
         let optional = adapter.features() & OPTIONAL_FEATURES;
-        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-            label: Some("mrpnn"),
-            required_features: REQUIRED_FEATURES | optional,
-            required_limits: limits,
-            experimental_features: wgpu::ExperimentalFeatures::disabled(),
-            memory_hints: wgpu::MemoryHints::Performance,
-            trace: wgpu::Trace::Off,
-        }))
-        .map_err(|e| RenderError::Gpu(format!("request_device on {}: {e}", info.name)))?;
-        Ok(GpuContext {
-            device,
-            queue,
-            adapter_info: info,
-            layouts: Mutex::default(),
-            filtering_exact: Default::default(),
-        })
+        let (device, queue) = adapter
+            .request_device(&wgpu::DeviceDescriptor {
+                label: Some("mrpnn"),
+                required_features: REQUIRED_FEATURES | optional,
+                required_limits: limits,
+                experimental_features: wgpu::ExperimentalFeatures::disabled(),
+                memory_hints: wgpu::MemoryHints::Performance,
+                trace: wgpu::Trace::Off,
+            })
+            .await
+            .map_err(|e| RenderError::Gpu(format!("request_device on {}: {e}", info.name)))?;
+        Self::from_device(device, queue, info)
     }
 
-    /// The page's WebGPU device, with the features and limits [`Self::with_choice`] asks of a
-    /// native adapter; an error naming what is missing where the browser cannot give them.
+    /// The page's WebGPU device, as [`Self::open`] makes it; an error naming what is missing
+    /// where the browser cannot give it.
     #[cfg(target_arch = "wasm32")]
     pub async fn for_page() -> Result<GpuContext, RenderError> {
         let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
@@ -188,27 +190,7 @@ impl GpuContext {
             .map_err(|e| {
                 RenderError::NoAdapter(format!("this browser gives no WebGPU adapter ({e})"))
             })?;
-        let info = adapter.get_info();
-        let missing = REQUIRED_FEATURES - adapter.features();
-        if !missing.is_empty() {
-            return Err(RenderError::Unsupported {
-                adapter: info.name.clone(),
-                problem: format!("missing features {missing:?}"),
-            });
-        }
-        let optional = adapter.features() & OPTIONAL_FEATURES;
-        let (device, queue) = adapter
-            .request_device(&wgpu::DeviceDescriptor {
-                label: Some("mrpnn"),
-                required_features: REQUIRED_FEATURES | optional,
-                required_limits: wgpu::Limits::default(),
-                experimental_features: wgpu::ExperimentalFeatures::disabled(),
-                memory_hints: wgpu::MemoryHints::Performance,
-                trace: wgpu::Trace::Off,
-            })
-            .await
-            .map_err(|e| RenderError::Gpu(format!("request_device on {}: {e}", info.name)))?;
-        Self::from_device(device, queue, info)
+        Self::open(adapter).await
     }
 
     /// Wraps a device created elsewhere (e.g. by eframe), checking that it has the features the
