@@ -236,6 +236,62 @@ impl Bricks {
         cutter.done()
     }
 
+    /// How many bricks [`Self::of_sparse`] stores, counted from the leaves without cutting any
+    /// (a brick is stored exactly when a voxel above zero lies in it or its apron): what a
+    /// volume needs, known before the seconds its cutting takes.
+    pub fn count_of_sparse(grid: &SparseGrid) -> usize {
+        let Some((lo, hi)) = grid.active_bounds() else {
+            return 0;
+        };
+        let side = BRICK_SIDE as i32;
+        let cells = [0, 1, 2].map(|a| (hi[a] - lo[a] + 1 + side - 1) / side);
+        let mut stored = std::collections::HashSet::new();
+        // Bricks as bits r = rx + 4 ry + 16 rz, offsets from `first` (a leaf's voxels reach at
+        // most 4 bricks per axis from there).
+        let along: [[u64; 16]; 3] = [0, 1, 2].map(|axis| {
+            std::array::from_fn(|m| {
+                (0..64u64)
+                    .filter(|r| m >> [r % 4, (r / 4) % 4, r / 16][axis] & 1 != 0)
+                    .fold(0, |acc, r| acc | 1 << r)
+            })
+        });
+        for (origin, leaf) in grid.leaves() {
+            let first = [0, 1, 2].map(|a| (origin[a] - lo[a]).div_euclid(side) - 1);
+            // Per axis and leaf coordinate: the bricks a voxel there reaches (its own, and the
+            // neighbour whose apron it is in), none outside the active box.
+            let reach = [0, 1, 2].map(|a| {
+                [0i32, 1, 2, 3, 4, 5, 6, 7].map(|c| {
+                    let p = origin[a] + c;
+                    if p < lo[a] || p > hi[a] {
+                        return 0;
+                    }
+                    let q = p - lo[a];
+                    let b = q / side;
+                    let mut m = 1usize << (b - first[a]);
+                    if q % side == 0 && b > 0 {
+                        m |= 1 << (b - 1 - first[a]);
+                    }
+                    if q % side == side - 1 && b + 1 < cells[a] {
+                        m |= 1 << (b + 1 - first[a]);
+                    }
+                    along[a][m]
+                })
+            });
+            let mut reached = 0u64;
+            for (i, v) in leaf.values.iter().enumerate() {
+                if *v != 0.0 {
+                    reached |= reach[0][i >> 6] & reach[1][(i >> 3) & 7] & reach[2][i & 7];
+                }
+            }
+            while reached != 0 {
+                let r = reached.trailing_zeros() as i32;
+                reached &= reached - 1;
+                stored.insert([first[0] + r % 4, first[1] + (r / 4) % 4, first[2] + r / 16]);
+            }
+        }
+        stored.len()
+    }
+
     /// Whether every stored density is a half float exactly (stops at the first that is not).
     pub fn exact_in_f16(&self) -> bool {
         self.stored
@@ -458,16 +514,33 @@ pub fn atlas_for(
             return Ok((s, format));
         }
     }
-    let active: u64 = bricks.count() as u64 * (BRICK_SIDE as u64).pow(3);
-    Err(RenderError::InvalidParameter(format!(
-        "the volume's {} non-empty bricks of {BRICK_SIDE}^3 voxels (up to {active} voxels, {:.2} GB \
+    Err(does_not_fit(bricks.count(), max_side, max_bytes))
+}
+
+/// Whether `count` bricks fit an adapter's atlas (see [`atlas_for`]) at least in f16; the error
+/// naming them otherwise. Checked from [`Bricks::count_of_sparse`] before any brick is cut.
+pub fn atlas_fits(count: usize, max_side: u32, max_bytes: u64) -> Result<(), RenderError> {
+    let texels = atlas_layout(count, max_side).map(|s| {
+        s.iter()
+            .map(|v| (*v * BRICK_STORED) as u64)
+            .product::<u64>()
+    });
+    match texels {
+        Some(t) if t * AtlasFormat::F16.bytes() <= max_bytes => Ok(()),
+        _ => Err(does_not_fit(count, max_side, max_bytes)),
+    }
+}
+
+fn does_not_fit(count: usize, max_side: u32, max_bytes: u64) -> RenderError {
+    let active: u64 = count as u64 * (BRICK_SIDE as u64).pow(3);
+    RenderError::InvalidParameter(format!(
+        "the volume's {count} non-empty bricks of {BRICK_SIDE}^3 voxels (up to {active} voxels, {:.2} GB \
          as f16 with their aprons) do not fit this adapter: its 3D textures hold at most {} bricks \
          ({max_side} texels per axis) and {:.2} GB",
-        bricks.count(),
-        (bricks.count() * STORED_TEXELS * 2) as f64 / 1e9,
+        (count * STORED_TEXELS * 2) as f64 / 1e9,
         ((max_side / BRICK_STORED) as u64).pow(3),
         max_bytes as f64 / 1e9
-    )))
+    ))
 }
 
 /// Brick slots per axis of an atlas for `count` bricks within `max_side` texels per axis, or
@@ -579,6 +652,12 @@ pub trait MediumSource {
     fn dims(&self) -> [usize; 3];
     /// Its bricks.
     fn bricks(&self) -> Bricks;
+    /// How many bricks [`Self::bricks`] stores, where that is known without cutting them (a
+    /// sparse grid's, [`Bricks::count_of_sparse`]); `None` for a dense grid, whose cutting is
+    /// as quick as counting.
+    fn stored_bricks(&self) -> Option<usize> {
+        None
+    }
     /// Where its box sits in the unit cube.
     fn placement(&self) -> Placement;
     /// A hash of its voxels: equal grids, equal keys.
@@ -607,6 +686,9 @@ impl MediumSource for SparseGrid {
     fn bricks(&self) -> Bricks {
         Bricks::of_sparse(self)
     }
+    fn stored_bricks(&self) -> Option<usize> {
+        Some(Bricks::count_of_sparse(self))
+    }
     fn placement(&self) -> Placement {
         SparseGrid::placement(self)
     }
@@ -632,6 +714,12 @@ impl MediumSource for Volume {
         match self {
             Volume::Dense(g) => g.bricks(),
             Volume::Sparse(g) => g.bricks(),
+        }
+    }
+    fn stored_bricks(&self) -> Option<usize> {
+        match self {
+            Volume::Dense(g) => g.stored_bricks(),
+            Volume::Sparse(g) => g.stored_bricks(),
         }
     }
     fn placement(&self) -> Placement {
@@ -689,12 +777,15 @@ impl VolumeGpu {
                 dims[0], dims[1], dims[2]
             )));
         }
-        let bricks = grid.bricks();
-        let dims = bricks.dims;
         let max_bytes = match ctx.adapter_info.device_type {
             wgpu::DeviceType::Cpu => CPU_ADAPTER_TEXTURE_BYTES,
             _ => u64::MAX,
         };
+        if let Some(count) = grid.stored_bricks() {
+            atlas_fits(count, max_side, max_bytes)?;
+        }
+        let bricks = grid.bricks();
+        let dims = bricks.dims;
         let (slots, format) = atlas_for(&bricks, max_side, max_bytes)?;
         let (block, cells, maxima) = bricks.majorant_grid(majorant)?;
         let p = grid.placement();
@@ -980,6 +1071,19 @@ mod tests {
         assert_eq!((a.dims, a.cells, &a.index), (b.dims, b.cells, &b.index));
         assert!(a.stored == b.stored, "the stored texels differ");
         assert!(a.count() > 1);
+        // Counted without cutting: the same, off the lattice and on it.
+        assert_eq!(Bricks::count_of_sparse(&sparse), a.count());
+        let on_lattice = SparseGrid::from_dense(&g);
+        assert_eq!(
+            Bricks::count_of_sparse(&on_lattice),
+            Bricks::of_sparse(&on_lattice).count()
+        );
+        let e = atlas_fits(a.count(), 2048, 1).unwrap_err().to_string();
+        assert!(
+            e.contains(&format!("{} non-empty bricks", a.count())),
+            "{e}"
+        );
+        assert!(atlas_fits(a.count(), 2048, u64::MAX).is_ok());
     }
 
     /// The atlas is f32 where it fits the adapter, f16 where only that fits, and otherwise an
