@@ -401,8 +401,7 @@ impl<'a> CpuMedium<'a> {
     /// the grid's voxel space.
     fn span(&self, o: Vec3, d: Vec3) -> (f32, f32) {
         let q0 = Vec3::from(self.placement.grid_point(o.to_array()));
-        let to_grid = self.placement.to_grid.map(Vec3::from);
-        let dq = Vec3::new(to_grid[0].dot(d), to_grid[1].dot(d), to_grid[2].dot(d));
+        let dq = Vec3::from(self.placement.grid_vector(d.to_array()));
         let a = -q0 / dq;
         let b = (self.dims - q0) / dq;
         (a.min(b).max_element().max(0.0), a.max(b).min_element())

@@ -504,11 +504,15 @@ impl eframe::App for App {
             self.status = format!("error: {e}");
         }
         if let crate::shown::Shown::ReadBack(r) = &mut self.shown {
-            r.update(
-                &self.session.ctx,
-                &self.session.texture,
+            let d = &self.display;
+            let drawn = (
+                self.session.samples(),
                 self.session.size(),
+                d.exposure.to_bits(),
+                d.tone_map,
+                d.view,
             );
+            r.update(&self.session.ctx, &self.session.texture, drawn);
             if r.waiting() {
                 ui.ctx().request_repaint();
             }

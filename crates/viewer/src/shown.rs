@@ -6,7 +6,9 @@
 
 use eframe::egui;
 use eframe::egui_wgpu::wgpu;
+use mrpnn_imaging::ToneMap;
 use mrpnn_render::GpuContext;
+use mrpnn_render::display::tonemap::View;
 use std::sync::{Arc, Mutex};
 
 /// The render's texture as egui sees it.
@@ -35,10 +37,15 @@ struct Pending {
     done: Arc<Mutex<Option<bool>>>,
 }
 
-/// The egui texture showing the last copy, and the copy under way.
+/// What a drawing of the viewport texture showed: its frames, size and display settings. A
+/// copy is made only when it changed, so that an idle page reads nothing back.
+pub(crate) type Drawn = (u32, (u32, u32), u32, ToneMap, View);
+
+/// The egui texture showing the last copy, the copy under way, and what the last copy showed.
 pub(crate) struct ReadBack {
     handle: egui::TextureHandle,
     pending: Option<Pending>,
+    copied: Option<Drawn>,
 }
 
 impl ReadBack {
@@ -48,6 +55,7 @@ impl ReadBack {
         ReadBack {
             handle: egui_ctx.load_texture("render", image, egui::TextureOptions::LINEAR),
             pending: None,
+            copied: None,
         }
     }
 
@@ -56,9 +64,9 @@ impl ReadBack {
         self.pending.is_some()
     }
 
-    /// Shows the copy under way if it has arrived; else, with none under way, starts one of
-    /// `texture` (`size` pixels, RGBA8).
-    pub(crate) fn update(&mut self, ctx: &GpuContext, texture: &wgpu::Texture, size: (u32, u32)) {
+    /// Shows the copy under way if it has arrived; else, with none under way and the texture
+    /// showing something new (`drawn`), starts one of `texture` (RGBA8).
+    pub(crate) fn update(&mut self, ctx: &GpuContext, texture: &wgpu::Texture, drawn: Drawn) {
         if let Some(p) = &self.pending {
             let ready = *p.done.lock().unwrap_or_else(|e| e.into_inner());
             match ready {
@@ -84,6 +92,11 @@ impl ReadBack {
             }
             self.pending = None;
         }
+        if self.copied == Some(drawn) {
+            return;
+        }
+        self.copied = Some(drawn);
+        let size = drawn.1;
         let row_bytes = (4 * size.0).div_ceil(256) * 256;
         let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("viewport read-back"),

@@ -145,7 +145,11 @@ impl Placement {
 
     /// Voxel-corner coordinates of world point `p` (as `shared/medium.wgsl`'s `grid_point`).
     pub fn grid_point(&self, p: [f32; 3]) -> [f32; 3] {
-        let v = [0, 1, 2].map(|a| p[a] - self.origin[a]);
+        self.grid_vector([0, 1, 2].map(|a| p[a] - self.origin[a]))
+    }
+
+    /// Voxel displacement of world displacement `v` (as `shared/medium.wgsl`'s `grid_vector`).
+    pub fn grid_vector(&self, v: [f32; 3]) -> [f32; 3] {
         self.to_grid
             .map(|r| r[0] * v[0] + r[1] * v[1] + r[2] * v[2])
     }

@@ -70,35 +70,31 @@ pub(crate) fn read_buffer_f32(
     buffer: &wgpu::Buffer,
     bytes: u64,
 ) -> Result<Vec<f32>, RenderError> {
-    let staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("readback"),
-        size: bytes,
-        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-        mapped_at_creation: false,
-    });
-    let mut enc = ctx.device.create_command_encoder(&Default::default());
-    enc.copy_buffer_to_buffer(buffer, 0, &staging, 0, bytes);
-    ctx.queue.submit([enc.finish()]);
-    let slice = staging.slice(..);
-    slice.map_async(wgpu::MapMode::Read, |_| {});
+    let staging = staged(ctx, buffer, bytes);
+    staging.slice(..).map_async(wgpu::MapMode::Read, |_| {});
     ctx.wait()?;
-    let out = bytemuck::cast_slice::<u8, f32>(
-        &slice
-            .get_mapped_range()
-            .map_err(|e| RenderError::Gpu(format!("map readback buffer: {e}")))?,
-    )
-    .to_vec();
-    staging.unmap();
-    Ok(out)
+    mapped_f32(&staging)
 }
 
 /// [`read_buffer_f32`] without blocking: the map completes when the caller's event loop lets
-/// the GPU answer (a page's; on native the future polls the device).
+/// the GPU answer (a page's; natively the device is waited for).
 pub(crate) async fn read_buffer_f32_async(
     ctx: &GpuContext,
     buffer: &wgpu::Buffer,
     bytes: u64,
 ) -> Result<Vec<f32>, RenderError> {
+    let staging = staged(ctx, buffer, bytes);
+    let mapped = Mapped::default();
+    let done = mapped.clone();
+    staging
+        .slice(..)
+        .map_async(wgpu::MapMode::Read, move |r| done.finish(r));
+    mapped.wait(ctx).await?;
+    mapped_f32(&staging)
+}
+
+/// A mappable copy of the first `bytes` of `buffer`, submitted.
+fn staged(ctx: &GpuContext, buffer: &wgpu::Buffer, bytes: u64) -> wgpu::Buffer {
     let staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("readback"),
         size: bytes,
@@ -108,13 +104,14 @@ pub(crate) async fn read_buffer_f32_async(
     let mut enc = ctx.device.create_command_encoder(&Default::default());
     enc.copy_buffer_to_buffer(buffer, 0, &staging, 0, bytes);
     ctx.queue.submit([enc.finish()]);
-    let slice = staging.slice(..);
-    let mapped = Mapped::default();
-    let done = mapped.clone();
-    slice.map_async(wgpu::MapMode::Read, move |r| done.finish(r));
-    mapped.wait(ctx).await?;
+    staging
+}
+
+/// The f32 values of a mapped `staging` buffer, which it then unmaps.
+fn mapped_f32(staging: &wgpu::Buffer) -> Result<Vec<f32>, RenderError> {
     let out = bytemuck::cast_slice::<u8, f32>(
-        &slice
+        &staging
+            .slice(..)
             .get_mapped_range()
             .map_err(|e| RenderError::Gpu(format!("map readback buffer: {e}")))?,
     )
@@ -144,9 +141,11 @@ impl Mapped {
     }
 
     async fn wait(&self, ctx: &GpuContext) -> Result<(), RenderError> {
+        // A native device answers once waited for; a page's answers by itself, later.
+        if crate::platform::CAN_WAIT {
+            ctx.wait()?;
+        }
         std::future::poll_fn(|cx| {
-            // Native devices answer maps only when polled; a page's answers by itself.
-            let _ = ctx.device.poll(wgpu::PollType::Poll);
             let mut s = self.0.lock().unwrap_or_else(|e| e.into_inner());
             match s.result.take() {
                 Some(r) => std::task::Poll::Ready(
@@ -154,9 +153,6 @@ impl Mapped {
                 ),
                 None => {
                     s.waiter = Some(cx.waker().clone());
-                    if crate::platform::CAN_WAIT {
-                        cx.waker().wake_by_ref();
-                    }
                     std::task::Poll::Pending
                 }
             }
